@@ -1,0 +1,1 @@
+//! Geometry the field and its tools stand on.

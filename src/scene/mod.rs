@@ -1,0 +1,5 @@
+//! Scenes: the format-1 data types, reading with every check of `docs/scene-format.md`, writing.
+
+mod types;
+
+pub use types::{Branch, CameraStart, Field, Scene, Section, Vec2, Vec3};
