@@ -6,4 +6,5 @@
 
 pub mod field;
 pub mod geometry;
+pub mod reconstruct;
 pub mod scene;

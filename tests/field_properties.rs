@@ -1,0 +1,301 @@
+//! Properties of the field that sis-math.md states, checked on random inputs.
+
+mod common;
+
+use angioscope::field::{
+    Aabb, Kernel, VesselField, psp_weight, section_field, section_field_grad, smooth_max,
+};
+use glam::{DVec2, DVec3};
+use proptest::prelude::*;
+
+fn kernel(m: u32) -> Kernel {
+    Kernel::new(m).unwrap()
+}
+
+fn square(lo: DVec2, hi: DVec2) -> Vec<DVec2> {
+    vec![lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// sis-math.md section 2: weights of abutting intervals with one falloff sum to 1.
+    #[test]
+    fn psp_weights_partition_unity(
+        m in 1u32..=4,
+        widths in prop::collection::vec(0.2f64..3.0, 2..8),
+        falloff in 0.05f64..1.5,
+        frac in 0.0f64..1.0,
+    ) {
+        let k = kernel(m);
+        let mut cuts = vec![0.0];
+        for w in &widths { cuts.push(cuts.last().unwrap() + w); }
+        let (lo, hi) = (cuts[0] + falloff, cuts[cuts.len() - 1] - falloff);
+        prop_assume!(hi > lo);
+        let t = lo + frac * (hi - lo);
+        let sum: f64 = cuts.windows(2).map(|c| psp_weight(&k, (c[0], c[1]), falloff, t)).sum();
+        prop_assert!((sum - 1.0).abs() < 1e-12, "sum {sum}");
+    }
+
+    /// Section 3: S is a partition of unity over polygons that tile the plane. The square
+    /// [-2, 2]^2 is cut by a random zig-zag from its left to its right side.
+    #[test]
+    fn section_fields_of_a_tiling_sum(
+        m in 1u32..=4,
+        delta in 0.05f64..1.5,
+        cut in prop::collection::vec(-1.8f64..1.8, 2..7),
+        x in -3.0f64..3.0, y in -3.0f64..3.0,
+    ) {
+        let k = kernel(m);
+        let n = cut.len();
+        let path: Vec<DVec2> = cut.iter().enumerate()
+            .map(|(i, &v)| DVec2::new(-2.0 + 4.0 * i as f64 / (n - 1) as f64, v)).collect();
+        let mut below = vec![DVec2::new(-2.0, -2.0), DVec2::new(2.0, -2.0)];
+        below.extend(path.iter().rev());
+        let mut above: Vec<DVec2> = path.clone();
+        above.extend([DVec2::new(2.0, 2.0), DVec2::new(-2.0, 2.0)]);
+        let at = DVec2::new(x, y);
+        let whole = section_field(&k, &square(DVec2::splat(-2.0), DVec2::splat(2.0)), delta, at);
+        let parts = section_field(&k, &below, delta, at) + section_field(&k, &above, delta, at);
+        prop_assert!((whole - parts).abs() < 1e-12, "{whole} vs {parts}");
+    }
+
+    /// Section 3: S -> the indicator as delta -> 0, and is exactly it once the kernel's
+    /// support square around the point stays on one side of the boundary.
+    #[test]
+    fn section_field_tends_to_indicator(
+        m in 1u32..=4,
+        radii in prop::collection::vec(1.0f64..3.0, 5..12),
+        x in -3.5f64..3.5, y in -3.5f64..3.5,
+    ) {
+        let k = kernel(m);
+        let n = radii.len();
+        let star: Vec<DVec2> = radii.iter().enumerate().map(|(i, r)| {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            *r * DVec2::new(a.cos(), a.sin())
+        }).collect();
+        let at = DVec2::new(x, y);
+        let dist = distance_to_boundary(&star, at);
+        prop_assume!(dist > 1e-3);
+        let inside = winding(&star, at) != 0;
+        let indicator = if inside { 1.0 } else { 0.0 };
+        let delta = dist / 1.5;
+        let s = section_field(&k, &star, delta, at);
+        prop_assert!((s - indicator).abs() < 1e-12, "S {s} with delta {delta}, inside {inside}");
+        let coarse = section_field(&k, &star, 4.0 * dist, at);
+        prop_assert!((coarse - indicator).abs() >= (s - indicator).abs() - 1e-12);
+    }
+
+    /// Section 6: smax >= max, equal when |a - b| >= delta_b, never above max + A0 delta_b / 2.
+    #[test]
+    fn smooth_max_bounds(m in 1u32..=4, blend in 0.0f64..0.45, a in -1.0f64..1.0, b in -1.0f64..1.0) {
+        let k = kernel(m);
+        let s = smooth_max(&k, blend, a, b);
+        prop_assert!(s >= a.max(b) - 1e-15);
+        prop_assert!(s <= a.max(b) + k.smooth_abs_floor() * blend / 2.0 + 1e-15);
+        if (a - b).abs() >= blend {
+            prop_assert!((s - a.max(b)).abs() < 1e-15);
+        }
+    }
+
+    /// The analytic gradient of S matches central differences.
+    #[test]
+    fn section_gradient_matches_differences(
+        m in 1u32..=4, delta in 0.1f64..1.0, x in -3.0f64..3.0, y in -3.0f64..3.0,
+    ) {
+        let k = kernel(m);
+        let poly = [DVec2::new(-2.0, -1.0), DVec2::new(2.5, -1.5), DVec2::new(1.0, 0.5),
+            DVec2::new(2.0, 2.0), DVec2::new(-1.5, 1.5)];
+        let at = DVec2::new(x, y);
+        let (_, g) = section_field_grad(&k, &poly, delta, at);
+        let e = 1e-6;
+        let fd = DVec2::new(
+            section_field(&k, &poly, delta, at + DVec2::X * e) - section_field(&k, &poly, delta, at - DVec2::X * e),
+            section_field(&k, &poly, delta, at + DVec2::Y * e) - section_field(&k, &poly, delta, at - DVec2::Y * e),
+        ) / (2.0 * e);
+        prop_assert!((g - fd).length() < 1e-6 * (1.0 + g.length()), "{g} vs {fd}");
+    }
+}
+
+fn distance_to_boundary(poly: &[DVec2], p: DVec2) -> f64 {
+    (0..poly.len())
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            let t = ((p - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+            // Chebyshev distance: the kernel's support is a square.
+            let d = p - (a + t * (b - a));
+            d.x.abs().max(d.y.abs())
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn winding(poly: &[DVec2], p: DVec2) -> i32 {
+    let mut w = 0;
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let side = (b - a).perp_dot(p - a);
+        if a.y <= p.y && b.y > p.y && side > 0.0 {
+            w += 1;
+        } else if a.y > p.y && b.y <= p.y && side < 0.0 {
+            w -= 1;
+        }
+    }
+    w
+}
+
+fn scenes() -> Vec<(String, VesselField)> {
+    [(0.2, 0.3), (0.0, 0.25), (0.45, 0.5)]
+        .into_iter()
+        .map(|(blend, gap)| {
+            let scene = common::crossing(blend, gap);
+            (
+                format!("crossing blend {blend} gap {gap}"),
+                VesselField::new(&scene).unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// Deterministic random points in a box (a small LCG keeps the test reproducible).
+fn points(bounds: &Aabb, n: usize, seed: u64) -> Vec<DVec3> {
+    let mut state = seed;
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| bounds.min + bounds.size() * DVec3::new(next(), next(), next()))
+        .collect()
+}
+
+/// sis-math.md section 5: the index finds exactly the sections the definition sums, so F
+/// via the index equals F by brute force bit for bit, also on box faces.
+#[test]
+fn index_equals_brute_force() {
+    for (name, field) in scenes() {
+        let mut probes = points(&field.bounds().padded(1.0), 20_000, 7);
+        for s in field.sections().iter().step_by(3) {
+            probes.extend([s.world_box.min, s.world_box.max, s.placement.center]);
+            let c = s.placement.center;
+            let t = s.placement.tangent;
+            probes.push(c + t * s.local_max.z);
+            probes.push(c + t * s.local_min.z + s.placement.normal * s.local_max.x);
+        }
+        for p in probes {
+            let (a, b) = (field.value(p), field.value_brute_force(p));
+            assert!(
+                a.to_bits() == b.to_bits(),
+                "{name} at {p}: index {a} brute {b}"
+            );
+        }
+    }
+}
+
+/// grad F matches central differences away from activity changes.
+#[test]
+fn gradient_matches_differences() {
+    for (name, field) in scenes() {
+        let mut checked = 0;
+        for p in points(&field.bounds(), 5000, 11) {
+            let (f, g) = field.value_grad(p);
+            if f < -field.level() + field.blend() + 1e-3 {
+                continue;
+            }
+            let e = 1e-6;
+            let fd = DVec3::from_array(std::array::from_fn(|k| {
+                let d = DVec3::AXES[k] * e;
+                (field.value(p + d) - field.value(p - d)) / (2.0 * e)
+            }));
+            assert!(
+                (g - fd).length() < 1e-5 * (1.0 + g.length()),
+                "{name} at {p}: {g} vs {fd}"
+            );
+            checked += 1;
+        }
+        assert!(
+            checked > 300,
+            "{name}: only {checked} points near the vessels"
+        );
+    }
+}
+
+/// Section 7: |F(p) - F(q)| <= L(R) |p - q| for random pairs in random regions R; where
+/// the active branches differ between p and q, F may also jump by up to A0 delta_b / 2.
+#[test]
+fn lipschitz_bound_holds() {
+    for (name, field) in scenes() {
+        let branches = field.branches().len();
+        let active = |p| {
+            (0..branches)
+                .map(|b| field.branch_active(b, p))
+                .collect::<Vec<_>>()
+        };
+        let jump = field.kernel().smooth_abs_floor() * field.blend() / 2.0;
+        let centres = points(&field.bounds(), 400, 3);
+        let mut tight: f64 = 0.0;
+        for (i, c) in centres.iter().enumerate() {
+            let half = 0.2 + 2.0 * (i % 5) as f64;
+            let region = Aabb {
+                min: *c - DVec3::splat(half),
+                max: *c + DVec3::splat(half),
+            };
+            let l = field.lipschitz(&region);
+            let pts = points(&region, 40, i as u64);
+            for pair in pts.chunks(2) {
+                let (p, q) = (pair[0], pair[1]);
+                let diff = (field.value(p) - field.value(q)).abs();
+                let allowed = l * p.distance(q) + if active(p) == active(q) { 0.0 } else { jump };
+                assert!(
+                    diff <= allowed + 1e-12,
+                    "{name}: |F({p}) - F({q})| = {diff} > {allowed}"
+                );
+                if l > 0.0 && active(p) == active(q) {
+                    tight = tight.max(diff / (l * p.distance(q)));
+                }
+            }
+        }
+        assert!(
+            tight > 0.05,
+            "{name}: the bound is never approached ({tight}); is the test live?"
+        );
+    }
+}
+
+/// F is continuous across support-box faces near the surface (|F| < 0.1).
+#[test]
+fn continuous_across_box_faces_near_surface() {
+    for (name, field) in scenes() {
+        let mut checked = 0;
+        for s in field.sections() {
+            let pl = &s.placement;
+            for (du, dv) in [
+                (0.0, 0.0),
+                (0.5, 0.3),
+                (-0.8, 0.6),
+                (1.5, -1.0),
+                (-2.0, 0.0),
+                (2.4, 0.4),
+            ] {
+                for z in [s.local_min.z, s.local_max.z] {
+                    let p = pl.center + pl.normal * du + pl.binormal * dv + pl.tangent * z;
+                    let f = field.value(p);
+                    if f.abs() > 0.1 {
+                        continue;
+                    }
+                    let e = 1e-7;
+                    let jump =
+                        (field.value(p + pl.tangent * e) - field.value(p - pl.tangent * e)).abs();
+                    let l = field.lipschitz(&Aabb { min: p, max: p }.padded(1e-6));
+                    assert!(jump <= 2.0 * e * l + 1e-12, "{name} at {p}: jump {jump}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(
+            checked > 20,
+            "{name}: only {checked} face points near the surface"
+        );
+    }
+}
