@@ -63,10 +63,11 @@ const MAX_ITERATIONS: usize = 400;
 /// if the whole boundary moved alike. It converges in a few tens of iterations for lumens
 /// whose features are wider than the smoothing.
 pub fn fit_polygon(contour: &[DVec2], fit: &SectionFit) -> Result<FittedPolygon, FitError> {
+    let positive = |x: f64| x > 0.0 && x.is_finite();
     if fit.vertices < 3
-        || !(fit.smoothing > 0.0 && fit.smoothing.is_finite())
-        || !(fit.tolerance > 0.0)
-        || !(fit.level > 0.0 && fit.level < 1.0)
+        || !positive(fit.smoothing)
+        || !positive(fit.tolerance)
+        || !(positive(fit.level) && fit.level < 1.0)
     {
         return Err(FitError::BadParameters);
     }
