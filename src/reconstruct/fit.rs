@@ -64,11 +64,12 @@ const MAX_ITERATIONS: usize = 400;
 /// whose features are wider than the smoothing.
 pub fn fit_polygon(contour: &[DVec2], fit: &SectionFit) -> Result<FittedPolygon, FitError> {
     let positive = |x: f64| x > 0.0 && x.is_finite();
-    if fit.vertices < 3
-        || !positive(fit.smoothing)
-        || !positive(fit.tolerance)
-        || !(positive(fit.level) && fit.level < 1.0)
-    {
+    let valid = fit.vertices >= 3
+        && positive(fit.smoothing)
+        && positive(fit.tolerance)
+        && positive(fit.level)
+        && fit.level < 1.0;
+    if !valid {
         return Err(FitError::BadParameters);
     }
     if let Some(i) = contour.iter().position(|p| !p.is_finite()) {
