@@ -198,6 +198,7 @@ fn frames_on_helix_follow_torsion() {
     };
     let phi0 = angle(s.len() / 4);
     let s0 = s[s.len() / 4];
+    let mut worst_angle = 0.0f64;
     for (i, f) in frames.iter().enumerate() {
         assert!((f.normal.length() - 1.0).abs() < 1e-12);
         assert!(f.normal.dot(f.tangent).abs() < 1e-12);
@@ -205,14 +206,17 @@ fn frames_on_helix_follow_torsion() {
         if i >= s.len() / 4 && i <= 3 * s.len() / 4 {
             let expect = phi0 - torsion * (s[i] - s0);
             let diff = (angle(i) - expect + PI).rem_euclid(2.0 * PI) - PI;
-            assert!(diff.abs() < 1e-3, "RMF angle off by {diff} at s = {}", s[i]);
+            worst_angle = worst_angle.max(diff.abs());
         }
     }
-    for w in frames.windows(2) {
-        // Rotation about the tangent between neighbours is second order in the step.
-        let twist = w[1].normal.dot(w[0].binormal());
-        assert!(twist.abs() < 1e-4, "twist {twist}");
-    }
+    // Rotation about the tangent between neighbours (Frenet would turn by tau ds = 1.8e-3).
+    let worst_twist = frames
+        .windows(2)
+        .map(|w| w[1].normal.dot(w[0].binormal()).abs())
+        .fold(0.0, f64::max);
+    println!("helix RMF: angle error {worst_angle:e} rad, twist per step {worst_twist:e}");
+    assert!(worst_angle < 1e-4, "RMF angle off by {worst_angle}");
+    assert!(worst_twist < 1e-4, "twist {worst_twist}");
 }
 
 #[test]

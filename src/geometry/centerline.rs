@@ -446,7 +446,8 @@ mod tests {
         for (i, seg) in c.segments.iter().enumerate() {
             for &t in &[0.13, 0.5, 0.77] {
                 let s = total + dense(seg, t);
-                assert!((c.arc_length_at(i, t) - s).abs() < 1e-9);
+                let err = (c.arc_length_at(i, t) - s).abs();
+                assert!(err < 1e-11, "arc length error {err}");
                 let (j, tau) = c.locate(s);
                 assert_eq!(j, i);
                 assert!((tau - t).abs() < 1e-11, "tau {tau} vs {t}");
