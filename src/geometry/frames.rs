@@ -37,10 +37,10 @@ pub fn any_normal(t: DVec3) -> DVec3 {
 ///
 /// The first normal is `first_normal` projected orthogonal to the first tangent, or
 /// [`any_normal`] of that tangent where `first_normal` is (nearly) parallel to it, zero or not
-/// finite. Each later normal
-/// is the previous one reflected twice and then re-orthonormalised against its tangent, so every
-/// normal is unit and orthogonal to its tangent to about 1e-15. The frames are rotation
-/// minimising to O(h^4) in the step h between successive s, so pass a monotone, fine sampling.
+/// finite. Each later normal is the previous one reflected twice and then re-orthonormalised
+/// against its tangent, so every normal is unit and orthogonal to its tangent to about 1e-15.
+/// The frames are rotation minimising to O(h^4) in the step h between successive s, so pass a
+/// monotone, fine sampling.
 pub fn rotation_minimising_frames(
     curve: &Centerline,
     s: &[f64],
