@@ -1,1 +1,3 @@
 //! Geometry the field and its tools stand on.
+
+pub mod polygon;
