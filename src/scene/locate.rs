@@ -323,7 +323,7 @@ impl Scanner<'_> {
             return;
         }
         match &token.kind {
-            Kind::Close => return,
+            Kind::Close => {}
             Kind::Ident(name) => {
                 self.found.record(&path, token.at);
                 let transparent = name == "Some";
