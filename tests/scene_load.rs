@@ -592,6 +592,9 @@ enum Mutation {
     Flip(usize, u8),
     Delete(usize, usize),
     Insert(usize, &'static str),
+    /// Replaces the k-th run of digits and dots, so that most results still parse and reach
+    /// the semantic checks and the locator.
+    ReplaceNumber(usize, &'static str),
 }
 
 const TOKENS: &[&str] = &[
@@ -630,6 +633,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         3 => (any::<usize>(), any::<u8>()).prop_map(|(at, b)| Mutation::Flip(at, b)),
         3 => (any::<usize>(), 1usize..20).prop_map(|(at, n)| Mutation::Delete(at, n)),
         5 => (any::<usize>(), prop::sample::select(TOKENS)).prop_map(|(at, t)| Mutation::Insert(at, t)),
+        5 => (any::<usize>(), prop::sample::select(TOKENS)).prop_map(|(k, t)| Mutation::ReplaceNumber(k, t)),
     ]
 }
 
@@ -651,11 +655,22 @@ fn apply(bytes: &mut Vec<u8>, mutation: &Mutation) {
             let at = (at % len).min(bytes.len());
             bytes.splice(at..at, token.bytes());
         }
+        Mutation::ReplaceNumber(k, token) => {
+            let numeric = |b: &u8| b.is_ascii_digit() || *b == b'.';
+            let runs: Vec<(usize, usize)> = (0..bytes.len())
+                .filter(|&i| numeric(&bytes[i]) && (i == 0 || !numeric(&bytes[i - 1])))
+                .map(|i| (i, i + bytes[i..].iter().take_while(|b| numeric(b)).count()))
+                .collect();
+            if !runs.is_empty() {
+                let (start, end) = runs[k % runs.len()];
+                bytes.splice(start..end, token.bytes());
+            }
+        }
     }
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 3000, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 5000, ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_scenes_never_panic(mutations in prop::collection::vec(mutation(), 1..6)) {
