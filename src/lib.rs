@@ -5,6 +5,8 @@
 //! - [`scene`]: scene files, format 1.
 
 pub mod field;
+pub mod files;
 pub mod geometry;
+pub mod phantom;
 pub mod reconstruct;
 pub mod scene;

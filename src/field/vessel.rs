@@ -68,8 +68,8 @@ pub struct VesselField {
 const BOX_GUARD: f64 = 1e-9;
 
 impl VesselField {
-    /// Places every section of `scene`. The scene should have passed
-    /// [`crate::scene::check_scene`]; this only refuses what would make no field at all.
+    /// Places every section of `scene`. The scene should have passed the checks of
+    /// [`crate::scene::parse_scene`]; this only refuses what would make no field at all.
     pub fn new(scene: &Scene) -> Result<VesselField, FieldError> {
         let m = scene.field.smoothness;
         let kernel = Kernel::new(m).ok_or(FieldError::Smoothness(m))?;

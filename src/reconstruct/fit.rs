@@ -8,6 +8,7 @@
 use glam::DVec2;
 
 use crate::field::{Kernel, section_field_grad};
+use crate::geometry::polygon::signed_area;
 
 /// What to fit: the section's kernel and level, and how many vertices the polygon gets.
 #[derive(Clone, Debug)]
@@ -30,7 +31,7 @@ pub struct FittedPolygon {
     pub polygon: Vec<DVec2>,
     /// The contour points the level curve was fitted through, one per vertex.
     pub targets: Vec<DVec2>,
-    /// Largest distance, mm, from a target to the level curve (first order: |S - h| / |grad S|).
+    /// Largest distance, mm, from a target to the level curve (first order: |F| / |grad F|).
     pub max_error: f64,
     pub iterations: usize,
 }
@@ -55,7 +56,7 @@ pub enum FitError {
 const MAX_ITERATIONS: usize = 400;
 
 /// Fits a polygon of `fit.vertices` vertices whose level-h curve passes through the closed
-/// `contour` (any orientation, first point not repeated at the end).
+/// `contour` (any orientation, first point not repeated at the end): S(q) = h at each target q.
 ///
 /// The targets are `fit.vertices` points spaced evenly by arc length along the contour.
 /// Each iteration moves every vertex along the contour's outward normal at its target by
@@ -63,8 +64,22 @@ const MAX_ITERATIONS: usize = 400;
 /// if the whole boundary moved alike. It converges in a few tens of iterations for lumens
 /// whose features are wider than the smoothing.
 pub fn fit_polygon(contour: &[DVec2], fit: &SectionFit) -> Result<FittedPolygon, FitError> {
+    fit_polygon_over(contour, fit, 1.0, |_| 0.0)
+}
+
+/// As [`fit_polygon`], for a section whose field is seen with `weight` W over a fixed
+/// `background` (the other sections' terms at the same point): solves
+/// W S(q) + background(q) = h at each target q. This is how a section is fitted in place,
+/// with its neighbours along the skeleton blended in (sis-math.md section 5).
+pub fn fit_polygon_over(
+    contour: &[DVec2],
+    fit: &SectionFit,
+    weight: f64,
+    background: impl Fn(DVec2) -> f64,
+) -> Result<FittedPolygon, FitError> {
     let positive = |x: f64| x > 0.0 && x.is_finite();
     let valid = fit.vertices >= 3
+        && positive(weight)
         && positive(fit.smoothing)
         && positive(fit.tolerance)
         && positive(fit.level)
@@ -92,16 +107,18 @@ pub fn fit_polygon(contour: &[DVec2], fit: &SectionFit) -> Result<FittedPolygon,
     }
     let targets = resample_closed(&points, fit.vertices);
     let normals = outward_normals(&targets);
+    let rest: Vec<f64> = targets.iter().map(|&q| background(q)).collect();
     let mut polygon = targets.clone();
     let mut worst = f64::INFINITY;
     for iteration in 1..=MAX_ITERATIONS {
         worst = 0.0;
         let steps: Vec<f64> = targets
             .iter()
-            .map(|&q| {
+            .zip(&rest)
+            .map(|(&q, &rest)| {
                 let (s, g) = section_field_grad(&fit.kernel, &polygon, fit.smoothing, q);
-                let slope = g.length().max(0.05 / fit.smoothing);
-                let step = (fit.level - s) / slope;
+                let slope = weight * g.length().max(0.05 / fit.smoothing);
+                let step = (fit.level - weight * s - rest) / slope;
                 worst = f64::max(worst, step.abs());
                 step
             })
@@ -129,14 +146,6 @@ pub fn fit_polygon(contour: &[DVec2], fit: &SectionFit) -> Result<FittedPolygon,
 pub fn level_offset(fit: &SectionFit, polygon: &[DVec2], at: DVec2) -> f64 {
     let (s, g) = section_field_grad(&fit.kernel, polygon, fit.smoothing, at);
     (s - fit.level) / g.length().max(1e-12)
-}
-
-/// Shoelace area, positive for counter-clockwise.
-fn signed_area(points: &[DVec2]) -> f64 {
-    let n = points.len();
-    0.5 * (0..n)
-        .map(|i| points[i].perp_dot(points[(i + 1) % n]))
-        .sum::<f64>()
 }
 
 /// `n` points spaced evenly by arc length along the closed polyline `points`, from points[0].

@@ -4,4 +4,4 @@
 
 pub mod fit;
 
-pub use fit::{FitError, FittedPolygon, SectionFit, fit_polygon, level_offset};
+pub use fit::{FitError, FittedPolygon, SectionFit, fit_polygon, fit_polygon_over, level_offset};

@@ -47,11 +47,12 @@ impl fmt::Display for Place {
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The file could not be read or written.
-    #[error("{file}: cannot {action}: {source}")]
+    #[error("{file}: cannot {action}: {cause}")]
     Io {
         file: String,
         action: &'static str,
-        source: std::io::Error,
+        /// Not a `source`: the message already includes it.
+        cause: std::io::Error,
     },
     /// The text is not RON, or does not have the shape of a format-1 scene (unknown, missing or
     /// duplicate field, wrong type, out-of-range integer); position and message from ron.

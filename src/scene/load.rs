@@ -72,10 +72,10 @@ pub fn load_scene(path: &Path) -> Result<Loaded, SceneError> {
     let file = path.display().to_string();
     match std::fs::read_to_string(path) {
         Ok(text) => parse_scene(&text, &file),
-        Err(source) => Err(SceneError::Io {
+        Err(cause) => Err(SceneError::Io {
             file,
             action: "read",
-            source,
+            cause,
         }),
     }
 }

@@ -1,7 +1,8 @@
 //! Writing scene files.
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use crate::files::write_atomically;
 
 use super::error::SceneError;
 use super::types::Scene;
@@ -16,38 +17,13 @@ pub fn write_scene(scene: &Scene) -> String {
     ron::ser::to_string_pretty(scene, config).expect("a Scene always serialises to RON")
 }
 
-/// Writes [`write_scene`] of `scene` to `path` atomically: into a temporary file in the same
-/// directory, flushed to disk, then renamed over `path`, so that `path` holds either its old
-/// content or the whole new one, never a part. The scene is written as given, unchecked.
+/// Writes [`write_scene`] of `scene` to `path` atomically ([`crate::files::write_atomically`]):
+/// `path` holds either its old content or the whole new one. The scene is written as given,
+/// unchecked.
 pub fn save_scene(scene: &Scene, path: &Path) -> Result<(), SceneError> {
-    let text = write_scene(scene);
-    let temporary = temporary_path(path);
-    let io_error = |action, source| SceneError::Io {
+    write_atomically(path, write_scene(scene).as_bytes()).map_err(|cause| SceneError::Io {
         file: path.display().to_string(),
-        action,
-        source,
-    };
-    let written = std::fs::File::create(&temporary).and_then(|mut file| {
-        file.write_all(text.as_bytes())?;
-        file.sync_all()
-    });
-    if let Err(source) = written {
-        // The temporary file may not exist; nothing more to do if removing it fails.
-        let _ = std::fs::remove_file(&temporary);
-        return Err(io_error("write", source));
-    }
-    std::fs::rename(&temporary, path).map_err(|source| {
-        let _ = std::fs::remove_file(&temporary);
-        io_error("replace", source)
+        action: "write",
+        cause,
     })
-}
-
-/// `dir/.name.tmp-<pid>` next to `dir/name`: same directory (so the rename stays within one
-/// file system), hidden, and distinct per process.
-fn temporary_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "scene.ron".into());
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }

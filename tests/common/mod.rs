@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use angioscope::scene::{Branch, Field, Scene, Section};
+use angioscope::scene::{Branch, Field, Scene, Section, load_scene};
 use glam::{DVec2, DVec3};
 
 /// A straight tube of `sections` circular sections of radius `r`, spaced `d`, from `start`
@@ -61,4 +61,12 @@ pub fn crossing(blend: f64, gap: f64) -> Scene {
         camera: None,
         notes: None,
     }
+}
+
+/// The committed scene `scenes/NAME.ron`.
+pub fn scene(name: &str) -> Scene {
+    let path = format!("{}/scenes/{name}.ron", env!("CARGO_MANIFEST_DIR"));
+    load_scene(std::path::Path::new(&path))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .scene
 }

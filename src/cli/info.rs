@@ -1,0 +1,103 @@
+//! `angioscope info FILE [--json]`, and the no-argument summary of the default scene.
+
+use std::path::PathBuf;
+
+use angioscope::geometry::Centerline;
+use anyhow::Result;
+use glam::DVec3;
+use serde::Serialize;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (.ron).
+    file: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+impl Args {
+    pub fn default_scene() -> Args {
+        Args {
+            file: None,
+            json: false,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct BranchInfo {
+    index: usize,
+    name: String,
+    parent: Option<usize>,
+    sections: usize,
+    /// Arc length of the centreline, mm.
+    length: f64,
+}
+
+#[derive(Serialize)]
+struct Info {
+    file: String,
+    name: String,
+    branches: Vec<BranchInfo>,
+    sections: usize,
+    /// World box of the field's support, mm.
+    bounds_min: [f64; 3],
+    bounds_max: [f64; 3],
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let (scene, field) = super::open(args.file.as_deref())?;
+    let branches: Vec<BranchInfo> = scene
+        .branches
+        .iter()
+        .enumerate()
+        .map(|(index, b)| {
+            let points: Vec<DVec3> = b.centerline.iter().map(|&p| p.into()).collect();
+            BranchInfo {
+                index,
+                name: b.name.clone(),
+                parent: b.parent,
+                sections: b.sections.len(),
+                length: Centerline::new(&points).map_or(0.0, |c| c.length()),
+            }
+        })
+        .collect();
+    let bounds = field.bounds();
+    let info = Info {
+        file: super::scene_name(args.file.as_deref()),
+        name: scene.name.clone(),
+        sections: branches.iter().map(|b| b.sections).sum(),
+        branches,
+        bounds_min: bounds.min.into(),
+        bounds_max: bounds.max.into(),
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&info)?);
+        return Ok(());
+    }
+    println!("{}: {}", info.file, info.name);
+    println!(
+        "{} branches, {} sections; bounds ({:.1}, {:.1}, {:.1}) .. ({:.1}, {:.1}, {:.1}) mm",
+        info.branches.len(),
+        info.sections,
+        info.bounds_min[0],
+        info.bounds_min[1],
+        info.bounds_min[2],
+        info.bounds_max[0],
+        info.bounds_max[1],
+        info.bounds_max[2]
+    );
+    println!(
+        "{:>3}  {:<16} {:>6} {:>8} {:>10}",
+        "#", "branch", "parent", "sections", "length mm"
+    );
+    for b in &info.branches {
+        let parent = b.parent.map_or("-".into(), |p| p.to_string());
+        println!(
+            "{:>3}  {:<16} {:>6} {:>8} {:>10.2}",
+            b.index, b.name, parent, b.sections, b.length
+        );
+    }
+    Ok(())
+}

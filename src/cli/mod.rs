@@ -1,0 +1,73 @@
+//! Subcommands. Exit codes: 0 success, 1 invalid input (message on stderr), 2 usage (clap).
+
+mod check;
+mod field;
+mod generate;
+mod info;
+
+use std::path::Path;
+
+use angioscope::field::VesselField;
+use angioscope::scene::{Scene, load_scene, parse_scene};
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+/// The default scene, embedded: a carotid bifurcation with a 65% ICA stenosis.
+pub const DEFAULT_SCENE: &str = include_str!("../../scenes/carotid.ron");
+const DEFAULT_NAME: &str = "<embedded carotid.ron>";
+
+#[derive(Parser)]
+#[command(
+    name = "angioscope",
+    version,
+    about = "Virtual angioscopy of vessels modelled as skeleton-based implicit splines",
+    long_about = "Virtual angioscopy of vessels modelled as skeleton-based implicit splines.\n\
+                  Without a subcommand, shows the embedded default scene (a carotid bifurcation)."
+)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate scene files; exit 1 if any is invalid.
+    Check(check::Args),
+    /// Branches, sections, lengths, bounding box and area range of a scene.
+    Info(info::Args),
+    /// F and grad F at a point, in float64.
+    #[command(allow_negative_numbers = true)]
+    Field(field::Args),
+    /// Generate a phantom scene with known ground truth.
+    Generate(generate::Args),
+}
+
+pub fn run(args: Args) -> Result<()> {
+    match args.command {
+        Some(Command::Check(a)) => check::run(a),
+        Some(Command::Info(a)) => info::run(a),
+        Some(Command::Field(a)) => field::run(a),
+        Some(Command::Generate(a)) => generate::run(a),
+        None => info::run(info::Args::default_scene()),
+    }
+}
+
+/// A scene read from `path` (or the embedded default when `path` is `None`), its
+/// warnings printed to stderr, with its field.
+pub fn open(path: Option<&Path>) -> Result<(Scene, VesselField)> {
+    let loaded = match path {
+        Some(p) => load_scene(p)?,
+        None => parse_scene(DEFAULT_SCENE, DEFAULT_NAME)?,
+    };
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    let name = scene_name(path);
+    let field = VesselField::new(&loaded.scene).context(name)?;
+    Ok((loaded.scene, field))
+}
+
+/// The display name of an optional scene path.
+pub fn scene_name(path: Option<&Path>) -> String {
+    path.map_or(DEFAULT_NAME.into(), |p| p.display().to_string())
+}

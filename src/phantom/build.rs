@@ -1,0 +1,320 @@
+//! From a designed vessel to a format-1 scene: knots along each centreline, rotation-
+//! minimising frames, and a fitted polygon per section whose F = 0 curve lies on the
+//! designed lumen.
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use crate::field::{Kernel, VesselField, psp_weight, section_field};
+use crate::geometry::{Centerline, CenterlineError, Frame, any_normal, rotation_minimising_frames};
+use crate::reconstruct::{FitError, SectionFit, fit_polygon, fit_polygon_over};
+use crate::scene::{Branch, CameraStart, Field, Scene, Section};
+
+use super::Lumen;
+
+/// One designed branch: a centreline and the lumen at each arc length along it.
+pub struct BranchDesign {
+    pub name: String,
+    pub parent: Option<usize>,
+    /// Points of the designed centreline, dense enough (about 1 mm apart) that the scene's
+    /// interpolating spline through them is the designed curve.
+    pub path: Vec<DVec3>,
+    /// The lumen at arc length s along the spline through `path`.
+    pub lumen: Box<dyn Fn(f64) -> Lumen + Send + Sync>,
+}
+
+/// A designed vessel model with known ground truth.
+pub struct Design {
+    pub name: String,
+    /// What the phantom is, for the scene's `notes`.
+    pub description: String,
+    pub branches: Vec<BranchDesign>,
+}
+
+/// How designs become sections.
+#[derive(Clone, Copy, Debug)]
+pub struct Sampling {
+    /// Knot spacing as a fraction of the smallest lumen feature along the branch
+    /// (thesis: half the local radius).
+    pub spacing: f64,
+    /// Section smoothing delta_i as a fraction of the local lumen feature.
+    pub smoothing: f64,
+    /// Falloff delta_t as a fraction of the knot spacing. 0.9 makes the blend of sections
+    /// reproduce a linearly varying lumen almost exactly (ripple 0.4% of the change per knot,
+    /// against 15% for 0.5, for m = 2); the in-place fit removes the blur it adds at knots.
+    pub falloff: f64,
+    /// Polygon edge length as a multiple of the smoothing.
+    pub edge: f64,
+    /// Largest move of the lumen boundary between neighbouring knots, as a fraction of the
+    /// smoothing.
+    pub change: f64,
+}
+
+impl Default for Sampling {
+    fn default() -> Sampling {
+        Sampling {
+            spacing: 0.5,
+            smoothing: 0.15,
+            falloff: 0.9,
+            edge: 1.5,
+            change: 0.5,
+        }
+    }
+}
+
+/// The field parameters of every phantom: m = 2, h = 0.45 (the thesis's level), and a
+/// smooth union over 0.2.
+pub const PHANTOM_FIELD: Field = Field {
+    smoothness: 2,
+    level: 0.45,
+    blend: 0.2,
+};
+
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    #[error("branch {branch} \"{name}\": centreline: {source}")]
+    Centerline {
+        branch: usize,
+        name: String,
+        source: CenterlineError,
+    },
+    #[error("branch {branch} \"{name}\", section at s = {s:.3} mm: {source}")]
+    Fit {
+        branch: usize,
+        name: String,
+        s: f64,
+        source: FitError,
+    },
+}
+
+/// Step of the probes that find the spacing, mm.
+const PROBE_STEP: f64 = 0.05;
+
+/// The knot spacing of one branch: `sampling.spacing` of its smallest lumen feature, and
+/// small enough that between neighbouring knots no boundary point moves more than
+/// `sampling.change` of the local smoothing. Blending two sections whose walls lie further
+/// apart than a fraction of the kernel width does not interpolate them: the level curve
+/// then steps instead of gliding between them.
+fn knot_spacing(lumen: &dyn Fn(f64) -> Lumen, length: f64, sampling: &Sampling) -> f64 {
+    let probes = (length / PROBE_STEP).ceil() as usize;
+    let at = |i: usize| lumen(length * i as f64 / probes as f64);
+    let mut spacing = f64::INFINITY;
+    for i in 0..=probes {
+        let here = at(i);
+        spacing = spacing.min(sampling.spacing * here.feature());
+        if i < probes {
+            let rate = here.displacement(&at(i + 1)) / (length / probes as f64);
+            let smoothing = sampling.smoothing * here.feature();
+            if rate > 0.0 {
+                spacing = spacing.min(sampling.change * smoothing / rate);
+            }
+        }
+    }
+    spacing.min(length)
+}
+
+/// One knot of a branch: where its section sits and what its lumen must be.
+struct Knot {
+    s: f64,
+    frame: Frame,
+    /// The designed lumen's boundary, dense.
+    contour: Vec<DVec2>,
+    fit: SectionFit,
+}
+
+impl Knot {
+    fn new(frame: Frame, s: f64, lumen: Lumen, sampling: &Sampling, kernel: &Kernel) -> Knot {
+        let smoothing = sampling.smoothing * lumen.feature();
+        let contour = lumen.contour(2000);
+        let perimeter: f64 = (0..contour.len())
+            .map(|i| contour[i].distance(contour[(i + 1) % contour.len()]))
+            .sum();
+        let vertices = ((perimeter / (sampling.edge * smoothing)).ceil() as usize).clamp(16, 64);
+        Knot {
+            s,
+            frame,
+            contour,
+            fit: SectionFit {
+                kernel: kernel.clone(),
+                level: PHANTOM_FIELD.level,
+                smoothing,
+                vertices,
+                tolerance: 1e-5,
+            },
+        }
+    }
+
+    fn section(&self, polygon: Vec<DVec2>, spacing: f64, sampling: &Sampling) -> Section {
+        Section {
+            s: self.s,
+            center: self.frame.point.into(),
+            tangent: self.frame.tangent.into(),
+            normal: self.frame.normal.into(),
+            polygon: polygon.into_iter().map(Into::into).collect(),
+            smoothing: self.fit.smoothing,
+            extent: (-0.5 * spacing, 0.5 * spacing),
+            falloff: sampling.falloff * spacing,
+        }
+    }
+
+    /// The world point of (u, v) in this knot's plane.
+    fn at(&self, q: DVec2) -> DVec3 {
+        self.frame.point + self.frame.normal * q.x + self.frame.binormal() * q.y
+    }
+}
+
+/// Most in-place refitting sweeps over a branch.
+const MAX_SWEEPS: usize = 12;
+/// Sweeps stop once no vertex moved more than this, mm.
+const SWEEP_TOLERANCE: f64 = 1e-4;
+
+/// Refits every section in place (Jacobi): with its neighbours' current terms as the
+/// background, so that the blended branch field, not the section alone, is zero on the
+/// designed contour in the knot's plane. Returns the new sections and the largest vertex move.
+fn sweep(
+    knots: &[Knot],
+    sections: &[Section],
+    spacing: f64,
+    sampling: &Sampling,
+) -> Result<(Vec<Section>, f64), (f64, FitError)> {
+    let scene = Scene {
+        format: 1,
+        name: String::new(),
+        field: PHANTOM_FIELD,
+        branches: vec![Branch {
+            name: String::new(),
+            parent: None,
+            centerline: Vec::new(),
+            sections: sections.to_vec(),
+        }],
+        camera: None,
+        notes: None,
+    };
+    let field = VesselField::new(&scene).map_err(|_| (0.0, FitError::BadParameters))?;
+    let kernel = field.kernel();
+    let level = field.level();
+    let refitted: Vec<(Section, f64)> = knots
+        .par_iter()
+        .zip(sections)
+        .map(|(k, old)| {
+            let own: Vec<DVec2> = old.polygon.iter().map(|&v| DVec2::from(v)).collect();
+            let weight = psp_weight(kernel, old.extent, old.falloff, 0.0);
+            let background = |q: DVec2| {
+                field.branch_value(0, k.at(q)) + level
+                    - weight * section_field(kernel, &own, old.smoothing, q)
+            };
+            let fitted =
+                fit_polygon_over(&k.contour, &k.fit, weight, background).map_err(|e| (k.s, e))?;
+            let moved = fitted
+                .polygon
+                .iter()
+                .zip(&own)
+                .map(|(a, b)| a.distance(*b))
+                .fold(0.0, f64::max);
+            Ok((k.section(fitted.polygon, spacing, sampling), moved))
+        })
+        .collect::<Result<_, _>>()?;
+    let moved = refitted.iter().map(|(_, m)| *m).fold(0.0, f64::max);
+    Ok((refitted.into_iter().map(|(s, _)| s).collect(), moved))
+}
+
+/// A generated scene and its truth: the designed area at arc lengths along each branch.
+pub struct Phantom {
+    pub scene: Scene,
+    /// (branch, s, true area mm^2).
+    pub truth: Vec<(usize, f64, f64)>,
+}
+
+/// Spacing of the truth table, mm.
+pub const TRUTH_STEP: f64 = 0.25;
+
+/// Builds the scene of `design`.
+///
+/// Knots are spaced uniformly along each branch, at `sampling.spacing` of the smallest lumen
+/// feature on that branch, so that abutting extents (-d/2, d/2) with one falloff make the
+/// weights a partition of unity (sis-math.md section 2) along the whole branch.
+pub fn build(design: &Design, sampling: &Sampling) -> Result<Phantom, BuildError> {
+    let kernel = Kernel::new(PHANTOM_FIELD.smoothness).expect("phantom smoothness is valid");
+    let mut branches = Vec::new();
+    let mut truth = Vec::new();
+    for (b, bd) in design.branches.iter().enumerate() {
+        let centerline = Centerline::new(&bd.path).map_err(|source| BuildError::Centerline {
+            branch: b,
+            name: bd.name.clone(),
+            source,
+        })?;
+        let length = centerline.length();
+        let knots = ((length / knot_spacing(&*bd.lumen, length, sampling)).ceil() as usize).max(1);
+        let d = length / knots as f64;
+        let s_knots: Vec<f64> = (0..=knots).map(|i| d * i as f64).collect();
+        let t0 = centerline.tangent(0.0);
+        let frames = rotation_minimising_frames(&centerline, &s_knots, any_normal(t0));
+        let knots: Vec<Knot> = frames
+            .iter()
+            .zip(&s_knots)
+            .map(|(frame, &s)| Knot::new(*frame, s, (bd.lumen)(s), sampling, &kernel))
+            .collect();
+        let fail = |s: f64, source| BuildError::Fit {
+            branch: b,
+            name: bd.name.clone(),
+            s,
+            source,
+        };
+        let mut sections: Vec<Section> = knots
+            .par_iter()
+            .map(|k| {
+                let fitted = fit_polygon(&k.contour, &k.fit).map_err(|e| fail(k.s, e))?;
+                Ok(k.section(fitted.polygon, d, sampling))
+            })
+            .collect::<Result<_, BuildError>>()?;
+        for _ in 0..MAX_SWEEPS {
+            let (next, moved) =
+                sweep(&knots, &sections, d, sampling).map_err(|(s, e)| fail(s, e))?;
+            sections = next;
+            if moved < SWEEP_TOLERANCE {
+                break;
+            }
+        }
+        let steps = (length / TRUTH_STEP).floor() as usize;
+        truth.extend((0..=steps).map(|i| {
+            let s = TRUTH_STEP * i as f64;
+            (b, s, (bd.lumen)(s).area())
+        }));
+        branches.push(Branch {
+            name: bd.name.clone(),
+            parent: bd.parent,
+            centerline: bd.path.iter().map(|&p| p.into()).collect(),
+            sections,
+        });
+    }
+    let camera = branches.first().and_then(|b| {
+        let first = b.sections.first()?;
+        let c = DVec3::from(first.center);
+        let t = DVec3::from(first.tangent);
+        let start = 2.0 * (first.extent.1 - first.extent.0);
+        Some(CameraStart {
+            position: (c + t * start).into(),
+            look_at: (c + t * (start + 10.0)).into(),
+        })
+    });
+    let scene = Scene {
+        format: 1,
+        name: design.name.clone(),
+        field: PHANTOM_FIELD,
+        branches,
+        camera,
+        notes: Some(format!(
+            "Phantom generated by `angioscope generate {}`. {} Knots every {} of the smallest \
+             lumen radius of each branch, smoothing {} of the local radius, falloff {} of the \
+             spacing; each polygon fitted so that its F = 0 curve passes through the designed \
+             contour. True area per branch and s: {}.truth.csv beside this file.",
+            design.name,
+            design.description,
+            sampling.spacing,
+            sampling.smoothing,
+            sampling.falloff,
+            design.name
+        )),
+    };
+    Ok(Phantom { scene, truth })
+}
