@@ -2,6 +2,7 @@
 
 mod common;
 
+use angioscope::field::probes::{near_wall_points, uniform_points};
 use angioscope::field::{
     Aabb, Kernel, VesselField, psp_weight, section_field, section_field_grad, smooth_max,
 };
@@ -156,26 +157,12 @@ fn scenes() -> Vec<(String, VesselField)> {
         .collect()
 }
 
-/// Deterministic random points in a box (a small LCG keeps the test reproducible).
-fn points(bounds: &Aabb, n: usize, seed: u64) -> Vec<DVec3> {
-    let mut state = seed;
-    let mut next = move || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
-    (0..n)
-        .map(|_| bounds.min + bounds.size() * DVec3::new(next(), next(), next()))
-        .collect()
-}
-
 /// sis-math.md section 5: the index finds exactly the sections the definition sums, so F
 /// via the index equals F by brute force bit for bit, also on box faces.
 #[test]
 fn index_equals_brute_force() {
     for (name, field) in scenes() {
-        let mut probes = points(&field.bounds().padded(1.0), 20_000, 7);
+        let mut probes = uniform_points(&field.bounds().padded(1.0), 20_000, 7);
         for s in field.sections().iter().step_by(3) {
             probes.extend([s.world_box.min, s.world_box.max, s.placement.center]);
             let c = s.placement.center;
@@ -198,7 +185,9 @@ fn index_equals_brute_force() {
 fn gradient_matches_differences() {
     for (name, field) in scenes() {
         let mut checked = 0;
-        for p in points(&field.bounds(), 5000, 11) {
+        let mut probes = uniform_points(&field.bounds(), 3000, 11);
+        probes.extend(near_wall_points(&field, 2000, 0.5, 13));
+        for p in probes {
             let (f, g) = field.value_grad(p);
             if f < -field.level() + field.blend() + 1e-3 {
                 continue;
@@ -233,7 +222,8 @@ fn lipschitz_bound_holds() {
                 .collect::<Vec<_>>()
         };
         let jump = field.kernel().smooth_abs_floor() * field.blend() / 2.0;
-        let centres = points(&field.bounds(), 400, 3);
+        let mut centres = uniform_points(&field.bounds(), 200, 3);
+        centres.extend(near_wall_points(&field, 200, 0.5, 5));
         let mut tight: f64 = 0.0;
         for (i, c) in centres.iter().enumerate() {
             let half = 0.2 + 2.0 * (i % 5) as f64;
@@ -242,7 +232,7 @@ fn lipschitz_bound_holds() {
                 max: *c + DVec3::splat(half),
             };
             let l = field.lipschitz(&region);
-            let pts = points(&region, 40, i as u64);
+            let pts = uniform_points(&region, 40, i as u64);
             for pair in pts.chunks(2) {
                 let (p, q) = (pair[0], pair[1]);
                 let diff = (field.value(p) - field.value(q)).abs();

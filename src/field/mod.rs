@@ -2,12 +2,14 @@
 //!
 //! One module per building block, in the order of sis-math.md: [`kernel`] (section 1),
 //! [`weight`] (2), [`section`] (3), [`placement`] (4), [`vessel`] (5-7, the whole field),
-//! [`union`] (6), with [`index`] the support-box grid that keeps evaluations local.
+//! [`union`] (6), with [`index`] the support-box grid that keeps evaluations local, and
+//! [`probes`] the reproducible point sets that tests and benchmarks evaluate it at.
 
 mod aabb;
 mod index;
 mod kernel;
 mod placement;
+pub mod probes;
 mod section;
 mod union;
 mod vessel;
