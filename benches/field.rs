@@ -15,7 +15,9 @@ const POINTS: usize = 20_000;
 
 fn field(name: &str) -> VesselField {
     let path = format!("{}/scenes/{name}.ron", env!("CARGO_MANIFEST_DIR"));
-    let scene = load_scene(Path::new(&path)).unwrap_or_else(|e| panic!("{e}")).scene;
+    let scene = load_scene(Path::new(&path))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .scene;
     VesselField::new(&scene).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -33,7 +35,12 @@ fn evaluations(c: &mut Criterion) {
                 b.iter(|| points.iter().map(|&p| f.value(black_box(p))).sum::<f64>())
             });
             group.bench_function(format!("{label}/all-threads"), |b| {
-                b.iter(|| points.par_iter().map(|&p| f.value(black_box(p))).sum::<f64>())
+                b.iter(|| {
+                    points
+                        .par_iter()
+                        .map(|&p| f.value(black_box(p)))
+                        .sum::<f64>()
+                })
             });
         }
         group.finish();

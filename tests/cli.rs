@@ -1,0 +1,114 @@
+//! The real binary: exit codes, messages, output formats.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn angioscope(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_angioscope"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("angioscope-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn check_accepts_phantoms_and_rejects_bad_files_with_their_place() {
+    let ok = angioscope(&["check", "scenes/tube.ron", "scenes/carotid.ron"]);
+    assert!(ok.status.success(), "{}", stderr(&ok));
+    assert!(stdout(&ok).contains("ok: scenes/carotid.ron (3 branches"));
+
+    let dir = scratch("check");
+    let bad = dir.join("bad.ron");
+    let text = std::fs::read_to_string("scenes/tube.ron").unwrap();
+    let broken = text.replacen("smoothing: ", "smoothing: -", 3);
+    std::fs::write(&bad, broken).unwrap();
+    let out = angioscope(&["check", "scenes/tube.ron", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr(&out);
+    assert!(err.contains(&format!("{}:", bad.display())), "{err}");
+    assert!(err.contains("branch 0 \"tube\", section 0"), "{err}");
+    assert!(err.contains("smoothing"), "{err}");
+
+    let missing = angioscope(&["check", "scenes/no-such-file.ron"]);
+    assert_eq!(missing.status.code(), Some(1));
+    assert!(stderr(&missing).contains("no-such-file.ron"));
+}
+
+#[test]
+fn field_prints_value_and_gradient_with_negative_coordinates() {
+    let out = angioscope(&["field", "scenes/tube.ron", "-2.7", "0.5", "20", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
+    let f = v["F"].as_f64().unwrap();
+    assert!(f > 0.0 && f < 0.55, "inside the tube: {f}");
+    let grad: Vec<f64> = v["grad"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(grad.len(), 3);
+    assert!(
+        grad[0] > 0.0,
+        "F grows towards the axis from x = -2.7: {grad:?}"
+    );
+
+    let outside = angioscope(&["field", "scenes/tube.ron", "-10", "0", "20", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&outside)).unwrap();
+    assert_eq!(v["F"].as_f64(), Some(-0.45));
+
+    let nan = angioscope(&["field", "scenes/tube.ron", "NaN", "0", "0"]);
+    assert_eq!(nan.status.code(), Some(1), "{}", stderr(&nan));
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    assert_eq!(
+        angioscope(&["field", "scenes/tube.ron", "1"]).status.code(),
+        Some(2)
+    );
+    assert_eq!(angioscope(&["no-such-command"]).status.code(), Some(2));
+    assert_eq!(angioscope(&["generate", "tube"]).status.code(), Some(2));
+}
+
+#[test]
+fn generate_writes_scene_and_truth() {
+    let dir = scratch("generate");
+    let out_path = dir.join("bend.ron");
+    let out = angioscope(&["generate", "bend", "-o", out_path.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(
+        std::fs::read_to_string(&out_path).unwrap(),
+        std::fs::read_to_string("scenes/bend.ron").unwrap()
+    );
+    let truth = std::fs::read_to_string(dir.join("bend.truth.csv")).unwrap();
+    assert!(truth.starts_with("branch,s,area\n"));
+    assert!(truth.lines().count() > 100);
+
+    let unknown = angioscope(&["generate", "blob", "-o", out_path.to_str().unwrap()]);
+    assert_eq!(unknown.status.code(), Some(1));
+    assert!(stderr(&unknown).contains("known: tube, bend"));
+}
+
+#[test]
+fn info_reports_branches_as_json() {
+    let out = angioscope(&["info", "scenes/tree.ron", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(v["branches"].as_array().unwrap().len(), 7);
+    assert!(v["branches"][0]["length"].as_f64().unwrap() > 49.0);
+}
