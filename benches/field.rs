@@ -28,6 +28,7 @@ fn evaluations(c: &mut Criterion) {
             ("near-wall", near_wall_points(&f, POINTS, 0.5, 1)),
             ("uniform", uniform_points(&f.bounds(), POINTS, 2)),
         ];
+        report_work(name, &f, &sets[0].1);
         let mut group = c.benchmark_group(format!("F/{name}"));
         for (label, points) in &sets {
             group.throughput(Throughput::Elements(points.len() as u64));
@@ -45,6 +46,31 @@ fn evaluations(c: &mut Criterion) {
         }
         group.finish();
     }
+}
+
+/// Prints the mean work of one evaluation at `points`, with the hand-counted flops.
+fn report_work(name: &str, f: &VesselField, points: &[DVec3]) {
+    let n = points.len() as f64;
+    let mut sum = [0.0; 6];
+    for &p in points {
+        let w = f.work(p);
+        let parts = [
+            w.candidates,
+            w.active_sections,
+            w.section.edges,
+            w.section.edges_in_window,
+            w.section.quadrature_pieces,
+            w.flops(),
+        ];
+        for (s, v) in sum.iter_mut().zip(parts) {
+            *s += v as f64 / n;
+        }
+    }
+    eprintln!(
+        "{name} near-wall, per evaluation: {:.1} candidates, {:.2} active sections, {:.1} edges, \
+         {:.1} in the kernel window, {:.2} quadrature pieces, about {:.0} flops",
+        sum[0], sum[1], sum[2], sum[3], sum[4], sum[5]
+    );
 }
 
 criterion_group!(benches, evaluations);

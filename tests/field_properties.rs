@@ -289,3 +289,25 @@ fn continuous_across_box_faces_near_surface() {
         );
     }
 }
+
+/// The work count sees what the evaluation does: every active section is a candidate, and
+/// its edges are counted once each.
+#[test]
+fn work_counts_match_the_evaluation() {
+    for (name, field) in scenes() {
+        for p in near_wall_points(&field, 300, 0.5, 17) {
+            let w = field.work(p);
+            let active: Vec<usize> = (0..field.sections().len())
+                .filter(|&i| {
+                    let s = &field.sections()[i];
+                    s.supports(s.placement.local(p))
+                })
+                .collect();
+            assert_eq!(w.active_sections, active.len(), "{name} at {p}");
+            assert!(w.candidates >= w.active_sections);
+            let edges: usize = active.iter().map(|&i| field.polygon(i).len()).sum();
+            assert!(w.section.edges <= edges && w.section.edges_in_window <= w.section.edges);
+            assert_eq!(w.flops() > 0, w.candidates > 0, "{name} at {p}: {w:?}");
+        }
+    }
+}

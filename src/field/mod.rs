@@ -19,7 +19,9 @@ pub use aabb::Aabb;
 pub use index::SectionIndex;
 pub use kernel::{Kernel, SMOOTHNESS_RANGE};
 pub use placement::Placement;
-pub use section::{section_field, section_field_grad, section_field_lipschitz};
+pub use section::{
+    SectionWork, section_field, section_field_grad, section_field_lipschitz, section_work,
+};
 pub use union::{smooth_abs, smooth_max, smooth_max_grad};
-pub use vessel::{FieldError, PlacedSection, VesselField};
+pub use vessel::{EvalWork, FieldError, PlacedSection, VesselField};
 pub use weight::{psp_weight, psp_weight_grad, psp_weight_lipschitz};

@@ -49,59 +49,159 @@ fn polygon_sum<const GRAD: bool>(
     (value, -grad * inv)
 }
 
+/// Where a piece of an edge's integration interval lies relative to the kernel band.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Piece {
+    /// The edge is at least one kernel width above: the integrand is K alone, closed form.
+    Above,
+    /// The edge crosses the band |L| < 1: a polynomial piece, by Gauss-Legendre.
+    Band,
+    /// The edge is at least one kernel width below: the piece is zero.
+    Below,
+}
+
+/// One edge in unit-width coordinates, its integration interval [-1, 1] n [x_left, x_right]
+/// cut where the edge line L leaves the band |L| < 1.
+struct EdgePieces {
+    sigma: f64,
+    a: DVec2,
+    slope: f64,
+    cuts: [f64; 4],
+    count: usize,
+}
+
+impl EdgePieces {
+    /// `None` for a vertical edge or one outside the kernel's window in x.
+    #[inline]
+    fn new(a: DVec2, b: DVec2) -> Option<EdgePieces> {
+        if a.x == b.x {
+            return None;
+        }
+        let lo = a.x.min(b.x).max(-1.0);
+        let hi = a.x.max(b.x).min(1.0);
+        if lo >= hi {
+            return None;
+        }
+        let slope = (b.y - a.y) / (b.x - a.x);
+        let mut cuts = [lo, hi, hi, hi];
+        let mut count = 1;
+        if slope != 0.0 {
+            for level in [-1.0, 1.0] {
+                let x = a.x + (level - a.y) / slope;
+                if x > lo && x < hi {
+                    cuts[count] = x;
+                    count += 1;
+                }
+            }
+            if count == 3 && cuts[1] > cuts[2] {
+                cuts.swap(1, 2);
+            }
+        }
+        cuts[count] = hi;
+        Some(EdgePieces {
+            sigma: if a.x > b.x { 1.0 } else { -1.0 },
+            a,
+            slope,
+            cuts,
+            count,
+        })
+    }
+
+    /// L(x), the edge's height at x.
+    #[inline]
+    fn line(&self, x: f64) -> f64 {
+        self.a.y + (x - self.a.x) * self.slope
+    }
+
+    /// Calls `f(x1, x2, piece)` for each non-empty piece, left to right.
+    #[inline]
+    fn for_each(&self, mut f: impl FnMut(f64, f64, Piece)) {
+        for piece in self.cuts[..=self.count].windows(2) {
+            let (x1, x2) = (piece[0], piece[1]);
+            if x2 <= x1 {
+                continue;
+            }
+            let mid = self.line(0.5 * (x1 + x2));
+            let kind = if mid >= 1.0 {
+                Piece::Above
+            } else if mid > -1.0 {
+                Piece::Band
+            } else {
+                Piece::Below
+            };
+            f(x1, x2, kind);
+        }
+    }
+}
+
 /// One edge's signed term of S in unit-width coordinates, and (when `GRAD`) the integrals
 /// (sum of K' H, sum of K K) whose negatives over delta are dS/dx and dS/dy.
 #[inline]
 fn edge_term<const GRAD: bool>(kernel: &Kernel, a: DVec2, b: DVec2) -> (f64, DVec2) {
-    let none = (0.0, DVec2::ZERO);
-    if a.x == b.x {
-        return none;
-    }
-    let (left, right) = (a.x.min(b.x), a.x.max(b.x));
-    let lo = left.max(-1.0);
-    let hi = right.min(1.0);
-    if lo >= hi {
-        return none;
-    }
-    let sigma = if a.x > b.x { 1.0 } else { -1.0 };
-    let slope = (b.y - a.y) / (b.x - a.x);
-    let line = |x: f64| a.y + (x - a.x) * slope;
-    // Split [lo, hi] where the edge crosses the kernel band |L| = 1.
-    let mut cuts = [lo, hi, hi, hi];
-    let mut count = 1;
-    if slope != 0.0 {
-        for level in [-1.0, 1.0] {
-            let x = a.x + (level - a.y) / slope;
-            if x > lo && x < hi {
-                cuts[count] = x;
-                count += 1;
-            }
-        }
-        if count == 3 && cuts[1] > cuts[2] {
-            cuts.swap(1, 2);
-        }
-    }
-    cuts[count] = hi;
+    let Some(edge) = EdgePieces::new(a, b) else {
+        return (0.0, DVec2::ZERO);
+    };
     let mut value = 0.0;
     let mut grad = DVec2::ZERO;
-    for piece in cuts[..=count].windows(2) {
-        let (x1, x2) = (piece[0], piece[1]);
-        if x2 <= x1 {
-            continue;
-        }
-        let mid = line(0.5 * (x1 + x2));
-        if mid >= 1.0 {
+    edge.for_each(|x1, x2, piece| match piece {
+        Piece::Above => {
             value += kernel.h(x2) - kernel.h(x1);
             if GRAD {
                 grad.x += kernel.k(x2) - kernel.k(x1);
             }
-        } else if mid > -1.0 {
+        }
+        Piece::Band => {
+            let line = |x| edge.line(x);
             value += kernel.integrate(x1, x2, |x| kernel.k(x) * kernel.h(line(x)));
             if GRAD {
                 grad.x += kernel.integrate(x1, x2, |x| kernel.dk(x) * kernel.h(line(x)));
                 grad.y += kernel.integrate(x1, x2, |x| kernel.k(x) * kernel.k(line(x)));
             }
         }
+        Piece::Below => {}
+    });
+    (edge.sigma * value, edge.sigma * grad)
+}
+
+/// The work of one evaluation of S: how many edges, how many of them overlap the kernel's
+/// window, and how many pieces were closed-form or quadrature. For benchmarks and the
+/// per-pixel cost of rendering.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SectionWork {
+    pub edges: usize,
+    pub edges_in_window: usize,
+    pub closed_form_pieces: usize,
+    pub quadrature_pieces: usize,
+}
+
+impl std::ops::AddAssign for SectionWork {
+    fn add_assign(&mut self, o: SectionWork) {
+        self.edges += o.edges;
+        self.edges_in_window += o.edges_in_window;
+        self.closed_form_pieces += o.closed_form_pieces;
+        self.quadrature_pieces += o.quadrature_pieces;
     }
-    (sigma * value, sigma * grad)
+}
+
+/// What [`section_field`] at `at` does, counted.
+pub fn section_work(polygon: &[DVec2], delta: f64, at: DVec2) -> SectionWork {
+    let inv = 1.0 / delta;
+    let n = polygon.len();
+    let mut work = SectionWork {
+        edges: n,
+        ..SectionWork::default()
+    };
+    for k in 0..n {
+        let a = (polygon[k] - at) * inv;
+        let b = (polygon[(k + 1) % n] - at) * inv;
+        if let Some(edge) = EdgePieces::new(a, b) {
+            work.edges_in_window += 1;
+            edge.for_each(|_, _, piece| match piece {
+                Piece::Above => work.closed_form_pieces += 1,
+                Piece::Band => work.quadrature_pieces += 1,
+                Piece::Below => {}
+            });
+        }
+    }
+    work
 }

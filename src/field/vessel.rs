@@ -7,8 +7,9 @@ use std::ops::Range;
 use glam::{DVec2, DVec3};
 
 use super::{
-    Aabb, Kernel, Placement, SectionIndex, psp_weight, psp_weight_grad, psp_weight_lipschitz,
-    section_field, section_field_grad, section_field_lipschitz, smooth_max, smooth_max_grad,
+    Aabb, Kernel, Placement, SectionIndex, SectionWork, psp_weight, psp_weight_grad,
+    psp_weight_lipschitz, section_field, section_field_grad, section_field_lipschitz, section_work,
+    smooth_max, smooth_max_grad,
 };
 use crate::scene::Scene;
 
@@ -47,6 +48,37 @@ impl PlacedSection {
     #[inline]
     pub fn supports(&self, local: DVec3) -> bool {
         local.cmpge(self.local_min).all() && local.cmple(self.local_max).all()
+    }
+}
+
+/// What one evaluation of F at a point does, counted (see [`VesselField::work`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EvalWork {
+    /// Sections the index offered (their box test ran).
+    pub candidates: usize,
+    /// Sections whose box contains the point: their W and S were evaluated.
+    pub active_sections: usize,
+    pub active_branches: usize,
+    /// The section fields' edge work, summed.
+    pub section: SectionWork,
+}
+
+impl EvalWork {
+    /// Floating-point operations of the value path (`VesselField::value`), counted by hand
+    /// from the code for m = 2: 18 per candidate (world to local), 25 per active section
+    /// (the weight, two H_m, and the product), 9 per edge (two vertices to unit-width
+    /// coordinates, the sum), 10 more per edge in the kernel's window (slope and band cuts),
+    /// 5 per piece (its midpoint test) plus 20 for a closed-form piece (two H_m) or 110 for a
+    /// quadrature piece (5 nodes of K_m H_m), and 8 per smooth maximum.
+    pub fn flops(&self) -> usize {
+        let w = &self.section;
+        18 * self.candidates
+            + 25 * self.active_sections
+            + 9 * w.edges
+            + 10 * w.edges_in_window
+            + 25 * w.closed_form_pieces
+            + 115 * w.quadrature_pieces
+            + 8 * self.active_branches.saturating_sub(1)
     }
 }
 
@@ -194,6 +226,37 @@ impl VesselField {
     #[inline]
     pub fn value_grad(&self, p: DVec3) -> (f64, DVec3) {
         self.fold::<true>(self.index.candidates(p).iter().map(|&i| i as usize), p)
+    }
+
+    /// What [`VesselField::value`] at p does, counted: for benchmarks (flops per evaluation)
+    /// and for the per-pixel work of rendering.
+    pub fn work(&self, p: DVec3) -> EvalWork {
+        let candidates = self.index.candidates(p);
+        let mut work = EvalWork {
+            candidates: candidates.len(),
+            ..EvalWork::default()
+        };
+        let mut last_branch = None;
+        for &id in candidates {
+            let s = &self.sections[id as usize];
+            let local = s.placement.local(p);
+            if !s.supports(local) {
+                continue;
+            }
+            work.active_sections += 1;
+            if last_branch != Some(s.branch) {
+                work.active_branches += 1;
+                last_branch = Some(s.branch);
+            }
+            if psp_weight(&self.kernel, s.extent, s.falloff, local.z) != 0.0 {
+                work.section += section_work(
+                    self.polygon(id as usize),
+                    s.smoothing,
+                    DVec2::new(local.x, local.y),
+                );
+            }
+        }
+        work
     }
 
     /// F(p) by testing every section's box: the definition, for checking the index.
