@@ -1,0 +1,13 @@
+//! Measurements on the field: cross-section area along branch skeletons
+//! (`docs/sis-math.md` section 8), automatic lesion detection on the area curves, and plots.
+
+pub mod area;
+pub mod lesions;
+pub mod plot;
+
+pub use area::{
+    AreaCurve, AreaError, AreaSample, CrossSection, SectionPlane, SectionStatus, area_curve,
+    branch_centerline, cross_section, sample_positions, section_in_plane,
+};
+pub use lesions::{Lesion, LesionConfig, LesionKind, Trend, find_lesions, healthy_trend};
+pub use plot::{PlotCurve, plot_area};

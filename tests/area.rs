@@ -1,0 +1,357 @@
+//! Cross-section area curves, lesion detection and plots (`src/analysis`).
+
+mod common;
+
+use std::f64::consts::{PI, TAU};
+
+use angioscope::analysis::{
+    AreaCurve, AreaError, Lesion, LesionConfig, LesionKind, SectionPlane, SectionStatus,
+    area_curve, cross_section, find_lesions, plot_area, section_in_plane,
+};
+use angioscope::field::VesselField;
+use angioscope::geometry::{Centerline, Frame};
+use angioscope::scene::{Branch, Field, Scene, Section};
+use glam::{DVec2, DVec3};
+
+const SPACING: f64 = 1.5;
+
+/// A straight tube along +Z from the origin, `length` mm (a multiple of the spacing), with a
+/// section every 1.5 mm whose polygon is `polygon(s)` (normal X, so u = x, v = y).
+fn tube(length: f64, polygon: impl Fn(f64) -> Vec<[f64; 2]>) -> Scene {
+    let count = (length / SPACING).round() as usize + 1;
+    let sections = (0..count)
+        .map(|i| {
+            let s = i as f64 * SPACING;
+            Section {
+                s,
+                center: [0.0, 0.0, s],
+                tangent: [0.0, 0.0, 1.0],
+                normal: [1.0, 0.0, 0.0],
+                polygon: polygon(s),
+                smoothing: 0.45,
+                extent: (-0.75, 0.75),
+                falloff: 0.75,
+            }
+        })
+        .collect();
+    Scene {
+        format: 1,
+        name: "tube".into(),
+        field: Field {
+            smoothness: 2,
+            level: 0.45,
+            blend: 0.2,
+        },
+        branches: vec![Branch {
+            name: "tube".into(),
+            parent: None,
+            centerline: vec![[0.0, 0.0, 0.0], [0.0, 0.0, (count - 1) as f64 * SPACING]],
+            sections,
+        }],
+        camera: None,
+        notes: None,
+    }
+}
+
+/// An `n`-gon inscribed in the ellipse with semi-axes `a` (along u) and `b`.
+fn ellipse(a: f64, b: f64, n: usize) -> Vec<[f64; 2]> {
+    (0..n)
+        .map(|k| {
+            let t = TAU * k as f64 / n as f64;
+            [a * t.cos(), b * t.sin()]
+        })
+        .collect()
+}
+
+fn circle(r: f64) -> Vec<[f64; 2]> {
+    ellipse(r, r, 24)
+}
+
+/// The plane z = s with axes X, Y.
+fn plane_at(s: f64) -> SectionPlane {
+    SectionPlane::new(DVec3::new(0.0, 0.0, s), DVec3::Z, DVec3::X).unwrap()
+}
+
+/// Distance from the plane's origin to F = 0 along the in-plane direction at angle `theta`,
+/// by a 0.01 mm march and 60 bisections: independent of the tracer.
+fn wall_distance(field: &VesselField, plane: &SectionPlane, theta: f64) -> f64 {
+    let dir = DVec2::from_angle(theta);
+    let f = |r: f64| field.value(plane.world(r * dir));
+    let mut r = 0.0;
+    while f(r + 0.01) > 0.0 {
+        r += 0.01;
+    }
+    let (mut lo, mut hi) = (r, r + 0.01);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The area enclosed by the (star-shaped) level curve: 1/2 integral of r(theta)^2 over 3600
+/// rays (the periodic rectangle rule, spectrally accurate for a smooth curve).
+fn polar_area(field: &VesselField, plane: &SectionPlane) -> f64 {
+    let n = 3600;
+    let sum: f64 = (0..n)
+        .map(|k| wall_distance(field, plane, TAU * k as f64 / n as f64).powi(2))
+        .sum();
+    0.5 * sum * TAU / n as f64
+}
+
+fn field_of(scene: &Scene) -> VesselField {
+    VesselField::new(scene).unwrap()
+}
+
+#[test]
+fn circular_tube_area_matches_polar_reference() {
+    let scene = tube(30.0, |_| circle(3.0));
+    let field = field_of(&scene);
+    for s in [0.0, 7.3, 15.0, 22.55] {
+        let plane = plane_at(s);
+        let cross = section_in_plane(&field, plane);
+        assert_eq!(cross.status, SectionStatus::Valid);
+        let reference = polar_area(&field, &plane);
+        let err = (cross.area / reference - 1.0).abs();
+        assert!(err < 2e-3, "s {s}: {} vs {reference} ({err:e})", cross.area);
+        for &q in &cross.contour {
+            assert!(field.value(plane.world(q)).abs() < 1e-8);
+        }
+    }
+}
+
+#[test]
+fn elliptical_tube_area_and_feret_diameters() {
+    let scene = tube(30.0, |_| ellipse(3.0, 1.5, 48));
+    let field = field_of(&scene);
+    for s in [3.0, 14.1] {
+        let plane = plane_at(s);
+        let cross = section_in_plane(&field, plane);
+        assert_eq!(cross.status, SectionStatus::Valid);
+        let reference = polar_area(&field, &plane);
+        let err = (cross.area / reference - 1.0).abs();
+        assert!(err < 2e-3, "s {s}: {} vs {reference} ({err:e})", cross.area);
+        let a = wall_distance(&field, &plane, 0.0);
+        let b = wall_distance(&field, &plane, 0.5 * PI);
+        assert!(
+            (cross.feret_min - 2.0 * b).abs() < 2e-3 * b,
+            "{} vs {}",
+            cross.feret_min,
+            2.0 * b
+        );
+        assert!(
+            (cross.feret_max - 2.0 * a).abs() < 2e-3 * a,
+            "{} vs {}",
+            cross.feret_max,
+            2.0 * a
+        );
+    }
+}
+
+#[test]
+fn cross_section_through_centerline_and_frame() {
+    let scene = tube(30.0, |_| circle(3.0));
+    let field = field_of(&scene);
+    let line = Centerline::new(&[DVec3::ZERO, DVec3::new(0.0, 0.0, 30.0)]).unwrap();
+    let frame = Frame {
+        point: DVec3::ZERO,
+        tangent: DVec3::Z,
+        normal: DVec3::Y,
+    };
+    let cross = cross_section(&field, &line, &frame, 10.0);
+    assert!(cross.is_valid());
+    let plane = cross.plane.unwrap();
+    assert!(plane.e1.distance(DVec3::Y) < 1e-12);
+    assert!(plane.origin.distance(DVec3::new(0.0, 0.0, 10.0)) < 1e-9);
+    let expected = section_in_plane(&field, plane_at(10.0)).area;
+    assert!((cross.area / expected - 1.0).abs() < 1e-3);
+    assert!(!cross.is_junction(&field, 0));
+}
+
+#[test]
+fn outside_lumen_and_bad_input_are_flagged() {
+    let scene = tube(30.0, |_| circle(3.0));
+    let field = field_of(&scene);
+    let off_axis = Centerline::new(&[DVec3::new(10.0, 0.0, 0.0), DVec3::new(10.0, 0.0, 9.0)]);
+    let off_axis = off_axis.unwrap();
+    let frame = Frame {
+        point: DVec3::ZERO,
+        tangent: DVec3::Z,
+        normal: DVec3::X,
+    };
+    let outside = cross_section(&field, &off_axis, &frame, 4.0);
+    assert_eq!(outside.status, SectionStatus::OutsideLumen);
+    assert_eq!(outside.area, 0.0);
+    let nan = cross_section(&field, &off_axis, &frame, f64::NAN);
+    assert_eq!(nan.status, SectionStatus::NonFinite);
+    assert!(SectionPlane::new(DVec3::NAN, DVec3::Z, DVec3::X).is_none());
+    assert!(SectionPlane::new(DVec3::ZERO, DVec3::ZERO, DVec3::X).is_none());
+
+    assert!(matches!(
+        area_curve(&field, &scene, 3, 0.25),
+        Err(AreaError::NoBranch { .. })
+    ));
+    assert!(matches!(
+        area_curve(&field, &scene, 0, f64::NAN),
+        Err(AreaError::Step(_))
+    ));
+    assert!(matches!(
+        area_curve(&field, &scene, 0, 0.0),
+        Err(AreaError::Step(_))
+    ));
+    let mut degenerate = scene.clone();
+    degenerate.branches[0].centerline = vec![[0.0; 3], [0.0; 3]];
+    assert!(matches!(
+        area_curve(&field, &degenerate, 0, 0.25),
+        Err(AreaError::Centerline(_))
+    ));
+    let empty = Scene {
+        branches: Vec::new(),
+        ..scene.clone()
+    };
+    let empty_field = field_of(&empty);
+    assert!(area_curve(&empty_field, &empty, 0, 0.25).is_err());
+    let lone = cross_section(&empty_field, &off_axis, &frame, 1.0);
+    assert_eq!(lone.status, SectionStatus::OutsideLumen);
+}
+
+#[test]
+fn area_curve_samples_and_determinism() {
+    let scene = tube(30.0, |_| circle(3.0));
+    let field = field_of(&scene);
+    let curve = area_curve(&field, &scene, 0, 0.25).unwrap();
+    assert_eq!(curve.samples.len(), 121);
+    assert_eq!(curve.samples[0].s, 0.0);
+    assert!((curve.samples[120].s - 30.0).abs() < 1e-9);
+    let first = curve.samples[0].area;
+    for p in &curve.samples {
+        assert!(p.valid && !p.junction, "{p:?}");
+        assert!((p.area / first - 1.0).abs() < 1e-3, "{p:?}");
+        assert!((p.ce_diameter - 2.0 * (p.area / PI).sqrt()).abs() < 1e-12);
+    }
+    assert_eq!(curve, area_curve(&field, &scene, 0, 0.25).unwrap());
+    let json = serde_json::to_string(&curve).unwrap();
+    let back: AreaCurve = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, curve);
+}
+
+#[test]
+fn junction_samples_are_flagged() {
+    let scene = common::crossing(0.2, 2.0);
+    let field = field_of(&scene);
+    let curve = area_curve(&field, &scene, 0, 0.25).unwrap();
+    // Tube A runs along Z from z = -12; tube B (r = 2) crosses it at z = 0, s = 12.
+    let at = |s: f64| {
+        curve
+            .samples
+            .iter()
+            .min_by(|a, b| (a.s - s).abs().total_cmp(&(b.s - s).abs()))
+            .unwrap()
+    };
+    assert!(at(12.0).junction, "{:?}", at(12.0));
+    assert!(at(12.0).area > at(4.0).area);
+    assert!(!at(4.0).junction && at(4.0).valid);
+    assert!(!at(20.0).junction && at(20.0).valid);
+}
+
+/// (1 + cos(2 pi x / width)) / 2 for |x| < width / 2, else 0.
+fn bump(x: f64, width: f64) -> f64 {
+    if x.abs() < 0.5 * width {
+        0.5 * (1.0 + (TAU * x / width).cos())
+    } else {
+        0.0
+    }
+}
+
+fn lesions_of(scene: &Scene) -> (AreaCurve, Vec<Lesion>) {
+    let field = field_of(scene);
+    let curve = area_curve(&field, scene, 0, 0.25).unwrap();
+    let lesions = find_lesions(&curve, &LesionConfig::default());
+    (curve, lesions)
+}
+
+#[test]
+fn designed_stenosis_is_found_once() {
+    // Polygon area dips by 50% over 10 mm, centred at s = 30.
+    let scene = tube(60.0, |s| {
+        circle(3.0 * (1.0 - 0.5 * bump(s - 30.0, 10.0)).sqrt())
+    });
+    let (curve, lesions) = lesions_of(&scene);
+    assert_eq!(lesions.len(), 1, "{lesions:?}");
+    let lesion = lesions[0];
+    assert_eq!(lesion.kind, LesionKind::Stenosis);
+    assert!((lesion.s - 30.0).abs() < 1.0, "{lesion:?}");
+    assert!(lesion.start < lesion.s && lesion.s < lesion.end);
+    assert!(lesion.start > 22.0 && lesion.end < 38.0, "{lesion:?}");
+    let healthy = curve.samples[0].area;
+    let least = curve
+        .samples
+        .iter()
+        .map(|p| p.area)
+        .fold(f64::INFINITY, f64::min);
+    let measured = 1.0 - least / healthy;
+    assert!(
+        (lesion.area_stenosis - measured).abs() < 0.01,
+        "{} vs {measured}",
+        lesion.area_stenosis
+    );
+    assert!(
+        (lesion.area_ref / healthy - 1.0).abs() < 0.01,
+        "{lesion:?} {healthy}"
+    );
+    let d = 1.0 - (1.0 - lesion.area_stenosis).sqrt();
+    assert!((lesion.diameter_stenosis - d).abs() < 1e-12);
+}
+
+#[test]
+fn aneurysm_is_not_a_stenosis() {
+    // Diameter doubles over 16 mm, centred at s = 30.
+    let scene = tube(60.0, |s| circle(3.0 * (1.0 + bump(s - 30.0, 16.0))));
+    let (_, lesions) = lesions_of(&scene);
+    assert_eq!(lesions.len(), 1, "{lesions:?}");
+    assert_eq!(lesions[0].kind, LesionKind::Aneurysm);
+    assert!((lesions[0].s - 30.0).abs() < 1.0, "{:?}", lesions[0]);
+    assert!(lesions[0].dilation > 0.8, "{:?}", lesions[0]);
+}
+
+#[test]
+fn plain_tube_has_no_lesions() {
+    let (_, lesions) = lesions_of(&tube(60.0, |_| circle(3.0)));
+    assert!(lesions.is_empty(), "{lesions:?}");
+    let empty = AreaCurve {
+        branch: 0,
+        name: "none".into(),
+        length: 0.0,
+        step: 0.25,
+        samples: Vec::new(),
+    };
+    assert!(find_lesions(&empty, &LesionConfig::default()).is_empty());
+}
+
+#[test]
+fn plots_write_png_and_svg() {
+    let scene = tube(60.0, |s| {
+        circle(3.0 * (1.0 - 0.5 * bump(s - 30.0, 10.0)).sqrt())
+    });
+    let (curve, lesions) = lesions_of(&scene);
+    let dir = std::env::temp_dir().join(format!("angioscope-plot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("area.png");
+    let svg = dir.join("area.svg");
+    let curves = [("tube", &curve, lesions.as_slice())];
+    plot_area(&curves, &png).unwrap();
+    plot_area(&curves, &svg).unwrap();
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(bytes.len() > 10_000, "{} bytes", bytes.len());
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("<svg") && text.len() > 10_000);
+    assert!(plot_area(&curves, &dir.join("area.txt")).is_err());
+    plot_area(&[], &dir.join("empty.png")).unwrap();
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 3);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
