@@ -14,7 +14,7 @@
 //!    signed area is kept, the ray continues past the hole's farthest crossing, and the search
 //!    repeats. The first loop that winds around S(s) is the outer boundary.
 //!
-//! The area is the shoelace sum of the loops, whose vertices lie on F = 0 to about 1e-9 mm,
+//! The area is the shoelace sum of the loops, whose vertices lie on F = 0 to about 1e-8 mm,
 //! so its error is that of the inscribed polygon: about P h^2 kappa / 12 for perimeter P,
 //! step h and curvature kappa, 1/(6 * 30^2) relative for a circle. Holes that the ray from
 //! S(s) along e1 does not cross are not found.
@@ -44,7 +44,7 @@ pub const JUNCTION_MARGIN: f64 = 0.01;
 pub const DEFAULT_STEP: f64 = 0.25;
 
 /// Newton stops once its correction is below this, mm.
-const NEWTON_TOLERANCE: f64 = 1e-5;
+const NEWTON_TOLERANCE: f64 = 1e-4;
 const MAX_NEWTON: usize = 8;
 /// Most vertices of one traced loop.
 const MAX_VERTICES: usize = 100_000;
