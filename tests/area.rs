@@ -9,7 +9,7 @@ use angioscope::analysis::{
     area_curve, cross_section, find_lesions, plot_area, section_in_plane,
 };
 use angioscope::field::VesselField;
-use angioscope::geometry::{Centerline, Frame};
+use angioscope::geometry::{Centerline, Frame, rotation_minimising_frames};
 use angioscope::scene::{Branch, Field, Scene, Section};
 use glam::{DVec2, DVec3};
 
@@ -354,4 +354,90 @@ fn plots_write_png_and_svg() {
     plot_area(&[], &dir.join("empty.png")).unwrap();
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 3);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A ring: a keyhole polygon (outer radius 4, inner 2, a 0.1 mm slit along +v that the
+/// kernel fills), so the plane's lumen has a hole. From an origin in the ring the ray along
+/// e1 crosses the hole first; its area must be subtracted.
+#[test]
+fn hole_crossed_by_the_ray_is_subtracted() {
+    let (n, w) = (64, 0.05);
+    let (a0, a1) = ((w / 4.0f64).asin(), (w / 2.0f64).asin());
+    let quarter = 0.5 * PI;
+    let mut ring: Vec<[f64; 2]> = (0..=n)
+        .map(|k| quarter + a0 + (TAU - 2.0 * a0) * k as f64 / n as f64)
+        .map(|t| [4.0 * t.cos(), 4.0 * t.sin()])
+        .collect();
+    ring.extend(
+        (0..=n)
+            .map(|k| quarter + TAU - a1 - (TAU - 2.0 * a1) * k as f64 / n as f64)
+            .map(|t| [2.0 * t.cos(), 2.0 * t.sin()]),
+    );
+    let scene = tube(30.0, |_| ring.clone());
+    let field = field_of(&scene);
+    let plane = SectionPlane::new(DVec3::new(-3.0, 0.0, 15.0), DVec3::Z, DVec3::X).unwrap();
+    let cross = section_in_plane(&field, plane);
+    assert_eq!(cross.status, SectionStatus::Valid);
+    assert_eq!(cross.holes.len(), 1);
+    // Reference: count 0.01 mm pixels with F > 0 over [-5.5, 5.5]^2 (one component).
+    let pixel = 0.01;
+    let count: usize = (0..1100)
+        .map(|i| {
+            (0..1100)
+                .filter(|&j| {
+                    let q = DVec2::new(
+                        -5.5 + (i as f64 + 0.5) * pixel,
+                        -5.5 + (j as f64 + 0.5) * pixel,
+                    );
+                    field.value(DVec3::new(q.x, q.y, 15.0)) > 0.0
+                })
+                .count()
+        })
+        .sum();
+    let reference = count as f64 * pixel * pixel;
+    let err = (cross.area / reference - 1.0).abs();
+    assert!(err < 2e-3, "{} vs {reference} ({err:e})", cross.area);
+}
+
+/// A tube bent through 90 degrees on a 20 mm radius: every sample is valid and the area
+/// stays near the straight tube's.
+#[test]
+fn curved_tube_area_is_steady() {
+    let radius = 20.0;
+    let points: Vec<DVec3> = (0..=16)
+        .map(|k| {
+            let a = 0.5 * PI * k as f64 / 16.0;
+            DVec3::new(radius * a.cos(), radius * a.sin(), 0.0)
+        })
+        .collect();
+    let line = Centerline::new(&points).unwrap();
+    let count = (line.length() / SPACING).floor() as usize;
+    let at: Vec<f64> = (0..=count).map(|i| i as f64 * SPACING).collect();
+    let frames = rotation_minimising_frames(&line, &at, DVec3::Z);
+    let mut scene = tube(3.0, |_| circle(3.0));
+    scene.branches[0].centerline = points.iter().map(|&p| p.into()).collect();
+    scene.branches[0].sections = at
+        .iter()
+        .zip(&frames)
+        .map(|(&s, f)| Section {
+            s,
+            center: f.point.into(),
+            tangent: f.tangent.into(),
+            normal: f.normal.into(),
+            polygon: circle(3.0),
+            smoothing: 0.45,
+            extent: (-0.75, 0.75),
+            falloff: 0.75,
+        })
+        .collect();
+    let field = field_of(&scene);
+    let curve = area_curve(&field, &scene, 0, 0.25).unwrap();
+    let straight = section_in_plane(&field_of(&tube(30.0, |_| circle(3.0))), plane_at(9.0)).area;
+    for p in curve.samples.iter().filter(|p| p.s <= at[count]) {
+        assert!(p.valid && !p.junction, "{p:?}");
+        assert!(
+            (p.area / straight - 1.0).abs() < 0.02,
+            "{p:?} vs {straight}"
+        );
+    }
 }

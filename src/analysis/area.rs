@@ -51,7 +51,7 @@ const MAX_VERTICES: usize = 100_000;
 /// Most holes crossed by the ray before giving up.
 const MAX_HOLES: usize = 16;
 /// Most samples of one area curve.
-const MAX_SAMPLES: usize = 10_000_000;
+const MAX_SAMPLES: usize = 1_000_000;
 
 /// A cross-section plane: origin S(s) and in-plane orthonormal axes; the normal is e1 x e2.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -186,6 +186,9 @@ pub fn section_in_plane(field: &VesselField, plane: SectionPlane) -> CrossSectio
         .distance(plane.origin.clamp(bounds.min, bounds.max))
         + bounds.size().length()
         + 1.0;
+    if !reach.is_finite() {
+        return failed(SectionStatus::NonFinite);
+    }
     let mut holes = Vec::new();
     let mut t = 0.0;
     let outer = loop {
