@@ -112,3 +112,94 @@ fn info_reports_branches_as_json() {
     assert_eq!(v["branches"].as_array().unwrap().len(), 7);
     assert!(v["branches"][0]["length"].as_f64().unwrap() > 49.0);
 }
+
+#[test]
+fn area_writes_csv_json_and_plots() {
+    let dir = scratch("area");
+    let csv = dir.join("stenosis.csv");
+    let png = dir.join("stenosis.png");
+    let svg = dir.join("stenosis.svg");
+    let out = angioscope(&[
+        "area",
+        "scenes/stenosis.ron",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stdout(&out).contains("STENOSIS at s = 30.0"),
+        "{}",
+        stdout(&out)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("branch,s,area,ce_diameter,feret_min,feret_max")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert!(
+        rows.len() > 240,
+        "{} rows at 0.25 mm over 60 mm",
+        rows.len()
+    );
+    assert!(
+        rows.windows(2)
+            .all(|w| (w[1][1] - w[0][1] - 0.25).abs() < 1e-9 || w[1][1] == 60.0)
+    );
+    let png_bytes = std::fs::read(&png).unwrap();
+    assert!(png_bytes.starts_with(b"\x89PNG\r\n\x1a\n") && png_bytes.len() > 10_000);
+
+    let out = angioscope(&[
+        "area",
+        "scenes/stenosis.ron",
+        "--json",
+        "--step",
+        "0.5",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
+    let lesion = &v["branches"][0]["lesions"][0];
+    assert_eq!(lesion["kind"], "Stenosis");
+    let pct = lesion["area_stenosis"].as_f64().unwrap();
+    assert!((pct - 0.7).abs() < 0.02, "{pct}");
+    assert!(lesion["start"].as_f64().unwrap() < 30.0 && lesion["end"].as_f64().unwrap() > 30.0);
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+
+    let stdout_csv = angioscope(&["area", "scenes/tube.ron", "--csv", "-", "--step", "1"]);
+    assert!(
+        stdout(&stdout_csv).starts_with("branch,s,area,"),
+        "CSV only on stdout"
+    );
+}
+
+#[test]
+fn area_refuses_bad_branch_and_step() {
+    let out = angioscope(&["area", "scenes/carotid.ron", "--branch", "3"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("the scene has 3 branches"),
+        "{}",
+        stderr(&out)
+    );
+    let out = angioscope(&["area", "scenes/tube.ron", "--step", "-1"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let out = angioscope(&["area", "scenes/tube.ron", "--plot", "/tmp/plot.gif"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+}
+
+#[test]
+fn no_arguments_summarises_the_default_scene() {
+    let out = angioscope(&[]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("<embedded carotid.ron>: carotid"), "{text}");
+    assert!(text.contains("branch 1 \"ICA\""));
+    assert!(text.contains("STENOSIS at s = 18.0"), "{text}");
+}

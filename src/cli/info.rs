@@ -33,7 +33,13 @@ struct BranchInfo {
     sections: usize,
     /// Arc length of the centreline, mm.
     length: f64,
+    /// Least and largest cross-section area away from junctions, mm^2, sampled every
+    /// INFO_STEP mm; `None` where no sample is valid.
+    area_range: Option<(f64, f64)>,
 }
+
+/// Sample spacing of the area range `info` reports, mm.
+const INFO_STEP: f64 = 0.5;
 
 #[derive(Serialize)]
 struct Info {
@@ -48,11 +54,13 @@ struct Info {
 
 pub fn run(args: Args) -> Result<()> {
     let (scene, field) = super::open(args.file.as_deref())?;
+    let areas = super::area::measure(&scene, &field, None, INFO_STEP)?;
     let branches: Vec<BranchInfo> = scene
         .branches
         .iter()
+        .zip(&areas)
         .enumerate()
-        .map(|(index, b)| {
+        .map(|(index, (b, area))| {
             let points: Vec<DVec3> = b.centerline.iter().map(|&p| p.into()).collect();
             BranchInfo {
                 index,
@@ -60,6 +68,16 @@ pub fn run(args: Args) -> Result<()> {
                 parent: b.parent,
                 sections: b.sections.len(),
                 length: Centerline::new(&points).map_or(0.0, |c| c.length()),
+                area_range: area
+                    .curve
+                    .samples
+                    .iter()
+                    .filter(|p| p.valid && !p.junction)
+                    .map(|p| p.area)
+                    .fold(None, |r, a| match r {
+                        None => Some((a, a)),
+                        Some((lo, hi)) => Some((a.min(lo), a.max(hi))),
+                    }),
             }
         })
         .collect();
@@ -89,13 +107,16 @@ pub fn run(args: Args) -> Result<()> {
         info.bounds_max[2]
     );
     println!(
-        "{:>3}  {:<16} {:>6} {:>8} {:>10}",
+        "{:>3}  {:<16} {:>6} {:>8} {:>10}  area mm^2 (away from junctions)",
         "#", "branch", "parent", "sections", "length mm"
     );
     for b in &info.branches {
         let parent = b.parent.map_or("-".into(), |p| p.to_string());
+        let range = b
+            .area_range
+            .map_or("-".into(), |(lo, hi)| format!("{lo:.2} .. {hi:.2}"));
         println!(
-            "{:>3}  {:<16} {:>6} {:>8} {:>10.2}",
+            "{:>3}  {:<16} {:>6} {:>8} {:>10.2}  {range}",
             b.index, b.name, parent, b.sections, b.length
         );
     }

@@ -1,5 +1,6 @@
 //! Subcommands. Exit codes: 0 success, 1 invalid input (message on stderr), 2 usage (clap).
 
+mod area;
 mod check;
 mod field;
 mod generate;
@@ -40,6 +41,9 @@ enum Command {
     Field(field::Args),
     /// Generate a phantom scene with known ground truth.
     Generate(generate::Args),
+    /// Cross-section area along the branches, with the lesions found.
+    #[command(allow_negative_numbers = true)]
+    Area(area::Args),
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -48,7 +52,11 @@ pub fn run(args: Args) -> Result<()> {
         Some(Command::Info(a)) => info::run(a),
         Some(Command::Field(a)) => field::run(a),
         Some(Command::Generate(a)) => generate::run(a),
-        None => info::run(info::Args::default_scene()),
+        Some(Command::Area(a)) => area::run(a),
+        None => {
+            info::run(info::Args::default_scene())?;
+            area::run(area::Args::default_scene())
+        }
     }
 }
 

@@ -1,0 +1,237 @@
+//! `angioscope area FILE [--branch N] [--step MM] [--csv F] [--plot F] [--json]`
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use angioscope::analysis::{
+    AreaCurve, Lesion, LesionConfig, LesionKind, area_curve, find_lesions, plot_area,
+};
+use angioscope::field::VesselField;
+use angioscope::files::write_atomically;
+use angioscope::scene::Scene;
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (.ron); the embedded default scene without it.
+    file: Option<PathBuf>,
+    /// Only this branch (index, as `info` lists them).
+    #[arg(long)]
+    branch: Option<usize>,
+    /// Sample spacing along the centreline, mm.
+    #[arg(long, default_value_t = 0.25)]
+    step: f64,
+    /// Write every sample as CSV (`-` for stdout): branch,s,area,ce_diameter,feret_min,feret_max.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Plot area and diameter against s, lesions marked (.png or .svg).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Print the curves and their lesions as JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+impl Args {
+    pub fn default_scene() -> Args {
+        Args {
+            file: None,
+            branch: None,
+            step: 0.25,
+            csv: None,
+            plot: None,
+            json: false,
+        }
+    }
+}
+
+/// One branch's area curve and the lesions found on it.
+#[derive(Serialize)]
+pub struct BranchArea {
+    #[serde(flatten)]
+    pub curve: AreaCurve,
+    pub lesions: Vec<Lesion>,
+}
+
+/// Area curves of `branches` (all when `None`) at `step` mm, with a progress bar.
+pub fn measure(
+    scene: &Scene,
+    field: &VesselField,
+    branches: Option<usize>,
+    step: f64,
+) -> Result<Vec<BranchArea>> {
+    if !(step > 0.0 && step.is_finite()) {
+        bail!("--step {step} must be a positive number of mm");
+    }
+    let ids: Vec<usize> = match branches {
+        Some(b) if b >= scene.branches.len() => bail!(
+            "--branch {b}: the scene has {} branches (0..{})",
+            scene.branches.len(),
+            scene.branches.len() - 1
+        ),
+        Some(b) => vec![b],
+        None => (0..scene.branches.len()).collect(),
+    };
+    let bar = ProgressBar::new(ids.len() as u64).with_style(
+        ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} branches ({eta} left)")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message("area curves");
+    let mut out = Vec::with_capacity(ids.len());
+    for b in ids {
+        let name = &scene.branches[b].name;
+        let curve =
+            area_curve(field, scene, b, step).with_context(|| format!("branch {b} \"{name}\""))?;
+        let lesions = find_lesions(&curve, &LesionConfig::default());
+        out.push(BranchArea { curve, lesions });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(out)
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let (scene, field) = super::open(args.file.as_deref())?;
+    let areas = measure(&scene, &field, args.branch, args.step)?;
+    if let Some(path) = &args.csv {
+        let text = csv(&areas);
+        if path.as_os_str() == "-" {
+            print!("{text}");
+        } else {
+            write_atomically(path, text.as_bytes())
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    if let Some(path) = &args.plot {
+        let curves: Vec<_> = areas
+            .iter()
+            .map(|a| (a.curve.name.as_str(), &a.curve, a.lesions.as_slice()))
+            .collect();
+        plot_area(&curves, path)?;
+        eprintln!("wrote {}", path.display());
+    }
+    let to_stdout = args.csv.as_deref().is_some_and(|p| p.as_os_str() == "-");
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({ "branches": areas }))?
+        );
+    } else if !to_stdout {
+        print!("{}", table(&areas));
+    }
+    Ok(())
+}
+
+/// Every sample, CSV, columns `branch,s,area,ce_diameter,feret_min,feret_max`.
+fn csv(areas: &[BranchArea]) -> String {
+    let mut out = String::from("branch,s,area,ce_diameter,feret_min,feret_max\n");
+    for a in areas {
+        for p in a.curve.samples.iter().filter(|p| p.valid) {
+            let _ = writeln!(
+                out,
+                "{},{},{},{},{},{}",
+                a.curve.branch, p.s, p.area, p.ce_diameter, p.feret_min, p.feret_max
+            );
+        }
+    }
+    out
+}
+
+/// Spacing of the terminal table's rows, mm; the CSV has every sample.
+const TABLE_STEP: f64 = 1.0;
+
+/// The terminal report: per branch a summary, a row per TABLE_STEP mm, and the lesions.
+pub fn table(areas: &[BranchArea]) -> String {
+    let mut out = String::new();
+    for a in areas {
+        let c = &a.curve;
+        let used: Vec<_> = c
+            .samples
+            .iter()
+            .filter(|p| p.valid && !p.junction)
+            .collect();
+        let range = |f: fn(&&angioscope::analysis::AreaSample) -> f64| {
+            used.iter()
+                .map(f)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                })
+        };
+        let (amin, amax) = range(|p| p.area);
+        let (dmin, dmax) = range(|p| p.ce_diameter);
+        let _ = writeln!(
+            out,
+            "\nbranch {} \"{}\": {:.2} mm, {} samples every {} mm ({} at junctions)",
+            c.branch,
+            c.name,
+            c.length,
+            c.samples.len(),
+            c.step,
+            c.samples.iter().filter(|p| p.junction).count()
+        );
+        if !used.is_empty() {
+            let _ = writeln!(
+                out,
+                "  away from junctions: area {amin:.2} .. {amax:.2} mm^2, circle-equivalent \
+                 diameter {dmin:.2} .. {dmax:.2} mm"
+            );
+        }
+        let _ = writeln!(
+            out,
+            "  {:>8} {:>10} {:>9} {:>10} {:>10}",
+            "s mm", "area mm^2", "d_ce mm", "Feret min", "Feret max"
+        );
+        let every = (TABLE_STEP / c.step).round().max(1.0) as usize;
+        for p in c.samples.iter().step_by(every) {
+            let note = if !p.valid {
+                format!("  {:?}", p.status)
+            } else if p.junction {
+                "  junction".into()
+            } else {
+                String::new()
+            };
+            let _ = writeln!(
+                out,
+                "  {:>8.2} {:>10.3} {:>9.3} {:>10.3} {:>10.3}{note}",
+                p.s, p.area, p.ce_diameter, p.feret_min, p.feret_max
+            );
+        }
+        if a.lesions.is_empty() {
+            let _ = writeln!(out, "  no lesions");
+        }
+        for l in &a.lesions {
+            let _ = writeln!(out, "  {}", describe(l));
+        }
+    }
+    out
+}
+
+/// One line a clinician reads: kind, position, extent, severity.
+pub fn describe(l: &Lesion) -> String {
+    let place = format!("at s = {:.2} mm ({:.2} .. {:.2})", l.s, l.start, l.end);
+    match l.kind {
+        LesionKind::Stenosis => format!(
+            "STENOSIS {place}: area {:.2} mm^2 against {:.2} mm^2 healthy: {:.1}% area, {:.1}% \
+             diameter stenosis",
+            l.area,
+            l.area_ref,
+            100.0 * l.area_stenosis,
+            100.0 * l.diameter_stenosis
+        ),
+        LesionKind::Dilation | LesionKind::Aneurysm => format!(
+            "{} {place}: area {:.2} mm^2 against {:.2} mm^2 healthy: diameter +{:.1}%",
+            if l.kind == LesionKind::Aneurysm {
+                "ANEURYSM"
+            } else {
+                "dilation"
+            },
+            l.area,
+            l.area_ref,
+            100.0 * l.dilation
+        ),
+    }
+}
