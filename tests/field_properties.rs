@@ -311,3 +311,28 @@ fn work_counts_match_the_evaluation() {
         }
     }
 }
+
+/// Scenes far from the origin or spanning absurd distances still index exactly.
+#[test]
+fn index_is_exact_for_far_and_vast_scenes() {
+    let mut far = common::crossing(0.2, 0.3);
+    let mut vast = common::crossing(0.2, 0.3);
+    for (scene, shift) in [(&mut far, 1e5), (&mut vast, 1e9)] {
+        let branch = &mut scene.branches[2];
+        for s in &mut branch.sections {
+            s.center[0] += shift;
+        }
+    }
+    for scene in [far, vast] {
+        let field = VesselField::new(&scene).unwrap();
+        let mut probes = near_wall_points(&field, 500, 0.5, 23);
+        probes.extend(field.sections().iter().map(|s| s.placement.center));
+        for p in probes {
+            assert_eq!(
+                field.value(p).to_bits(),
+                field.value_brute_force(p).to_bits(),
+                "at {p}"
+            );
+        }
+    }
+}

@@ -2,7 +2,9 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
+use angioscope::field::{Aabb, VesselField};
 use angioscope::scene::{SceneError, load_scene, parse_scene, save_scene, write_scene};
+use glam::DVec3;
 use proptest::prelude::*;
 
 const FILE: &str = "scenes/test.ron";
@@ -680,8 +682,16 @@ proptest! {
         }
         let text = String::from_utf8_lossy(&bytes).into_owned();
         let outcome = catch_unwind(AssertUnwindSafe(|| {
-            let _ = parse_scene(&text, FILE);
+            // A scene that passes the checks must also make a field that evaluates anywhere.
+            if let Ok(loaded) = parse_scene(&text, FILE) {
+                let field = VesselField::new(&loaded.scene).expect("a checked scene makes a field");
+                let b = field.bounds();
+                for p in [b.min, b.max, b.center(), DVec3::NAN, DVec3::splat(1e300)] {
+                    let _ = field.value_grad(p);
+                    let _ = field.lipschitz(&Aabb { min: p, max: p + 1.0 });
+                }
+            }
         }));
-        prop_assert!(outcome.is_ok(), "parse_scene panicked on:\n{}", text);
+        prop_assert!(outcome.is_ok(), "parse_scene or the field panicked on:\n{}", text);
     }
 }

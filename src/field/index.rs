@@ -10,6 +10,8 @@ use super::Aabb;
 const MAX_CELLS: usize = 1 << 22;
 /// Most (cell, section) entries the grid may hold.
 const MAX_ENTRIES: usize = 1 << 24;
+/// Largest extent, mm, indexed by a real grid; beyond it (1 km) a single cell is used.
+const MAX_EXTENT: f64 = 1e6;
 
 /// Grid of cubic cells; cell c lists, in ascending order, every section whose box meets it.
 #[derive(Clone, Debug)]
@@ -42,9 +44,18 @@ impl SectionIndex {
                 ids: Vec::new(),
             };
         }
+        let extent = bounds.size().max_element();
+        if !(extent.is_finite() && extent < MAX_EXTENT) {
+            // Coordinates no vessel has: one cell holding everything is still exact.
+            let grid = Grid {
+                origin: bounds.min,
+                cell: f64::INFINITY,
+                dims: IVec3::ONE,
+            };
+            return Self::fill(boxes, grid);
+        }
         let mut sides: Vec<f64> = boxes.iter().map(|b| b.size().min_element()).collect();
         sides.sort_by(f64::total_cmp);
-        let extent = bounds.size().max_element().max(1e-6);
         let mut cell = (0.5 * sides[sides.len() / 2]).max(extent * 1e-4).max(1e-6);
         loop {
             let dims = (bounds.size() / cell).floor().as_ivec3() + 1;
