@@ -1,5 +1,6 @@
 //! F evaluations per second on the committed phantoms, at random points in the bounding box
-//! and within 0.5 mm of the wall, on one thread and on all threads.
+//! and within 0.5 mm of the wall, on one thread and on all threads, against the same
+//! evaluation without the support-box index.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -40,6 +41,15 @@ fn evaluations(c: &mut Criterion) {
                     points
                         .par_iter()
                         .map(|&p| f.value(black_box(p)))
+                        .sum::<f64>()
+                })
+            });
+            // The baseline: the definition, every section's box tested, no index.
+            group.bench_function(format!("{label}/1-thread/no-index"), |b| {
+                b.iter(|| {
+                    points
+                        .iter()
+                        .map(|&p| f.value_brute_force(black_box(p)))
                         .sum::<f64>()
                 })
             });
