@@ -1,9 +1,11 @@
 //! The SIS field F of `docs/sis-math.md`, float64.
 //!
-//! One module per building block, in the order of sis-math.md: [`kernel`] (section 1),
-//! [`weight`] (2), [`section`] (3), [`placement`] (4), [`vessel`] (5-7, the whole field),
-//! [`union`] (6), with [`index`] the support-box grid that keeps evaluations local, and
-//! [`probes`] the reproducible point sets that tests and benchmarks evaluate it at.
+//! One module per building block, in the order of sis-math.md: the kernel [`Kernel`]
+//! (section 1), the PSP weight [`psp_weight`] (2), the section field [`section_field`] (3),
+//! the section frame [`Placement`] (4), the smooth maximum [`smooth_max`] (6) and the whole
+//! field [`VesselField`] (5-7), with [`SectionIndex`] the support-box grid that keeps
+//! evaluations local and [`probes`] the reproducible point sets that tests and benchmarks
+//! evaluate it at.
 
 mod aabb;
 mod index;
