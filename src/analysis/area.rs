@@ -40,6 +40,9 @@ pub const MIN_TRACE_STEP: f64 = 1e-3;
 pub const MAX_TURN: f64 = 0.1;
 /// A contour point where the branch's own field is below this is shaped by another branch.
 pub const JUNCTION_MARGIN: f64 = 0.01;
+/// Farthest the ray from S(s) looks for a wall, mm: no vessel's cross-section is a metre
+/// wide, and it bounds the march in scenes of absurd extent.
+pub const MAX_REACH: f64 = 1000.0;
 /// Default sample spacing of [`area_curve`], mm.
 pub const DEFAULT_STEP: f64 = 0.25;
 
@@ -181,11 +184,12 @@ pub fn section_in_plane(field: &VesselField, plane: SectionPlane) -> CrossSectio
         return failed(SectionStatus::OutsideLumen);
     }
     let bounds = field.bounds();
-    let reach = plane
+    let reach = (plane
         .origin
         .distance(plane.origin.clamp(bounds.min, bounds.max))
         + bounds.size().length()
-        + 1.0;
+        + 1.0)
+        .min(MAX_REACH);
     if !reach.is_finite() {
         return failed(SectionStatus::NonFinite);
     }
