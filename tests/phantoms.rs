@@ -15,12 +15,7 @@ fn committed_scenes_are_regenerated_exactly() {
             write_scene(&phantom.scene) == committed,
             "{path} differs from `angioscope generate {name}`: regenerate it"
         );
-        let sections: usize = phantom
-            .scene
-            .branches
-            .iter()
-            .map(|b| b.sections.len())
-            .sum();
+        let sections = phantom.scene.section_count();
         assert!(sections >= 20, "{name}: {sections} sections");
     }
 }

@@ -20,7 +20,7 @@ pub fn run(args: Args) -> Result<()> {
                 for w in &loaded.warnings {
                     eprintln!("warning: {w}");
                 }
-                let sections: usize = loaded.scene.branches.iter().map(|b| b.sections.len()).sum();
+                let sections = loaded.scene.section_count();
                 println!(
                     "ok: {} ({} branches, {} sections)",
                     file.display(),

@@ -36,12 +36,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     write_atomically(&truth, csv.as_bytes())
         .with_context(|| format!("{}: cannot write", truth.display()))?;
-    let sections: usize = phantom
-        .scene
-        .branches
-        .iter()
-        .map(|b| b.sections.len())
-        .sum();
+    let sections = phantom.scene.section_count();
     println!(
         "wrote {} ({} branches, {sections} sections) and {}",
         args.output.display(),

@@ -28,6 +28,13 @@ pub struct Scene {
     pub notes: Option<String>,
 }
 
+impl Scene {
+    /// Sections over all branches.
+    pub fn section_count(&self) -> usize {
+        self.branches.iter().map(|b| b.sections.len()).sum()
+    }
+}
+
 /// Global parameters of the field (sis-math.md sections 1, 5, 6).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
