@@ -11,4 +11,5 @@ pub mod files;
 pub mod geometry;
 pub mod phantom;
 pub mod reconstruct;
+pub mod render;
 pub mod scene;

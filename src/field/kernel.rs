@@ -74,6 +74,22 @@ impl Kernel {
         self.a0
     }
 
+    /// The coefficients of H_m(u) - 1/2 = sum_k h_k u^(2k+1), k = 0..=m.
+    pub fn smooth_step_coefficients(&self) -> &[f64] {
+        &self.h_coef[..=self.m as usize]
+    }
+
+    /// The coefficients of A(w) - A0 = sum_k a_k w^(2k+2), k = 0..=m.
+    pub fn smooth_abs_coefficients(&self) -> &[f64] {
+        &self.a_coef[..=self.m as usize]
+    }
+
+    /// The 2m + 1 Gauss-Legendre nodes and weights on [-1, 1].
+    pub fn gauss_rule(&self) -> (&[f64], &[f64]) {
+        let n = 2 * self.m as usize + 1;
+        (&self.nodes[..n], &self.weights[..n])
+    }
+
     /// K_m(u) = c_m (1 - u^2)^m on |u| <= 1, else 0.
     #[inline]
     pub fn k(&self, u: f64) -> f64 {

@@ -39,18 +39,28 @@ pub fn uniform_points(bounds: &Aabb, n: usize, seed: u64) -> Vec<DVec3> {
 }
 
 /// `n` points within `band` mm of the wall F = 0 (to first order), inside and outside:
-/// random points in the field's box moved onto the wall by Newton steps along grad F, then
-/// offset along the normal by a uniform amount in [-band, band]. Fewer than `n` when the
-/// field has no wall to find.
+/// points uniform in the union of the support boxes (uniform in the field's box, kept where
+/// a section is active), moved onto the wall by Newton steps along grad F, then offset along
+/// the normal by a uniform amount in [-band, band]. Fewer than `n` when the field has no
+/// wall to find.
 pub fn near_wall_points(field: &VesselField, n: usize, band: f64, seed: u64) -> Vec<DVec3> {
     let mut probe = Probe::new(seed);
     let bounds = field.bounds();
+    let supported = |p: DVec3| {
+        field.index().candidates(p).iter().any(|&id| {
+            let s = &field.sections()[id as usize];
+            s.supports(s.placement.local(p))
+        })
+    };
     let mut out = Vec::with_capacity(n);
-    for _ in 0..n.saturating_mul(50) {
+    for _ in 0..n.saturating_mul(200) {
         if out.len() == n {
             break;
         }
         let mut p = probe.next_in(&bounds);
+        if !supported(p) {
+            continue;
+        }
         for _ in 0..10 {
             let (f, g) = field.value_grad(p);
             if g.length_squared() < 1e-12 {

@@ -1,0 +1,107 @@
+//! Rendering and GPU evaluation of the field, with wgpu: the device ([`Gpu`]), the scene
+//! packed for the shaders ([`PackedField`]), and the pipelines built on `shaders/field.wgsl`.
+
+mod evaluate;
+mod gpu;
+mod pack;
+
+pub use evaluate::{FieldEvaluator, evaluate_source};
+pub use gpu::{Gpu, GpuError};
+pub use pack::{GpuField, GpuKernel, GpuSection, PackedField};
+
+use wgpu::util::DeviceExt;
+
+/// `shaders/field.wgsl`: the field, bindings 0-4 of group 0.
+pub const FIELD_WGSL: &str = include_str!("../../shaders/field.wgsl");
+
+/// The buffers behind bindings 0-4 of field.wgsl.
+pub struct FieldBuffers {
+    field: wgpu::Buffer,
+    sections: wgpu::Buffer,
+    vertices: wgpu::Buffer,
+    cell_starts: wgpu::Buffer,
+    cell_ids: wgpu::Buffer,
+}
+
+impl FieldBuffers {
+    pub fn new(device: &wgpu::Device, packed: &PackedField) -> FieldBuffers {
+        let storage = |label, bytes: &[u8]| {
+            // A zero-sized storage binding is invalid: give empty arrays one element.
+            let contents = if bytes.is_empty() {
+                &[0u8; 16][..]
+            } else {
+                bytes
+            };
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+        };
+        FieldBuffers {
+            field: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("field"),
+                contents: bytemuck::bytes_of(&packed.field),
+                usage: wgpu::BufferUsages::UNIFORM,
+            }),
+            sections: storage("sections", bytemuck::cast_slice(&packed.sections)),
+            vertices: storage("vertices", bytemuck::cast_slice(&packed.vertices)),
+            cell_starts: storage("cell_starts", bytemuck::cast_slice(&packed.cell_starts)),
+            cell_ids: storage("cell_ids", bytemuck::cast_slice(&packed.cell_ids)),
+        }
+    }
+}
+
+/// Layout entries of bindings 0-4 (field.wgsl) for `stages`.
+pub fn field_layout_entries(stages: wgpu::ShaderStages) -> Vec<wgpu::BindGroupLayoutEntry> {
+    (0..5)
+        .map(|binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: stages,
+            ty: wgpu::BindingType::Buffer {
+                ty: if binding == 0 {
+                    wgpu::BufferBindingType::Uniform
+                } else {
+                    wgpu::BufferBindingType::Storage { read_only: true }
+                },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        })
+        .collect()
+}
+
+/// Bind group entries of bindings 0-4 (field.wgsl).
+pub fn field_bind_group_entries(b: &FieldBuffers) -> Vec<wgpu::BindGroupEntry<'_>> {
+    [
+        &b.field,
+        &b.sections,
+        &b.vertices,
+        &b.cell_starts,
+        &b.cell_ids,
+    ]
+    .into_iter()
+    .enumerate()
+    .map(|(i, buffer)| wgpu::BindGroupEntry {
+        binding: i as u32,
+        resource: buffer.as_entire_binding(),
+    })
+    .collect()
+}
+
+/// Waits for the GPU and reads a mappable buffer of `T`s.
+pub fn read_buffer<T: bytemuck::Pod>(gpu: &Gpu, buffer: &wgpu::Buffer) -> Result<Vec<T>, GpuError> {
+    let slice = buffer.slice(..);
+    slice.map_async(wgpu::MapMode::Read, |_| {});
+    gpu.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| GpuError::Lost(e.to_string()))?;
+    let view = slice
+        .get_mapped_range()
+        .map_err(|e| GpuError::Lost(e.to_string()))?;
+    let data = bytemuck::cast_slice(&view).to_vec();
+    drop(view);
+    buffer.unmap();
+    Ok(data)
+}
