@@ -203,12 +203,24 @@ fn edge_term(a: vec2<f32>, b: vec2<f32>) -> f32 {
     return e.sigma * value;
 }
 
+// kernel_window and outside_window: edges whose u-range misses the kernel's window
+// contribute exactly 0 and are skipped before their vertices are transformed.
+fn outside_window(u0: f32, u1: f32, lo: f32, hi: f32) -> bool {
+    return max(u0, u1) <= lo || min(u0, u1) >= hi;
+}
+
 fn section_field(s: PlacedSection, at: vec2<f32>) -> f32 {
     let inv = 1.0 / s.smoothing;
+    let reach = s.smoothing * (1.0 + 1e-6);
     var value = 0.0;
     for (var k = 0u; k < s.vertex_count; k++) {
-        let a = (vertices[s.first_vertex + k] - at) * inv;
-        let b = (vertices[s.first_vertex + (k + 1u) % s.vertex_count] - at) * inv;
+        let p = vertices[s.first_vertex + k];
+        let q = vertices[s.first_vertex + (k + 1u) % s.vertex_count];
+        if outside_window(p.x, q.x, at.x - reach, at.x + reach) {
+            continue;
+        }
+        let a = (p - at) * inv;
+        let b = (q - at) * inv;
         value += edge_term(a, b);
     }
     return value;

@@ -36,17 +36,37 @@ fn polygon_sum<const GRAD: bool>(
     at: DVec2,
 ) -> (f64, DVec2) {
     let inv = 1.0 / delta;
+    let window = kernel_window(at.x, delta);
     let mut value = 0.0;
     let mut grad = DVec2::ZERO;
     let n = polygon.len();
     for k in 0..n {
-        let a = (polygon[k] - at) * inv;
-        let b = (polygon[(k + 1) % n] - at) * inv;
+        let (p, q) = (polygon[k], polygon[(k + 1) % n]);
+        if outside_window(p.x, q.x, window) {
+            continue;
+        }
+        let a = (p - at) * inv;
+        let b = (q - at) * inv;
         let (s, g) = edge_term::<GRAD>(kernel, a, b);
         value += s;
         grad += g;
     }
     (value, -grad * inv)
+}
+
+/// The kernel's window in u around `x`, widened by a relative 1e-9 so that rounding can
+/// never make [`outside_window`] skip an edge that [`EdgePieces::new`] would keep.
+#[inline]
+fn kernel_window(x: f64, delta: f64) -> (f64, f64) {
+    let reach = delta * (1.0 + 1e-9);
+    (x - reach, x + reach)
+}
+
+/// Whether the edge spanning u in [min(u0, u1), max(u0, u1)] misses the window: its term is
+/// then exactly 0, and it is skipped before its vertices are transformed.
+#[inline]
+fn outside_window(u0: f64, u1: f64, window: (f64, f64)) -> bool {
+    u0.max(u1) <= window.0 || u0.min(u1) >= window.1
 }
 
 /// Where a piece of an edge's integration interval lies relative to the kernel band.

@@ -66,16 +66,16 @@ pub struct EvalWork {
 impl EvalWork {
     /// Floating-point operations of the value path (`VesselField::value`), counted by hand
     /// from the code for m = 2: 18 per candidate (world to local), 25 per active section
-    /// (the weight, two H_m, and the product), 9 per edge (two vertices to unit-width
-    /// coordinates, the sum), 10 more per edge in the kernel's window (slope and band cuts),
-    /// 5 per piece (its midpoint test) plus 20 for a closed-form piece (two H_m) or 110 for a
-    /// quadrature piece (5 nodes of K_m H_m), and 8 per smooth maximum.
+    /// (the weight, two H_m, and the product), 1 per edge (its window test), 19 more per
+    /// edge in the kernel's window (two vertices to unit-width coordinates, slope, band cuts,
+    /// the sum), 5 per piece (its midpoint test) plus 20 for a closed-form piece (two H_m) or
+    /// 110 for a quadrature piece (5 nodes of K_m H_m), and 8 per smooth maximum.
     pub fn flops(&self) -> usize {
         let w = &self.section;
         18 * self.candidates
             + 25 * self.active_sections
-            + 9 * w.edges
-            + 10 * w.edges_in_window
+            + w.edges
+            + 19 * w.edges_in_window
             + 25 * w.closed_form_pieces
             + 115 * w.quadrature_pieces
             + 8 * self.active_branches.saturating_sub(1)
