@@ -3,6 +3,7 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use angioscope::analysis::area::DEFAULT_STEP;
 use angioscope::analysis::{
     AreaCurve, Lesion, LesionConfig, LesionKind, area_curve, find_lesions, plot_area,
 };
@@ -21,7 +22,7 @@ pub struct Args {
     #[arg(long)]
     branch: Option<usize>,
     /// Sample spacing along the centreline, mm.
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, default_value_t = DEFAULT_STEP)]
     step: f64,
     /// Write every sample as CSV (`-` for stdout): branch,s,area,ce_diameter,feret_min,feret_max.
     #[arg(long)]
@@ -39,7 +40,7 @@ impl Args {
         Args {
             file: None,
             branch: None,
-            step: 0.25,
+            step: DEFAULT_STEP,
             csv: None,
             plot: None,
             json: false,
