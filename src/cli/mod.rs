@@ -1,10 +1,12 @@
 //! Subcommands. Exit codes: 0 success, 1 invalid input (message on stderr), 2 usage (clap).
 
 mod area;
+mod bench;
 mod check;
 mod field;
 mod generate;
 mod info;
+mod render;
 
 use std::path::Path;
 
@@ -44,6 +46,11 @@ enum Command {
     /// Cross-section area along the branches, with the lesions found.
     #[command(allow_negative_numbers = true)]
     Area(area::Args),
+    /// Render one frame of the inside view or the overview, headless, to PNG.
+    #[command(allow_negative_numbers = true)]
+    Render(render::Args),
+    /// GPU frame times of the inside view, with the acceleration grid and without.
+    Bench(bench::Args),
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -53,6 +60,8 @@ pub fn run(args: Args) -> Result<()> {
         Some(Command::Field(a)) => field::run(a),
         Some(Command::Generate(a)) => generate::run(a),
         Some(Command::Area(a)) => area::run(a),
+        Some(Command::Render(a)) => render::run(a),
+        Some(Command::Bench(a)) => bench::run(a),
         None => {
             info::run(info::Args::default_scene())?;
             area::run(area::Args::default_scene())

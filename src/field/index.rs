@@ -111,12 +111,18 @@ impl SectionIndex {
     /// Ids, ascending and without repeats, of every section whose box may meet `region`.
     pub fn meeting(&self, region: &Aabb) -> Vec<u32> {
         let mut out = Vec::new();
+        self.meeting_into(region, &mut out);
+        out
+    }
+
+    /// [`SectionIndex::meeting`] into `out` (cleared first), for loops that reuse one buffer.
+    pub fn meeting_into(&self, region: &Aabb, out: &mut Vec<u32>) {
+        out.clear();
         self.grid.for_cells(region, |c| {
             out.extend_from_slice(&self.ids[self.starts[c] as usize..self.starts[c + 1] as usize])
         });
         out.sort_unstable();
         out.dedup();
-        out
     }
 
     /// Grid origin (the minimum corner of cell (0, 0, 0)), mm.

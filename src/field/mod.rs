@@ -12,6 +12,7 @@ mod index;
 mod kernel;
 mod placement;
 pub mod probes;
+mod region;
 mod section;
 mod union;
 mod vessel;
@@ -21,6 +22,7 @@ pub use aabb::Aabb;
 pub use index::SectionIndex;
 pub use kernel::{Kernel, SMOOTHNESS_RANGE};
 pub use placement::Placement;
+pub use region::{RegionBound, SectionBound, region_bound, section_bound};
 pub use section::{
     SectionWork, section_field, section_field_grad, section_field_lipschitz, section_work,
 };

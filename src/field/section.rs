@@ -39,9 +39,13 @@ fn polygon_sum<const GRAD: bool>(
     let window = kernel_window(at.x, delta);
     let mut value = 0.0;
     let mut grad = DVec2::ZERO;
-    let n = polygon.len();
-    for k in 0..n {
-        let (p, q) = (polygon[k], polygon[(k + 1) % n]);
+    let Some(&last) = polygon.last() else {
+        return (0.0, DVec2::ZERO);
+    };
+    // Edges from the closing one (last -> first) on, carrying the previous vertex: the
+    // shader's order, which avoids an integer modulo per edge.
+    let previous = std::iter::once(last).chain(polygon.iter().copied());
+    for (p, q) in previous.zip(polygon.iter().copied()) {
         if outside_window(p.x, q.x, window) {
             continue;
         }
@@ -81,13 +85,14 @@ enum Piece {
 }
 
 /// One edge in unit-width coordinates, its integration interval [-1, 1] n [x_left, x_right]
-/// cut where the edge line L leaves the band |L| < 1.
+/// cut where the edge line L leaves the band |L| < 1: always three pieces
+/// [cuts[0], cuts[1]], [cuts[1], cuts[2]], [cuts[2], cuts[3]], some of them empty, so that the
+/// shader's `EdgePieces` needs no dynamic indexing.
 struct EdgePieces {
     sigma: f64,
     a: DVec2,
     slope: f64,
     cuts: [f64; 4],
-    count: usize,
 }
 
 impl EdgePieces {
@@ -103,27 +108,18 @@ impl EdgePieces {
             return None;
         }
         let slope = (b.y - a.y) / (b.x - a.x);
-        let mut cuts = [lo, hi, hi, hi];
-        let mut count = 1;
+        let (mut c1, mut c2) = (hi, hi);
         if slope != 0.0 {
-            for level in [-1.0, 1.0] {
-                let x = a.x + (level - a.y) / slope;
-                if x > lo && x < hi {
-                    cuts[count] = x;
-                    count += 1;
-                }
-            }
-            if count == 3 && cuts[1] > cuts[2] {
-                cuts.swap(1, 2);
-            }
+            let below = a.x + (-1.0 - a.y) / slope;
+            let above = a.x + (1.0 - a.y) / slope;
+            c1 = below.min(above).clamp(lo, hi);
+            c2 = below.max(above).clamp(lo, hi);
         }
-        cuts[count] = hi;
         Some(EdgePieces {
             sigma: if a.x > b.x { 1.0 } else { -1.0 },
             a,
             slope,
-            cuts,
-            count,
+            cuts: [lo, c1, c2, hi],
         })
     }
 
@@ -136,7 +132,7 @@ impl EdgePieces {
     /// Calls `f(x1, x2, piece)` for each non-empty piece, left to right.
     #[inline]
     fn for_each(&self, mut f: impl FnMut(f64, f64, Piece)) {
-        for piece in self.cuts[..=self.count].windows(2) {
+        for piece in self.cuts.windows(2) {
             let (x1, x2) = (piece[0], piece[1]);
             if x2 <= x1 {
                 continue;

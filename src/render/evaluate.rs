@@ -17,11 +17,11 @@ pub struct FieldEvaluator {
     packed: PackedField,
 }
 
-/// The shader source: field.wgsl followed by evaluate.wgsl.
-pub fn evaluate_source() -> String {
+/// The shader source: the packed field's source followed by evaluate.wgsl.
+pub fn evaluate_source(packed: &PackedField) -> String {
     format!(
         "{}\n{}",
-        super::FIELD_WGSL,
+        packed.source,
         include_str!("../../shaders/evaluate.wgsl")
     )
 }
@@ -31,7 +31,7 @@ impl FieldEvaluator {
         let device = &gpu.device;
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("evaluate.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(evaluate_source().into()),
+            source: wgpu::ShaderSource::Wgsl(evaluate_source(&packed).into()),
         });
         let mut entries = field_layout_entries(wgpu::ShaderStages::COMPUTE);
         for (binding, read_only) in [(5, true), (6, false)] {

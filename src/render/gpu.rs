@@ -15,6 +15,8 @@ pub enum GpuError {
     NoDevice { adapter: String, reason: String },
     #[error("the GPU did not finish its work: {0}")]
     Lost(String),
+    #[error("invalid camera: {0}")]
+    Camera(String),
 }
 
 /// An open GPU device and its queue.

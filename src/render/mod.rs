@@ -1,13 +1,28 @@
 //! Rendering and GPU evaluation of the field, with wgpu: the device ([`Gpu`]), the scene
-//! packed for the shaders ([`PackedField`]), and the pipelines built on `shaders/field.wgsl`.
+//! packed for the shaders ([`PackedField`]), the acceleration grid ([`accel`]), the
+//! raymarched views ([`Renderer`]) and the compute evaluation ([`FieldEvaluator`]), all built
+//! on `shaders/field.wgsl`.
 
+pub mod accel;
+mod camera;
 mod evaluate;
 mod gpu;
+mod image;
+mod lines;
 mod pack;
+mod reference;
+mod view;
 
+pub use camera::{Camera, CameraBasis, DEFAULT_FOV_Y};
 pub use evaluate::{FieldEvaluator, evaluate_source};
 pub use gpu::{Gpu, GpuError};
-pub use pack::{GpuField, GpuKernel, GpuSection, PackedField};
+pub use image::{encode_png, save_png};
+pub use lines::{ARROW, SKELETON};
+pub use pack::{GpuField, GpuSection, PackedField, kernel_wgsl};
+pub use reference::{REFERENCE_STEP, reference_hit};
+pub use view::{
+    Frame, MISS, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind, inside_source,
+};
 
 use wgpu::util::DeviceExt;
 

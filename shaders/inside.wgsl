@@ -1,0 +1,387 @@
+// The raymarched views: a fragment shader marches every pixel's ray from the camera to the
+// first point where F changes sign (the wall, from inside the lumen or from outside the
+// vessels) and shades the wall there. Appended to field.wgsl; the Rust side is
+// src/render/view.rs (View, Marching), src/render/accel.rs (the grid) and
+// src/render/camera.rs (the ray of a pixel).
+
+// accel.rs: CellBound.
+struct CellBound {
+    lipschitz: f32,
+    side: i32,
+}
+
+// view.rs: GpuView.
+struct View {
+    position: vec3<f32>,
+    tan_half_fov: f32,
+    forward: vec3<f32>,
+    aspect: f32,
+    right: vec3<f32>,
+    far: f32,
+    up: vec3<f32>,
+    resolution: f32,
+    accel_origin: vec3<f32>,
+    accel_cell: f32,
+    accel_dims: vec3<i32>,
+    accelerated: u32,
+    width: u32,
+    height: u32,
+    max_steps: u32,
+    global_lipschitz: f32,
+    light_falloff: f32,
+    fog_distance: f32,
+    overview: u32,
+    bracket: f32,
+}
+
+@group(0) @binding(5) var<uniform> view: View;
+@group(0) @binding(6) var<storage, read> cell_bounds: array<CellBound>;
+
+// accel.rs: INSIDE, OUTSIDE.
+const INSIDE: i32 = 1;
+const OUTSIDE: i32 = -1;
+
+// Past a cell's face by this much, mm, so that the next sample lies in the next cell.
+const STEP_PAST: f32 = 1e-4;
+
+// camera.rs: CameraBasis::ray.
+fn ray_direction(x: f32, y: f32) -> vec3<f32> {
+    let sx = (2.0 * x / f32(view.width) - 1.0) * view.aspect * view.tan_half_fov;
+    let sy = (1.0 - 2.0 * y / f32(view.height)) * view.tan_half_fov;
+    return normalize(view.forward + view.right * sx + view.up * sy);
+}
+
+// The acceleration cell holding p, or -1 outside the grid.
+fn accel_cell(p: vec3<f32>) -> i32 {
+    let c = floor((p - view.accel_origin) / view.accel_cell);
+    if any(c < vec3<f32>(0.0)) || any(c >= vec3<f32>(view.accel_dims)) {
+        return -1;
+    }
+    let i = vec3<i32>(c);
+    return (i.z * view.accel_dims.y + i.y) * view.accel_dims.x + i.x;
+}
+
+// Distance along d from p to the far face of the cell holding p.
+fn cell_exit(p: vec3<f32>, d: vec3<f32>) -> f32 {
+    let lo = view.accel_origin + floor((p - view.accel_origin) / view.accel_cell) * view.accel_cell;
+    let face = select(lo, lo + vec3<f32>(view.accel_cell), d > vec3<f32>(0.0));
+    let t = select(vec3<f32>(1e30), (face - p) / d, d != vec3<f32>(0.0));
+    return max(min(t.x, min(t.y, t.z)), 0.0);
+}
+
+// The ray parameters [near, far] inside the grid's box (near > far: it misses the box).
+fn grid_span(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
+    let lo = view.accel_origin;
+    let hi = lo + vec3<f32>(view.accel_dims) * view.accel_cell;
+    let inv = 1.0 / d;
+    let a = (lo - o) * inv;
+    let b = (hi - o) * inv;
+    let near = max(max(min(a.x, b.x), min(a.y, b.y)), max(min(a.z, b.z), 0.0));
+    let far = min(min(max(a.x, b.x), max(a.y, b.y)), max(a.z, b.z));
+    return vec2<f32>(near, far);
+}
+
+// F at p: over the index cell's candidates (VesselField::value), or over every section
+// (VesselField::value_brute_force) when unaccelerated. march calls it from one place only, so
+// that the shader holds one copy of the field: compile time grows with every copy.
+fn field_at(p: vec3<f32>) -> f32 {
+    if view.accelerated == 1u {
+        let cell = grid_cell(p);
+        if cell < 0 {
+            return -field.level;
+        }
+        return fold_range(p, cell_starts[cell], cell_starts[cell + 1], true);
+    }
+    return fold_range(p, 0u, field.section_count, false);
+}
+
+struct Hit {
+    t: f32,
+    hit: bool,
+    finished: bool,
+    evaluations: u32,
+    normal: vec3<f32>,
+}
+
+// The bracket (t_a, g_a > 0) .. (t_b, g_b <= 0) of the wall; `kept` is 1 when t_a moved last,
+// -1 when t_b did (the Illinois variant of regula falsi halves the value of an end kept twice).
+struct Bracket {
+    ta: f32,
+    ga: f32,
+    tb: f32,
+    gb: f32,
+    kept: i32,
+}
+
+// Where the secant through the bracket's ends meets g = 0.
+fn bracket_root(b: Bracket) -> f32 {
+    return b.ta + (b.tb - b.ta) * b.ga / (b.ga - b.gb);
+}
+
+// The Illinois step with g = gc at tc = bracket_root(b).
+fn illinois(b: Bracket, tc: f32, gc: f32) -> Bracket {
+    var n = b;
+    if gc > 0.0 {
+        n.ta = tc;
+        n.ga = gc;
+        n.gb = select(b.gb, 0.5 * b.gb, b.kept == 1);
+        n.kept = 1;
+    } else {
+        n.tb = tc;
+        n.gb = gc;
+        n.ga = select(b.ga, 0.5 * b.ga, b.kept == -1);
+        n.kept = -1;
+    }
+    return n;
+}
+
+// The tetrahedron of the normal's central differences.
+fn tetra(k: u32) -> vec3<f32> {
+    switch k {
+        case 0u: { return vec3<f32>(1.0, -1.0, -1.0); }
+        case 1u: { return vec3<f32>(-1.0, -1.0, 1.0); }
+        case 2u: { return vec3<f32>(-1.0, 1.0, -1.0); }
+        default: { return vec3<f32>(1.0, 1.0, 1.0); }
+    }
+}
+
+// Step of the normal's differences, mm.
+const NORMAL_STEP: f32 = 2e-3;
+// Most regula falsi steps in a bracket.
+const REFINE_STEPS: u32 = 6u;
+
+// The phases of march.
+const START: u32 = 0u;
+const STEP: u32 = 1u;
+const PROBE: u32 = 2u;
+const REFINE: u32 = 3u;
+const NORMAL: u32 = 4u;
+const DONE: u32 = 5u;
+
+// view.rs: the marching contract. Let g = side F, side the sign of F at the camera, so that
+// g > 0 up to the wall. A step s from t (g = g0 > 0) to t + s (g = g1) is accepted only when
+// g0 + g1 > L s: then g > 0 on the whole step, as the two cones of slope L from its ends
+// cannot reach 0. Accepted steps double, rejected ones halve. A step that ends at g <= 0 and
+// is no longer than view.bracket holds the first wall (up to a lumen thinner than the
+// bracket behind a wall thinner than it) and is refined by regula falsi. Where the tent keeps
+// rejecting because L far exceeds the slope along the ray (grazing rays), the secant through
+// the step's ends predicts the wall and one probe just past it tries to bracket it there, or,
+// failing that, to pass the tent test with the longer step. F's jumps (sis-math.md section 6)
+// happen only where F < -h + delta_b, never between a wall and the camera's side.
+//
+// Accelerated, L is the bound of the ray's current cell, steps end just past the cell's far
+// face, and cells proven to be on the camera's side are crossed without evaluating F. Off,
+// every evaluation visits every section and L is one global bound.
+//
+// The march is a loop of phases with one evaluation of F per iteration (START at the camera,
+// STEP and PROBE along the ray, REFINE in the bracket, NORMAL on the tetrahedron around the
+// wall): one call site of F in the whole shader.
+fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
+    var result = Hit(0.0, false, false, 0u, vec3<f32>(0.0));
+    var phase = START;
+    var side = 1.0;
+    var far = view.far;
+    var t = 0.0;
+    var g = 0.0;
+    var known = false;
+    var trial = 0.0;
+    var lipschitz = view.global_lipschitz;
+    var step = 0.0;
+    var b = Bracket(0.0, 0.0, 0.0, 0.0, 0);
+    var refined = 0u;
+    var corner = 0u;
+    var grad = vec3<f32>(0.0);
+    for (var i = 0u; i < view.max_steps && phase != DONE; i++) {
+        // The sample: p, at ray parameter `at` (STEP, PROBE, REFINE).
+        var p = o;
+        var at = 0.0;
+        var evaluate = true;
+        if phase == STEP {
+            let here = o + d * t;
+            var limit = far - t;
+            if t > far {
+                phase = DONE;
+                result.finished = true;
+                evaluate = false;
+            } else if view.accelerated == 1u {
+                let c = accel_cell(here);
+                if c < 0 {
+                    phase = DONE;
+                    result.finished = true;
+                    evaluate = false;
+                } else {
+                    let bound = cell_bounds[c];
+                    limit = min(limit, cell_exit(here, d) + STEP_PAST);
+                    lipschitz = bound.lipschitz;
+                    if f32(bound.side) == side {
+                        t += limit;
+                        known = false;
+                        evaluate = false;
+                    }
+                }
+            }
+            if evaluate {
+                step = 0.0;
+                if known {
+                    if trial == 0.0 {
+                        trial = g / lipschitz;
+                    }
+                    step = min(trial, limit);
+                }
+                at = t + step;
+                p = o + d * at;
+            }
+        } else if phase == PROBE {
+            at = t + step;
+            p = o + d * at;
+        } else if phase == REFINE {
+            if b.tb - b.ta <= view.resolution || refined == REFINE_STEPS {
+                result.t = bracket_root(b);
+                phase = NORMAL;
+            } else {
+                at = bracket_root(b);
+                p = o + d * at;
+            }
+        }
+        if phase == NORMAL {
+            p = o + d * result.t + tetra(corner) * NORMAL_STEP;
+        }
+        if !evaluate {
+            continue;
+        }
+
+        let value = field_at(p);
+        result.evaluations += 1u;
+
+        let gv = side * value;
+        if phase == START {
+            side = select(-1.0, 1.0, value > 0.0);
+            g = abs(value);
+            known = true;
+            phase = STEP;
+            if value == 0.0 {
+                phase = NORMAL;
+            } else if view.accelerated == 1u {
+                let span = grid_span(o, d);
+                far = min(far, span.y);
+                if span.x > 0.0 {
+                    t = span.x;
+                    known = false;
+                }
+            }
+        } else if phase == STEP {
+            if step == 0.0 {
+                g = gv;
+                known = true;
+                trial = 0.0;
+                if g <= 0.0 {
+                    result.t = t;
+                    phase = NORMAL;
+                }
+            } else if g + gv > lipschitz * step {
+                t += step;
+                g = gv;
+                trial = max(2.0 * step, g / lipschitz);
+                if g <= 0.0 {
+                    result.t = t;
+                    phase = NORMAL;
+                }
+            } else if gv <= 0.0 && step <= view.bracket {
+                b = Bracket(t, g, at, gv, 0);
+                refined = 0u;
+                phase = REFINE;
+            } else {
+                trial = 0.5 * step;
+                if gv > 0.0 && gv < g {
+                    let sx = step * g / (g - gv) * 1.02 + view.resolution;
+                    if sx <= view.bracket {
+                        step = sx;
+                        phase = PROBE;
+                    }
+                }
+            }
+        } else if phase == PROBE {
+            phase = STEP;
+            if gv <= 0.0 {
+                b = Bracket(t, g, at, gv, 0);
+                refined = 0u;
+                phase = REFINE;
+            } else if g + gv > lipschitz * step {
+                t += step;
+                g = gv;
+                trial = step;
+            }
+        } else if phase == REFINE {
+            b = illinois(b, at, gv);
+            refined += 1u;
+        } else if phase == NORMAL {
+            grad += tetra(corner) * value;
+            corner += 1u;
+            if corner == 4u {
+                result.hit = true;
+                result.finished = true;
+                result.normal = select(vec3<f32>(0.0), normalize(grad), length(grad) > 0.0);
+                phase = DONE;
+            }
+        }
+    }
+    return result;
+}
+
+const WALL: vec3<f32> = vec3<f32>(0.80, 0.36, 0.32);
+const OUTER_WALL: vec3<f32> = vec3<f32>(0.85, 0.30, 0.28);
+const INSIDE_BACKGROUND: vec3<f32> = vec3<f32>(0.02, 0.05, 0.12);
+const OVERVIEW_BACKGROUND: vec3<f32> = vec3<f32>(0.93, 0.94, 0.96);
+const FOG: vec3<f32> = vec3<f32>(0.03, 0.01, 0.01);
+// A ray that ran out of steps before it found a wall or left the model.
+const UNFINISHED: vec3<f32> = vec3<f32>(0.25, 0.0, 0.3);
+
+// An endoscope's look, with n the wall's normal (grad F by central differences on a
+// tetrahedron, from march): a headlight at the camera with distance falloff, diffuse plus a wet
+// specular highlight (light and eye coincide, so the half vector is -d), fog with depth. The
+// overview lights the outer wall the same way, without falloff or fog.
+fn shade(n: vec3<f32>, d: vec3<f32>, t: f32) -> vec3<f32> {
+    let facing = abs(dot(n, d));
+    if view.overview == 1u {
+        let specular = 0.25 * pow(facing, 24.0);
+        return OUTER_WALL * (0.18 + 0.82 * facing) + vec3<f32>(specular);
+    }
+    let light = 1.0 / (1.0 + (t / view.light_falloff) * (t / view.light_falloff));
+    let specular = 0.55 * pow(facing, 40.0);
+    let lit = WALL * (0.05 + 0.95 * facing * light) + vec3<f32>(specular * light);
+    return mix(FOG, lit, exp(-t / view.fog_distance));
+}
+
+// sRGB encoding of a linear colour, as the Rgba8Unorm target stores it.
+fn encode_srgb(c: vec3<f32>) -> vec3<f32> {
+    let x = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
+    return select(1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - 0.055, 12.92 * x, x <= vec3<f32>(0.0031308));
+}
+
+struct Pixel {
+    @location(0) colour: vec4<f32>,
+    @location(1) depth: f32,
+    @location(2) evaluations: u32,
+}
+
+@vertex
+fn full_screen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let uv = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
+    return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
+}
+
+@fragment
+fn march_pixel(@builtin(position) at: vec4<f32>) -> Pixel {
+    let d = ray_direction(at.x, at.y);
+    let hit = march(view.position, d);
+    var colour = select(INSIDE_BACKGROUND, OVERVIEW_BACKGROUND, view.overview == 1u);
+    var depth = -1.0;
+    if hit.hit {
+        colour = shade(hit.normal, d, hit.t);
+        depth = hit.t;
+    } else if !hit.finished {
+        colour = UNFINISHED;
+        depth = -2.0;
+    }
+    return Pixel(vec4<f32>(encode_srgb(colour), 1.0), depth, hit.evaluations);
+}

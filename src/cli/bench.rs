@@ -1,0 +1,196 @@
+//! `angioscope bench FILE [--size WxH] [--frames N] [--naive-frames N] [--json]`: GPU frame
+//! times of the inside view at a fixed set of poses, with the acceleration grid and without.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use angioscope::analysis::area::branch_centerline;
+use angioscope::render::{
+    Camera, Frame, Gpu, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind,
+};
+use angioscope::scene::Scene;
+use anyhow::{Result, ensure};
+use indicatif::ProgressBar;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (.ron).
+    file: PathBuf,
+    /// Image size in pixels.
+    #[arg(long, value_name = "WxH", value_parser = super::render::parse_size, default_value = "640x360")]
+    size: (u32, u32),
+    /// Accelerated frames to time (the poses repeat in turn).
+    #[arg(long, default_value_t = 12)]
+    frames: usize,
+    /// Unaccelerated frames to time (they are slow: every section at every step).
+    #[arg(long, default_value_t = 2)]
+    naive_frames: usize,
+    /// Print the figures as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The fixed poses: on the longest branch's centreline at 15, 35, 55 and 75% of its length,
+/// looking 10 mm ahead along it.
+fn poses(scene: &Scene) -> Result<Vec<Camera>> {
+    let longest = (0..scene.branches.len())
+        .filter_map(|b| branch_centerline(scene, b).ok())
+        .max_by(|a, b| a.length().total_cmp(&b.length()));
+    let Some(line) = longest else {
+        anyhow::bail!("the scene has no branch with a centreline to place cameras on");
+    };
+    Ok([0.15, 0.35, 0.55, 0.75]
+        .iter()
+        .map(|&f| {
+            let s = f * line.length();
+            let p = line.point(s);
+            Camera::new(p, p + line.tangent(s) * 10.0)
+        })
+        .collect())
+}
+
+/// Median, min and max of `ms`.
+fn summary(ms: &mut [f64]) -> serde_json::Value {
+    ms.sort_by(f64::total_cmp);
+    let n = ms.len();
+    let median = if n % 2 == 1 {
+        ms[n / 2]
+    } else {
+        0.5 * (ms[n / 2 - 1] + ms[n / 2])
+    };
+    serde_json::json!({ "median": median, "min": ms[0], "max": ms[n - 1] })
+}
+
+struct Timing {
+    ms: Vec<f64>,
+    evaluations: f64,
+    unfinished: f64,
+}
+
+fn time_frames(
+    gpu: &Gpu,
+    renderer: &Renderer,
+    shots: &[Shot],
+    frames: usize,
+    progress: &ProgressBar,
+) -> Result<Timing> {
+    let targets = Targets::new(gpu, shots[0].width, shots[0].height);
+    let mut ms = Vec::with_capacity(frames);
+    let mut evaluations = 0.0;
+    let mut unfinished = 0.0;
+    for i in 0..frames {
+        let shot = &shots[i % shots.len()];
+        let start = Instant::now();
+        renderer.draw(gpu, shot, &targets)?;
+        gpu.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| anyhow::anyhow!("the GPU did not finish: {e}"))?;
+        ms.push(start.elapsed().as_secs_f64() * 1e3);
+        let frame: Frame = renderer.read(gpu, &targets)?;
+        let pixels = frame.depth.len() as f64;
+        evaluations += frame.evaluations.iter().map(|&e| e as f64).sum::<f64>() / pixels;
+        unfinished += frame.depth.iter().filter(|&&d| d == UNFINISHED).count() as f64 / pixels;
+        progress.inc(1);
+    }
+    Ok(Timing {
+        ms,
+        evaluations: evaluations / frames as f64,
+        unfinished: unfinished / frames as f64,
+    })
+}
+
+pub fn run(args: Args) -> Result<()> {
+    ensure!(args.frames >= 1, "--frames must be at least 1");
+    ensure!(args.naive_frames >= 1, "--naive-frames must be at least 1");
+    let gpu = Gpu::headless()?;
+    let start = Instant::now();
+    let (scene, field) = super::open(Some(&args.file))?;
+    let renderer = Renderer::new(&gpu, &field, &scene);
+    let cameras = poses(&scene)?;
+    let (width, height) = args.size;
+    let shot = |camera: Camera, accelerated: bool| Shot {
+        kind: ViewKind::Inside,
+        camera,
+        orbit: camera,
+        width,
+        height,
+        marching: Marching {
+            accelerated,
+            ..Marching::default()
+        },
+    };
+    renderer.render(&gpu, &shot(cameras[0], true))?;
+    let first_frame_ms = start.elapsed().as_secs_f64() * 1e3;
+    let progress = ProgressBar::new((args.frames + args.naive_frames) as u64);
+    let accelerated: Vec<Shot> = cameras.iter().map(|&c| shot(c, true)).collect();
+    let naive: Vec<Shot> = cameras.iter().map(|&c| shot(c, false)).collect();
+    let mut fast = time_frames(&gpu, &renderer, &accelerated, args.frames, &progress)?;
+    let mut slow = time_frames(&gpu, &renderer, &naive, args.naive_frames, &progress)?;
+    progress.finish_and_clear();
+    let accel = renderer.acceleration();
+    let (inside, outside, mixed) = accel.census();
+    let grid = serde_json::json!({
+        "cell_mm": accel.cell,
+        "dims": [accel.dims.x, accel.dims.y, accel.dims.z],
+        "inside": inside,
+        "outside": outside,
+        "mixed": mixed,
+    });
+    let fast_ms = summary(&mut fast.ms);
+    let slow_ms = summary(&mut slow.ms);
+    let report = serde_json::json!({
+        "adapter": gpu.name(),
+        "size": [width, height],
+        "frames": args.frames,
+        "accelerated_ms": fast_ms,
+        "naive_ms": slow_ms,
+        "naive_frames": args.naive_frames,
+        "first_frame_ms": first_frame_ms,
+        "evals_per_pixel": fast.evaluations,
+        "naive_evals_per_pixel": slow.evaluations,
+        "unfinished_fraction": fast.unfinished,
+        "naive_unfinished_fraction": slow.unfinished,
+        "sections": field.sections().len(),
+        "grid": grid,
+    });
+    if args.json {
+        println!("{report}");
+        return Ok(());
+    }
+    let median = |v: &serde_json::Value| v["median"].as_f64().unwrap_or(f64::NAN);
+    println!("{} on {}", args.file.display(), gpu.name());
+    println!(
+        "inside view {width}x{height}, {} poses on the longest branch, {} sections",
+        cameras.len(),
+        field.sections().len()
+    );
+    println!(
+        "accelerated: median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.1} evaluations \
+         of F per pixel; {:.2}% of rays unfinished",
+        median(&fast_ms),
+        fast_ms["min"],
+        fast_ms["max"],
+        args.frames,
+        fast.evaluations,
+        100.0 * fast.unfinished
+    );
+    println!(
+        "naive:       median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.1} evaluations \
+         per pixel; {:.2}% of rays unfinished",
+        median(&slow_ms),
+        slow_ms["min"],
+        slow_ms["max"],
+        args.naive_frames,
+        slow.evaluations,
+        100.0 * slow.unfinished
+    );
+    println!(
+        "grid: {:.3} mm cells, {inside} inside, {outside} outside, {mixed} mixed",
+        accel.cell
+    );
+    println!(
+        "speed-up {:.1}x; load to first frame {first_frame_ms:.0} ms",
+        median(&slow_ms) / median(&fast_ms)
+    );
+    Ok(())
+}

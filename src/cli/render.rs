@@ -1,0 +1,162 @@
+//! `angioscope render FILE [--view inside|overview] [--camera X,Y,Z:LX,LY,LZ] [--size WxH]
+//! [--orbit AZ,EL] [--naive] -o OUT.png`
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use angioscope::field::VesselField;
+use angioscope::render::{Camera, Gpu, Marching, Renderer, Shot, ViewKind, save_png};
+use angioscope::scene::Scene;
+use anyhow::{Context, Result, bail, ensure};
+use glam::DVec3;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ViewArg {
+    /// From the camera in the lumen.
+    Inside,
+    /// The whole tree from outside, with the skeleton and the camera's arrow.
+    Overview,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (.ron).
+    file: PathBuf,
+    #[arg(long, value_enum, default_value = "inside")]
+    view: ViewArg,
+    /// The inside camera, world mm: position and look-at point. Default: the scene's
+    /// `camera`, else just inside its first section looking along the branch.
+    #[arg(long, value_name = "X,Y,Z:LX,LY,LZ", value_parser = parse_camera, allow_hyphen_values = true)]
+    camera: Option<Camera>,
+    /// Image size in pixels.
+    #[arg(long, value_name = "WxH", value_parser = parse_size, default_value = "640x360")]
+    size: (u32, u32),
+    /// The overview's orbit: azimuth and elevation of the viewing direction, degrees.
+    #[arg(long, value_name = "AZ,EL", value_parser = parse_orbit, default_value = "-60,20", allow_hyphen_values = true)]
+    orbit: (f64, f64),
+    /// March without the acceleration grid (every section at every step, one global bound).
+    #[arg(long)]
+    naive: bool,
+    /// Output PNG.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+/// `X,Y,Z:LX,LY,LZ` into a camera.
+pub fn parse_camera(text: &str) -> Result<Camera, String> {
+    let (position, look_at) = text
+        .split_once(':')
+        .ok_or("expected X,Y,Z:LX,LY,LZ (position, then the point looked at)")?;
+    let point = |s: &str| -> Result<DVec3, String> {
+        let v: Vec<f64> = s
+            .split(',')
+            .map(|x| x.trim().parse::<f64>().map_err(|e| format!("'{x}': {e}")))
+            .collect::<Result<_, _>>()?;
+        match v[..] {
+            [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(DVec3::new(x, y, z)),
+            [_, _, _] => Err(format!("'{s}' is not a finite point")),
+            _ => Err(format!("'{s}' has {} coordinates, not 3", v.len())),
+        }
+    };
+    let camera = Camera::new(point(position)?, point(look_at)?);
+    if camera.basis().is_none() {
+        return Err("the position and the look-at point coincide".into());
+    }
+    Ok(camera)
+}
+
+/// `WxH` into (width, height), each 1..=8192.
+pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .ok_or("expected WxH, e.g. 640x360")?;
+    let parse = |s: &str| -> Result<u32, String> {
+        let v: u32 = s.trim().parse().map_err(|e| format!("'{s}': {e}"))?;
+        if (1..=8192).contains(&v) {
+            Ok(v)
+        } else {
+            Err(format!("{v} pixels is outside 1..=8192"))
+        }
+    };
+    Ok((parse(w)?, parse(h)?))
+}
+
+fn parse_orbit(text: &str) -> Result<(f64, f64), String> {
+    let (a, e) = text.split_once(',').ok_or("expected AZ,EL in degrees")?;
+    let parse = |s: &str| -> Result<f64, String> {
+        let v: f64 = s.trim().parse().map_err(|e| format!("'{s}': {e}"))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("'{s}' is not finite"))
+        }
+    };
+    Ok((parse(a)?, parse(e)?.clamp(-89.0, 89.0)))
+}
+
+/// The inside camera: `camera`, else the scene's start. Warns when it is not in the lumen.
+pub fn inside_camera(camera: Option<Camera>, scene: &Scene, field: &VesselField) -> Result<Camera> {
+    let Some(camera) = camera.or_else(|| Camera::start(scene)) else {
+        bail!("the scene has no sections to place a camera in; give --camera");
+    };
+    let f = field.value(camera.position);
+    if f <= 0.0 {
+        eprintln!(
+            "warning: the camera at ({:.2}, {:.2}, {:.2}) is outside the lumen (F = {f:.4}): the \
+             inside view shows the vessels from outside",
+            camera.position.x, camera.position.y, camera.position.z
+        );
+    }
+    Ok(camera)
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let (scene, field) = super::open(Some(&args.file))?;
+    let camera = inside_camera(args.camera, &scene, &field)?;
+    let bounds = field.bounds();
+    ensure!(
+        !bounds.is_empty(),
+        "{}: the scene has no sections",
+        args.file.display()
+    );
+    let gpu = Gpu::headless()?;
+    let start = Instant::now();
+    let renderer = Renderer::new(&gpu, &field, &scene);
+    let shot = Shot {
+        kind: match args.view {
+            ViewArg::Inside => ViewKind::Inside,
+            ViewArg::Overview => ViewKind::Overview,
+        },
+        camera,
+        orbit: Camera::orbit(&bounds, args.orbit.0, args.orbit.1),
+        width: args.size.0,
+        height: args.size.1,
+        marching: Marching {
+            accelerated: !args.naive,
+            ..Marching::default()
+        },
+    };
+    let frame = renderer.render(&gpu, &shot)?;
+    let elapsed = start.elapsed();
+    save_png(&args.output, frame.width, frame.height, &frame.rgba)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    let hits = frame.depth.iter().filter(|&&d| d >= 0.0).count();
+    let evaluations: u64 = frame.evaluations.iter().map(|&e| u64::from(e)).sum();
+    let pixels = frame.depth.len().max(1);
+    eprintln!(
+        "{}: {}x{} {} view in {:.0} ms (load, bake and frame) on {}; {:.1}% of rays hit a wall, \
+         {:.1} field evaluations per pixel",
+        args.output.display(),
+        frame.width,
+        frame.height,
+        match args.view {
+            ViewArg::Inside => "inside",
+            ViewArg::Overview => "overview",
+        },
+        elapsed.as_secs_f64() * 1e3,
+        gpu.name(),
+        100.0 * hits as f64 / pixels as f64,
+        evaluations as f64 / pixels as f64
+    );
+    Ok(())
+}

@@ -1,0 +1,88 @@
+//! Lines drawn over a raymarched view (`shaders/lines.wgsl`): the overview's skeleton and the
+//! inside camera's arrow.
+
+use bytemuck::{Pod, Zeroable};
+use glam::DVec3;
+
+use super::{Camera, PackedField};
+use crate::scene::Scene;
+
+/// `Segment` of lines.wgsl: a segment in scene-local coordinates and its sRGB colour.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct Segment {
+    pub a: [f32; 3],
+    pub pad0: f32,
+    pub b: [f32; 3],
+    pub pad1: f32,
+    pub colour: [f32; 4],
+}
+
+/// `LineView` of lines.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuLineView {
+    pub position: [f32; 3],
+    pub tan_half_fov: f32,
+    pub forward: [f32; 3],
+    pub aspect: f32,
+    pub right: [f32; 3],
+    pub line_width: f32,
+    pub up: [f32; 3],
+    pub width: f32,
+    pub height: f32,
+    pub pad: [f32; 3],
+}
+
+/// The skeleton's colour (sRGB): dark blue, visible on the walls and the background.
+pub const SKELETON: [f32; 4] = [0.10, 0.25, 0.65, 1.0];
+/// The inside camera's arrow (sRGB): a saturated green no wall shading produces.
+pub const ARROW: [f32; 4] = [0.05, 0.85, 0.20, 1.0];
+
+fn segment(packed: &PackedField, a: DVec3, b: DVec3, colour: [f32; 4]) -> Segment {
+    Segment {
+        a: packed.local(a),
+        pad0: 0.0,
+        b: packed.local(b),
+        pad1: 0.0,
+        colour,
+    }
+}
+
+/// Every branch's centreline polyline, as stored in the scene.
+pub fn skeleton_segments(scene: &Scene, packed: &PackedField) -> Vec<Segment> {
+    scene
+        .branches
+        .iter()
+        .flat_map(|b| b.centerline.windows(2))
+        .map(|w| segment(packed, w[0].into(), w[1].into(), SKELETON))
+        .collect()
+}
+
+/// An arrow for `camera`: a shaft `length` mm long from its position along its view
+/// direction, a head of two barbs, and a small cross at the position.
+pub fn camera_arrow(camera: &Camera, length: f64, packed: &PackedField) -> Vec<Segment> {
+    let Some(basis) = camera.basis() else {
+        return Vec::new();
+    };
+    let p = camera.position;
+    let tip = p + basis.forward * length;
+    let barb = 0.3 * length;
+    let back = tip - basis.forward * barb;
+    let mut out = vec![
+        segment(packed, p, tip, ARROW),
+        segment(packed, tip, back + basis.right * 0.5 * barb, ARROW),
+        segment(packed, tip, back - basis.right * 0.5 * barb, ARROW),
+        segment(packed, tip, back + basis.up * 0.5 * barb, ARROW),
+        segment(packed, tip, back - basis.up * 0.5 * barb, ARROW),
+    ];
+    for axis in [basis.right, basis.up] {
+        out.push(segment(
+            packed,
+            p - axis * 0.2 * length,
+            p + axis * 0.2 * length,
+            ARROW,
+        ));
+    }
+    out
+}

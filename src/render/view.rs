@@ -1,0 +1,556 @@
+//! The raymarched views (`shaders/inside.wgsl`): the inside view, from a camera in the lumen,
+//! and the overview, the whole tree from an orbit camera with the skeleton and the inside
+//! camera's arrow drawn over it (`shaders/lines.wgsl`). [`Renderer`] holds a scene's GPU
+//! state; the viewer drives [`Renderer::draw`] every frame, `render` and tests use
+//! [`Renderer::render`].
+
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use super::accel::{Acceleration, bake};
+use super::lines::{GpuLineView, Segment, camera_arrow, skeleton_segments};
+use super::{
+    Camera, FieldBuffers, Gpu, GpuError, PackedField, field_bind_group_entries,
+    field_layout_entries,
+};
+use crate::field::VesselField;
+use crate::scene::Scene;
+
+/// `View` of inside.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct GpuView {
+    position: [f32; 3],
+    tan_half_fov: f32,
+    forward: [f32; 3],
+    aspect: f32,
+    right: [f32; 3],
+    far: f32,
+    up: [f32; 3],
+    resolution: f32,
+    accel_origin: [f32; 3],
+    accel_cell: f32,
+    accel_dims: [i32; 3],
+    accelerated: u32,
+    width: u32,
+    height: u32,
+    max_steps: u32,
+    global_lipschitz: f32,
+    light_falloff: f32,
+    fog_distance: f32,
+    overview: u32,
+    bracket: f32,
+}
+
+/// Which view a [`Shot`] renders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ViewKind {
+    /// From the camera, which should be in the lumen: the endoscope's view.
+    #[default]
+    Inside,
+    /// The whole tree from outside, with its skeleton and an arrow for the inside camera.
+    Overview,
+}
+
+/// How rays are marched (the contract of `march` in inside.wgsl) and the wall is lit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Marching {
+    /// The acceleration grid: cell bounds, cells of the camera's side crossed without
+    /// evaluating F, indexed evaluation. Off, every evaluation visits every section and one
+    /// global bound steps every ray.
+    pub accelerated: bool,
+    /// Rays stop here with no wall, mm: they show the background.
+    pub far: f64,
+    /// Longest step that may hold the wall, mm: within it the first sign change is taken
+    /// as the wall, so a lumen (F > 0) thinner than this behind a wall is not seen. Walls of
+    /// any thickness are never crossed: the marching is certified (see `march`).
+    pub bracket: f64,
+    /// The wall is located to within this along the ray, mm (regula falsi in the bracket).
+    pub resolution: f64,
+    /// Most iterations per ray; a ray that runs out shows the background.
+    pub max_steps: u32,
+    /// The headlight's intensity halves at this distance, mm.
+    pub light_falloff: f64,
+    /// Fog reaches 1/e at this distance, mm.
+    pub fog_distance: f64,
+}
+
+impl Default for Marching {
+    fn default() -> Marching {
+        Marching {
+            accelerated: true,
+            far: 250.0,
+            bracket: 0.2,
+            resolution: 1e-4,
+            max_steps: 4096,
+            light_falloff: 12.0,
+            fog_distance: 80.0,
+        }
+    }
+}
+
+/// One frame to render.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shot {
+    pub kind: ViewKind,
+    /// The inside camera: the view's own camera, or the arrow in the overview.
+    pub camera: Camera,
+    /// The overview's orbit camera (ignored by the inside view).
+    pub orbit: Camera,
+    pub width: u32,
+    pub height: u32,
+    pub marching: Marching,
+}
+
+/// A rendered frame: RGBA8 sRGB pixels (row 0 at the top), every pixel's ray's hit distance
+/// (mm; [`MISS`] for a ray that met no wall, [`UNFINISHED`] for one that ran out of steps)
+/// and the field evaluations the ray took.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+    pub depth: Vec<f32>,
+    pub evaluations: Vec<u32>,
+}
+
+/// [`Frame::depth`] of a ray that left the model or passed `far` without meeting a wall.
+pub const MISS: f32 = -1.0;
+/// [`Frame::depth`] of a ray that ran out of steps (`max_steps`, or the driver's loop limit)
+/// before it met a wall or left the model; drawn in a dark violet no wall has.
+pub const UNFINISHED: f32 = -2.0;
+
+/// The render targets of one frame size.
+pub struct Targets {
+    pub width: u32,
+    pub height: u32,
+    colour: wgpu::Texture,
+    depth: wgpu::Texture,
+    evaluations: wgpu::Texture,
+}
+
+const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+const EVALUATIONS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+
+impl Targets {
+    pub fn new(gpu: &Gpu, width: u32, height: u32) -> Targets {
+        let texture = |label, format| {
+            gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            })
+        };
+        Targets {
+            width,
+            height,
+            colour: texture("colour", COLOUR_FORMAT),
+            depth: texture("depth", DEPTH_FORMAT),
+            evaluations: texture("evaluations", EVALUATIONS_FORMAT),
+        }
+    }
+}
+
+/// A scene on the GPU: the packed field, its acceleration grid, the pipelines, the skeleton.
+pub struct Renderer {
+    march: wgpu::RenderPipeline,
+    march_layout: wgpu::BindGroupLayout,
+    lines: wgpu::RenderPipeline,
+    lines_layout: wgpu::BindGroupLayout,
+    buffers: FieldBuffers,
+    cells: wgpu::Buffer,
+    accel: Acceleration,
+    packed: PackedField,
+    skeleton: Vec<Segment>,
+    /// The arrow's length, mm: 6% of the tree's box diagonal.
+    arrow_length: f64,
+}
+
+/// The march shader's source: the packed field's source followed by inside.wgsl.
+pub fn inside_source(packed: &PackedField) -> String {
+    format!(
+        "{}\n{}",
+        packed.source,
+        include_str!("../../shaders/inside.wgsl")
+    )
+}
+
+fn layout_entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    ty: wgpu::BufferBindingType,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn colour_target(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
+    Some(wgpu::ColorTargetState {
+        format,
+        blend: None,
+        write_mask: wgpu::ColorWrites::ALL,
+    })
+}
+
+fn pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    module: &wgpu::ShaderModule,
+    entry_points: (&str, &str),
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> wgpu::RenderPipeline {
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(label),
+        bind_group_layouts: &[Some(layout)],
+        immediate_size: 0,
+    });
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(label),
+        layout: Some(&pipeline_layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(entry_points.0),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(entry_points.1),
+            compilation_options: Default::default(),
+            targets,
+        }),
+        primitive: wgpu::PrimitiveState::default(),
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+fn storage_init(device: &wgpu::Device, label: &str, bytes: &[u8]) -> wgpu::Buffer {
+    // A zero-sized storage binding is invalid: empty arrays get one zeroed element.
+    let contents = if bytes.is_empty() {
+        &[0u8; 48][..]
+    } else {
+        bytes
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents,
+        usage: wgpu::BufferUsages::STORAGE,
+    })
+}
+
+impl Renderer {
+    /// Packs `field`, bakes its acceleration grid and builds the pipelines; `scene` gives
+    /// the skeleton.
+    pub fn new(gpu: &Gpu, field: &VesselField, scene: &Scene) -> Renderer {
+        let device = &gpu.device;
+        let packed = PackedField::new(field);
+        let accel = bake(field);
+        let march_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("inside.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(inside_source(&packed).into()),
+        });
+        let stages = wgpu::ShaderStages::FRAGMENT;
+        let mut entries = field_layout_entries(stages);
+        entries.push(layout_entry(5, stages, wgpu::BufferBindingType::Uniform));
+        entries.push(layout_entry(
+            6,
+            stages,
+            wgpu::BufferBindingType::Storage { read_only: true },
+        ));
+        let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("march"),
+            entries: &entries,
+        });
+        let march = pipeline(
+            device,
+            "march",
+            &march_layout,
+            &march_module,
+            ("full_screen", "march_pixel"),
+            &[
+                colour_target(COLOUR_FORMAT),
+                colour_target(DEPTH_FORMAT),
+                colour_target(EVALUATIONS_FORMAT),
+            ],
+        );
+        let lines_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("lines.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/lines.wgsl").into()),
+        });
+        let vertex_fragment = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+        let lines_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("lines"),
+            entries: &[
+                layout_entry(0, vertex_fragment, wgpu::BufferBindingType::Uniform),
+                layout_entry(
+                    1,
+                    vertex_fragment,
+                    wgpu::BufferBindingType::Storage { read_only: true },
+                ),
+            ],
+        });
+        let lines = pipeline(
+            device,
+            "lines",
+            &lines_layout,
+            &lines_module,
+            ("segment_corner", "segment_colour"),
+            &[colour_target(COLOUR_FORMAT)],
+        );
+        let cells = storage_init(device, "cell_bounds", bytemuck::cast_slice(&accel.cells));
+        let bounds = field.bounds();
+        Renderer {
+            march,
+            march_layout,
+            lines,
+            lines_layout,
+            buffers: FieldBuffers::new(device, &packed),
+            cells,
+            skeleton: skeleton_segments(scene, &packed),
+            arrow_length: if bounds.is_empty() {
+                1.0
+            } else {
+                0.06 * bounds.size().length()
+            },
+            accel,
+            packed,
+        }
+    }
+
+    /// The acceleration grid this renderer baked.
+    pub fn acceleration(&self) -> &Acceleration {
+        &self.accel
+    }
+
+    fn view(&self, shot: &Shot) -> Result<GpuView, GpuError> {
+        let camera = match shot.kind {
+            ViewKind::Inside => &shot.camera,
+            ViewKind::Overview => &shot.orbit,
+        };
+        let basis = camera
+            .basis()
+            .ok_or_else(|| GpuError::Camera("its position and look-at point coincide".into()))?;
+        let f3 = |v: glam::DVec3| -> [f32; 3] { v.as_vec3().into() };
+        let m = &shot.marching;
+        let overview = shot.kind == ViewKind::Overview;
+        Ok(GpuView {
+            position: self.packed.local(camera.position),
+            tan_half_fov: (0.5 * camera.fov_y.to_radians()).tan() as f32,
+            forward: f3(basis.forward),
+            aspect: shot.width as f32 / shot.height as f32,
+            right: f3(basis.right),
+            far: m.far as f32,
+            up: f3(basis.up),
+            resolution: m.resolution as f32,
+            accel_origin: self.packed.local(self.accel.origin),
+            accel_cell: self.accel.cell as f32,
+            accel_dims: self.accel.dims.into(),
+            accelerated: u32::from(m.accelerated),
+            width: shot.width,
+            height: shot.height,
+            max_steps: m.max_steps,
+            global_lipschitz: self.accel.global_lipschitz as f32,
+            light_falloff: m.light_falloff as f32,
+            fog_distance: m.fog_distance as f32,
+            overview: u32::from(overview),
+            bracket: m.bracket as f32,
+        })
+    }
+
+    /// Records and submits `shot` into `targets` (of the shot's size); returns at once.
+    pub fn draw(&self, gpu: &Gpu, shot: &Shot, targets: &Targets) -> Result<(), GpuError> {
+        let device = &gpu.device;
+        let view = self.view(shot)?;
+        let view_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("view"),
+            contents: bytemuck::bytes_of(&view),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let mut entries = field_bind_group_entries(&self.buffers);
+        entries.push(wgpu::BindGroupEntry {
+            binding: 5,
+            resource: view_buffer.as_entire_binding(),
+        });
+        entries.push(wgpu::BindGroupEntry {
+            binding: 6,
+            resource: self.cells.as_entire_binding(),
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("march"),
+            layout: &self.march_layout,
+            entries: &entries,
+        });
+        let views = [&targets.colour, &targets.depth, &targets.evaluations]
+            .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
+        let attachment = |view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })
+        };
+        let mut encoder = device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("march"),
+                color_attachments: &[
+                    attachment(&views[0]),
+                    attachment(&views[1]),
+                    attachment(&views[2]),
+                ],
+                ..Default::default()
+            });
+            pass.set_pipeline(&self.march);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        if shot.kind == ViewKind::Overview {
+            self.draw_lines(gpu, shot, &view, &views[0], &mut encoder);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        Ok(())
+    }
+
+    /// The skeleton and the inside camera's arrow over the overview.
+    fn draw_lines(
+        &self,
+        gpu: &Gpu,
+        shot: &Shot,
+        view: &GpuView,
+        target: &wgpu::TextureView,
+        encoder: &mut wgpu::CommandEncoder,
+    ) {
+        let device = &gpu.device;
+        let mut segments = self.skeleton.clone();
+        segments.extend(camera_arrow(&shot.camera, self.arrow_length, &self.packed));
+        let line_view = GpuLineView {
+            position: view.position,
+            tan_half_fov: view.tan_half_fov,
+            forward: view.forward,
+            aspect: view.aspect,
+            right: view.right,
+            line_width: (shot.height as f32 / 180.0).max(1.0),
+            up: view.up,
+            width: shot.width as f32,
+            height: shot.height as f32,
+            pad: [0.0; 3],
+        };
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("line_view"),
+            contents: bytemuck::bytes_of(&line_view),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let storage = storage_init(device, "segments", bytemuck::cast_slice(&segments));
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("lines"),
+            layout: &self.lines_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: storage.as_entire_binding(),
+                },
+            ],
+        });
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("lines"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            ..Default::default()
+        });
+        pass.set_pipeline(&self.lines);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.draw(0..6, 0..segments.len() as u32);
+    }
+
+    /// Waits for the GPU and reads `targets` back.
+    pub fn read(&self, gpu: &Gpu, targets: &Targets) -> Result<Frame, GpuError> {
+        let (w, h) = (targets.width, targets.height);
+        let row = (4 * w).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let device = &gpu.device;
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let readbacks = [&targets.colour, &targets.depth, &targets.evaluations].map(|texture| {
+            let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("readback"),
+                size: u64::from(row) * u64::from(h),
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            encoder.copy_texture_to_buffer(
+                texture.as_image_copy(),
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &buffer,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(row),
+                        rows_per_image: Some(h),
+                    },
+                },
+                texture.size(),
+            );
+            buffer
+        });
+        gpu.queue.submit([encoder.finish()]);
+        let unpad = |bytes: Vec<u8>| -> Vec<u8> {
+            bytes
+                .chunks(row as usize)
+                .flat_map(|r| r[..4 * w as usize].to_vec())
+                .collect()
+        };
+        let [colour, depth, evaluations] = readbacks;
+        let colour = unpad(super::read_buffer::<u8>(gpu, &colour)?);
+        let depth = unpad(super::read_buffer::<u8>(gpu, &depth)?);
+        let evaluations = unpad(super::read_buffer::<u8>(gpu, &evaluations)?);
+        Ok(Frame {
+            width: w,
+            height: h,
+            rgba: colour,
+            depth: bytemuck::pod_collect_to_vec(&depth),
+            evaluations: bytemuck::pod_collect_to_vec(&evaluations),
+        })
+    }
+
+    /// Renders `shot` and reads it back.
+    pub fn render(&self, gpu: &Gpu, shot: &Shot) -> Result<Frame, GpuError> {
+        let targets = Targets::new(gpu, shot.width, shot.height);
+        self.draw(gpu, shot, &targets)?;
+        self.read(gpu, &targets)
+    }
+}
