@@ -4,7 +4,8 @@ mod common;
 
 use angioscope::field::probes::{near_wall_points, uniform_points};
 use angioscope::field::{
-    Aabb, Kernel, VesselField, psp_weight, section_field, section_field_grad, smooth_max,
+    Aabb, Kernel, VesselField, psp_weight, region_bound, section_field, section_field_grad,
+    smooth_max,
 };
 use glam::{DVec2, DVec3};
 use proptest::prelude::*;
@@ -334,5 +335,75 @@ fn index_is_exact_for_far_and_vast_scenes() {
                 "at {p}"
             );
         }
+    }
+}
+
+/// field::region_bound never exceeds the section 7 bound and is never exceeded by F, on boxes
+/// of the acceleration grid's size and larger, uniform and near the wall; and it is much tighter
+/// than section 7 inside the lumen.
+#[test]
+fn region_bound_holds() {
+    let phantoms = ["stenosis", "carotid"].map(|name| {
+        (
+            name.to_string(),
+            VesselField::new(&common::scene(name)).unwrap(),
+        )
+    });
+    for (name, field) in scenes().into_iter().chain(phantoms) {
+        let branches = field.branches().len();
+        let active = |p| {
+            (0..branches)
+                .map(|b| field.branch_active(b, p))
+                .collect::<Vec<_>>()
+        };
+        let mut centres = uniform_points(&field.bounds(), 300, 11);
+        centres.extend(near_wall_points(&field, 300, 0.5, 13));
+        let mut tight: f64 = 0.0;
+        let mut scratch = Vec::new();
+        let (mut region_sum, mut section7_sum) = (0.0, 0.0);
+        for (i, c) in centres.iter().enumerate() {
+            let half = [0.05, 0.125, 0.25, 0.5][i % 4];
+            let region = Aabb {
+                min: *c - DVec3::splat(half),
+                max: *c + DVec3::splat(half),
+            };
+            let candidates = field.index().meeting(&region);
+            let l = region_bound(&field, &region, &candidates, &mut scratch).lipschitz;
+            let l7 = field.lipschitz(&region);
+            assert!(
+                l <= l7 * (1.0 + 1e-12),
+                "{name}: region bound {l} above section 7's {l7}"
+            );
+            region_sum += l;
+            section7_sum += l7;
+            let pts = uniform_points(&region, 40, 100 + i as u64);
+            for pair in pts.chunks(2) {
+                let (p, q) = (pair[0], pair[1]);
+                if active(p) != active(q) {
+                    continue;
+                }
+                let diff = (field.value(p) - field.value(q)).abs();
+                let allowed = l * p.distance(q);
+                assert!(
+                    diff <= allowed * (1.0 + 1e-9) + 1e-12,
+                    "{name}: |F({p}) - F({q})| = {diff} > {allowed} in {region:?}"
+                );
+                if diff > 1e-9 {
+                    tight = tight.max(diff / allowed);
+                }
+            }
+        }
+        eprintln!(
+            "{name}: region bounds average {:.2} of section 7's; tightest ratio {tight:.2}",
+            region_sum / section7_sum
+        );
+        assert!(
+            tight > 0.2,
+            "{name}: the bound is never approached ({tight})"
+        );
+        assert!(
+            region_sum < 0.8 * section7_sum,
+            "{name}: no tighter than section 7"
+        );
     }
 }
