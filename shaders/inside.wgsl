@@ -4,7 +4,7 @@
 // src/render/view.rs (View, Marching), src/render/accel.rs (the grid) and
 // src/render/camera.rs (the ray of a pixel).
 
-// accel.rs: CellBound.
+// accel.rs: CellBound, one per cell of the grid in field.grid_* (the renderer's index).
 struct CellBound {
     lipschitz: f32,
     side: i32,
@@ -20,9 +20,6 @@ struct View {
     far: f32,
     up: vec3<f32>,
     resolution: f32,
-    accel_origin: vec3<f32>,
-    accel_cell: f32,
-    accel_dims: vec3<i32>,
     accelerated: u32,
     width: u32,
     height: u32,
@@ -32,6 +29,9 @@ struct View {
     fog_distance: f32,
     overview: u32,
     bracket: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
 }
 
 @group(0) @binding(5) var<uniform> view: View;
@@ -51,28 +51,18 @@ fn ray_direction(x: f32, y: f32) -> vec3<f32> {
     return normalize(view.forward + view.right * sx + view.up * sy);
 }
 
-// The acceleration cell holding p, or -1 outside the grid.
-fn accel_cell(p: vec3<f32>) -> i32 {
-    let c = floor((p - view.accel_origin) / view.accel_cell);
-    if any(c < vec3<f32>(0.0)) || any(c >= vec3<f32>(view.accel_dims)) {
-        return -1;
-    }
-    let i = vec3<i32>(c);
-    return (i.z * view.accel_dims.y + i.y) * view.accel_dims.x + i.x;
-}
-
 // Distance along d from p to the far face of the cell holding p.
 fn cell_exit(p: vec3<f32>, d: vec3<f32>) -> f32 {
-    let lo = view.accel_origin + floor((p - view.accel_origin) / view.accel_cell) * view.accel_cell;
-    let face = select(lo, lo + vec3<f32>(view.accel_cell), d > vec3<f32>(0.0));
+    let lo = field.grid_origin + floor((p - field.grid_origin) / field.grid_cell) * field.grid_cell;
+    let face = select(lo, lo + vec3<f32>(field.grid_cell), d > vec3<f32>(0.0));
     let t = select(vec3<f32>(1e30), (face - p) / d, d != vec3<f32>(0.0));
     return max(min(t.x, min(t.y, t.z)), 0.0);
 }
 
 // The ray parameters [near, far] inside the grid's box (near > far: it misses the box).
 fn grid_span(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
-    let lo = view.accel_origin;
-    let hi = lo + vec3<f32>(view.accel_dims) * view.accel_cell;
+    let lo = field.grid_origin;
+    let hi = lo + vec3<f32>(field.grid_dims) * field.grid_cell;
     let inv = 1.0 / d;
     let a = (lo - o) * inv;
     let b = (hi - o) * inv;
@@ -81,9 +71,11 @@ fn grid_span(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(near, far);
 }
 
-// F at p: over the index cell's candidates (VesselField::value), or over every section
-// (VesselField::value_brute_force) when unaccelerated. march calls it from one place only, so
-// that the shader holds one copy of the field: compile time grows with every copy.
+// F at p: over the candidates of p's acceleration cell (VesselField::value, with the grid
+// of accel.rs as the index: the renderer packs it in place of the support-box index), or over
+// every section (VesselField::value_brute_force) when unaccelerated. march calls it from one
+// place only, so that the shader holds one copy of the field: compile time grows with every
+// copy.
 fn field_at(p: vec3<f32>) -> f32 {
     if view.accelerated == 1u {
         let cell = grid_cell(p);
@@ -199,12 +191,12 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
         if phase == STEP {
             let here = o + d * t;
             var limit = far - t;
-            if t > far {
+            if t >= far {
                 phase = DONE;
                 result.finished = true;
                 evaluate = false;
             } else if view.accelerated == 1u {
-                let c = accel_cell(here);
+                let c = grid_cell(here);
                 if c < 0 {
                     phase = DONE;
                     result.finished = true;

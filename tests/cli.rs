@@ -203,3 +203,98 @@ fn no_arguments_summarises_the_default_scene() {
     assert!(text.contains("branch 1 \"ICA\""));
     assert!(text.contains("STENOSIS at s = 18.0"), "{text}");
 }
+
+#[test]
+fn render_writes_png_of_the_size_asked() {
+    let dir = scratch("render");
+    for view in ["inside", "overview"] {
+        let out_file = dir.join(format!("{view}.png"));
+        let out = angioscope(&[
+            "render",
+            "scenes/tube.ron",
+            "--view",
+            view,
+            "--camera",
+            "0,0,5:0,-1,15",
+            "--size",
+            "48x32",
+            "-o",
+            out_file.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let bytes = std::fs::read(&out_file).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        let width = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+        let height = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+        assert_eq!((width, height), (48, 32));
+        assert!(stderr(&out).contains("rays hit a wall"), "{}", stderr(&out));
+    }
+    let outside = angioscope(&[
+        "render",
+        "scenes/tube.ron",
+        "--camera",
+        "10,0,5:0,0,5",
+        "--size",
+        "16x16",
+        "-o",
+        dir.join("outside.png").to_str().unwrap(),
+    ]);
+    assert!(outside.status.success(), "{}", stderr(&outside));
+    assert!(
+        stderr(&outside).contains("outside the lumen"),
+        "{}",
+        stderr(&outside)
+    );
+}
+
+#[test]
+fn render_refuses_bad_cameras_and_sizes() {
+    for (flag, value, expect) in [
+        ("--camera", "1,2,3:1,2,3", "coincide"),
+        ("--camera", "1,2:3,4,5", "2 coordinates"),
+        ("--camera", "1,2,nan:3,4,5", "not a finite point"),
+        ("--size", "0x10", "outside 1..=8192"),
+        ("--size", "640", "expected WxH"),
+    ] {
+        let out = angioscope(&["render", "scenes/tube.ron", flag, value, "-o", "x.png"]);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        assert!(
+            stderr(&out).contains(expect),
+            "{flag} {value}: {}",
+            stderr(&out)
+        );
+    }
+}
+
+#[test]
+fn bench_reports_json_with_every_field() {
+    let out = angioscope(&[
+        "bench",
+        "scenes/tube.ron",
+        "--size",
+        "32x18",
+        "--frames",
+        "2",
+        "--naive-frames",
+        "1",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
+    for key in [
+        "adapter",
+        "size",
+        "frames",
+        "first_frame_ms",
+        "evals_per_pixel",
+    ] {
+        assert!(!v[key].is_null(), "no {key} in {v}");
+    }
+    for key in ["accelerated_ms", "naive_ms"] {
+        for stat in ["median", "min", "max"] {
+            assert!(v[key][stat].as_f64().unwrap() > 0.0, "{key}.{stat} in {v}");
+        }
+    }
+    assert_eq!(v["size"], serde_json::json!([32, 18]));
+    assert!(v["evals_per_pixel"].as_f64().unwrap() >= 1.0);
+}

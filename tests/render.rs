@@ -81,7 +81,7 @@ fn agreement(gpu: &[f32], cpu: &[f32]) -> Agreement {
 fn check_parity(name: &str, scene: &Scene, camera: Camera) {
     let field = VesselField::new(scene).unwrap();
     let gpu = Gpu::headless().unwrap();
-    let renderer = Renderer::new(&gpu, &field, scene);
+    let renderer = Renderer::new(&gpu, &field, scene).unwrap();
     let s = shot(ViewKind::Inside, camera, &field);
     let frame = renderer.render(&gpu, &s).unwrap();
     let cpu = reference(&field, &camera, s.marching.far);
@@ -185,7 +185,7 @@ fn thin_wall_is_never_crossed() {
     let camera = Camera::new(DVec3::new(1.5, 0.0, -8.0), DVec3::new(10.0, 0.0, -8.0));
     check_parity("thin wall", &scene, camera);
     let gpu = Gpu::headless().unwrap();
-    let renderer = Renderer::new(&gpu, &field, &scene);
+    let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
     let frame = renderer
         .render(&gpu, &shot(ViewKind::Inside, camera, &field))
         .unwrap();
@@ -213,7 +213,7 @@ fn images_are_not_blank_and_the_overview_shows_the_camera() {
     let scene = common::scene("carotid");
     let field = VesselField::new(&scene).unwrap();
     let gpu = Gpu::headless().unwrap();
-    let renderer = Renderer::new(&gpu, &field, &scene);
+    let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
     let camera = Camera::start(&scene).unwrap();
     let inside = renderer
         .render(&gpu, &shot(ViewKind::Inside, camera, &field))

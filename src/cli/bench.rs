@@ -22,7 +22,8 @@ pub struct Args {
     /// Accelerated frames to time (the poses repeat in turn).
     #[arg(long, default_value_t = 12)]
     frames: usize,
-    /// Unaccelerated frames to time (they are slow: every section at every step).
+    /// Unaccelerated frames to time (they are slow: every section at every step); 0 skips
+    /// the baseline.
     #[arg(long, default_value_t = 2)]
     naive_frames: usize,
     /// Print the figures as JSON.
@@ -101,11 +102,12 @@ fn time_frames(
 
 pub fn run(args: Args) -> Result<()> {
     ensure!(args.frames >= 1, "--frames must be at least 1");
-    ensure!(args.naive_frames >= 1, "--naive-frames must be at least 1");
     let gpu = Gpu::headless()?;
     let start = Instant::now();
     let (scene, field) = super::open(Some(&args.file))?;
-    let renderer = Renderer::new(&gpu, &field, &scene);
+    let load_ms = start.elapsed().as_secs_f64() * 1e3;
+    let renderer = Renderer::new(&gpu, &field, &scene)?;
+    let renderer_ms = start.elapsed().as_secs_f64() * 1e3 - load_ms;
     let cameras = poses(&scene)?;
     let (width, height) = args.size;
     let shot = |camera: Camera, accelerated: bool| Shot {
@@ -125,7 +127,17 @@ pub fn run(args: Args) -> Result<()> {
     let accelerated: Vec<Shot> = cameras.iter().map(|&c| shot(c, true)).collect();
     let naive: Vec<Shot> = cameras.iter().map(|&c| shot(c, false)).collect();
     let mut fast = time_frames(&gpu, &renderer, &accelerated, args.frames, &progress)?;
-    let mut slow = time_frames(&gpu, &renderer, &naive, args.naive_frames, &progress)?;
+    let slow = if args.naive_frames > 0 {
+        Some(time_frames(
+            &gpu,
+            &renderer,
+            &naive,
+            args.naive_frames,
+            &progress,
+        )?)
+    } else {
+        None
+    };
     progress.finish_and_clear();
     let accel = renderer.acceleration();
     let (inside, outside, mixed) = accel.census();
@@ -137,7 +149,7 @@ pub fn run(args: Args) -> Result<()> {
         "mixed": mixed,
     });
     let fast_ms = summary(&mut fast.ms);
-    let slow_ms = summary(&mut slow.ms);
+    let slow_ms = slow.as_ref().map(|s| summary(&mut s.ms.clone()));
     let report = serde_json::json!({
         "adapter": gpu.name(),
         "size": [width, height],
@@ -146,10 +158,12 @@ pub fn run(args: Args) -> Result<()> {
         "naive_ms": slow_ms,
         "naive_frames": args.naive_frames,
         "first_frame_ms": first_frame_ms,
+        "load_ms": load_ms,
+        "renderer_ms": renderer_ms,
         "evals_per_pixel": fast.evaluations,
-        "naive_evals_per_pixel": slow.evaluations,
+        "naive_evals_per_pixel": slow.as_ref().map(|s| s.evaluations),
         "unfinished_fraction": fast.unfinished,
-        "naive_unfinished_fraction": slow.unfinished,
+        "naive_unfinished_fraction": slow.as_ref().map(|s| s.unfinished),
         "sections": field.sections().len(),
         "grid": grid,
     });
@@ -174,23 +188,26 @@ pub fn run(args: Args) -> Result<()> {
         fast.evaluations,
         100.0 * fast.unfinished
     );
-    println!(
-        "naive:       median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.1} evaluations \
-         per pixel; {:.2}% of rays unfinished",
-        median(&slow_ms),
-        slow_ms["min"],
-        slow_ms["max"],
-        args.naive_frames,
-        slow.evaluations,
-        100.0 * slow.unfinished
-    );
+    if let (Some(slow), Some(slow_ms)) = (&slow, &slow_ms) {
+        println!(
+            "naive:       median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.1} \
+             evaluations per pixel; {:.2}% of rays unfinished; speed-up {:.1}x",
+            median(slow_ms),
+            slow_ms["min"],
+            slow_ms["max"],
+            args.naive_frames,
+            slow.evaluations,
+            100.0 * slow.unfinished,
+            median(slow_ms) / median(&fast_ms)
+        );
+    }
     println!(
         "grid: {:.3} mm cells, {inside} inside, {outside} outside, {mixed} mixed",
         accel.cell
     );
     println!(
-        "speed-up {:.1}x; load to first frame {first_frame_ms:.0} ms",
-        median(&slow_ms) / median(&fast_ms)
+        "load to first frame {first_frame_ms:.0} ms (reading and the field {load_ms:.0} ms, \
+         packing, grid and pipelines {renderer_ms:.0} ms, then the frame)"
     );
     Ok(())
 }

@@ -121,7 +121,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     let gpu = Gpu::headless()?;
     let start = Instant::now();
-    let renderer = Renderer::new(&gpu, &field, &scene);
+    let renderer = Renderer::new(&gpu, &field, &scene)?;
     let shot = Shot {
         kind: match args.view {
             ViewArg::Inside => ViewKind::Inside,

@@ -42,6 +42,12 @@ pub struct Acceleration {
     pub cell: f64,
     pub dims: IVec3,
     pub cells: Vec<CellBound>,
+    /// Cell c's candidate sections are `cell_ids[cell_starts[c]..cell_starts[c + 1]]`,
+    /// ascending: every section whose support box meets the cell. The renderer evaluates F
+    /// through these lists (see [`crate::render::PackedField::with_index`]), which in this
+    /// grid's small cells are shorter than the support-box index's.
+    pub cell_starts: Vec<u32>,
+    pub cell_ids: Vec<u32>,
     /// The largest cell bound: a Lipschitz bound of F everywhere, the one step bound of
     /// unaccelerated marching.
     pub global_lipschitz: f64,
@@ -82,6 +88,8 @@ pub fn bake(field: &VesselField) -> Acceleration {
             cell: 1.0,
             dims: IVec3::ZERO,
             cells: Vec::new(),
+            cell_starts: vec![0],
+            cell_ids: Vec::new(),
             global_lipschitz: 0.0,
         };
     }
@@ -112,10 +120,11 @@ pub fn bake(field: &VesselField) -> Acceleration {
                 candidates
                     .retain(|&id| field.sections()[id as usize].world_box.intersects(&region));
                 if candidates.is_empty() {
-                    return CellBound {
+                    let empty = CellBound {
                         lipschitz: 0.0,
                         side: OUTSIDE,
                     };
+                    return (empty, Vec::new());
                 }
                 let bound = region_bound(field, &region, candidates, per_branch);
                 let r = half_diagonal;
@@ -134,19 +143,30 @@ pub fn bake(field: &VesselField) -> Acceleration {
                 } else {
                     MIXED
                 };
-                CellBound {
+                let bound = CellBound {
                     lipschitz: f32_up(lipschitz),
                     side: class,
-                }
+                };
+                (bound, candidates.clone())
             },
         )
-        .collect::<Vec<CellBound>>();
+        .collect::<Vec<(CellBound, Vec<u32>)>>();
+    let mut cell_starts = Vec::with_capacity(cells.len() + 1);
+    let mut cell_ids = Vec::new();
+    cell_starts.push(0);
+    for (_, ids) in &cells {
+        cell_ids.extend_from_slice(ids);
+        cell_starts.push(cell_ids.len() as u32);
+    }
+    let cells: Vec<CellBound> = cells.into_iter().map(|(bound, _)| bound).collect();
     let global_lipschitz = cells.iter().map(|c| c.lipschitz as f64).fold(0.0, f64::max);
     Acceleration {
         origin,
         cell,
         dims,
         cells,
+        cell_starts,
+        cell_ids,
         global_lipschitz,
     }
 }

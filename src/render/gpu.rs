@@ -17,6 +17,8 @@ pub enum GpuError {
     Lost(String),
     #[error("invalid camera: {0}")]
     Camera(String),
+    #[error("the GPU refused to {what}: {message}")]
+    Refused { what: String, message: String },
 }
 
 /// An open GPU device and its queue.
@@ -53,6 +55,26 @@ impl Gpu {
             device,
             queue,
         })
+    }
+
+    /// Runs `f` with wgpu's validation and out-of-memory errors captured, so that a frame too
+    /// large for the adapter, say, is an error that says so instead of a panic. `what` says
+    /// what `f` does ("render a 8192x8192 frame").
+    pub fn checked<T>(&self, what: &str, f: impl FnOnce() -> T) -> Result<T, GpuError> {
+        let memory = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let value = f();
+        let errors = [
+            pollster::block_on(validation.pop()),
+            pollster::block_on(memory.pop()),
+        ];
+        match errors.into_iter().flatten().next() {
+            Some(e) => Err(GpuError::Refused {
+                what: what.to_string(),
+                message: e.to_string(),
+            }),
+            None => Ok(value),
+        }
     }
 
     /// The adapter's name and driver, as benchmarks report it.

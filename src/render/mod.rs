@@ -18,7 +18,7 @@ pub use evaluate::{FieldEvaluator, evaluate_source};
 pub use gpu::{Gpu, GpuError};
 pub use image::{encode_png, save_png};
 pub use lines::{ARROW, SKELETON};
-pub use pack::{GpuField, GpuSection, PackedField, kernel_wgsl};
+pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField, kernel_wgsl};
 pub use reference::{REFERENCE_STEP, reference_hit};
 pub use view::{
     Frame, MISS, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind, inside_source,

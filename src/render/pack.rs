@@ -35,6 +35,7 @@ pub struct GpuSection {
     pub branch: u32,
     pub local_max: [f32; 3],
     pub first_vertex: u32,
+    /// The polygon's vertex count padded to a multiple of [`EDGES_PER_ITERATION`].
     pub vertex_count: u32,
     pub pad: [u32; 3],
 }
@@ -52,6 +53,8 @@ pub struct PackedField {
     pub origin: DVec3,
     pub field: GpuField,
     pub sections: Vec<GpuSection>,
+    /// Every section's polygon, each padded with repeats of its last vertex to a multiple of
+    /// [`EDGES_PER_ITERATION`].
     pub vertices: Vec<[f32; 2]>,
     pub cell_starts: Vec<u32>,
     pub cell_ids: Vec<u32>,
@@ -160,6 +163,27 @@ impl PackedField {
             cell_ids: index.ids().to_vec(),
             source: format!("{}\n{}", kernel_wgsl(f.kernel()), super::FIELD_WGSL),
         }
+    }
+
+    /// The same field with another index in place of its support-box grid: the grid of
+    /// cubic cells of edge `cell` from `origin` (world mm), `dims` of them, x fastest, cell c
+    /// listing `ids[starts[c]..starts[c + 1]]`, ascending, a superset of the sections whose
+    /// support boxes meet it. F through it is F by brute force, as through the support-box
+    /// index. The renderer packs its acceleration grid this way.
+    pub fn with_index(
+        mut self,
+        origin: DVec3,
+        cell: f64,
+        dims: glam::IVec3,
+        starts: &[u32],
+        ids: &[u32],
+    ) -> PackedField {
+        self.field.grid_origin = self.local(origin);
+        self.field.grid_cell = cell as f32;
+        self.field.grid_dims = dims.into();
+        self.cell_starts = starts.to_vec();
+        self.cell_ids = ids.to_vec();
+        self
     }
 
     /// A world point in the packed field's coordinates.

@@ -28,9 +28,6 @@ struct GpuView {
     far: f32,
     up: [f32; 3],
     resolution: f32,
-    accel_origin: [f32; 3],
-    accel_cell: f32,
-    accel_dims: [i32; 3],
     accelerated: u32,
     width: u32,
     height: u32,
@@ -40,6 +37,7 @@ struct GpuView {
     fog_distance: f32,
     overview: u32,
     bracket: f32,
+    pad: [f32; 3],
 }
 
 /// Which view a [`Shot`] renders.
@@ -263,10 +261,20 @@ fn storage_init(device: &wgpu::Device, label: &str, bytes: &[u8]) -> wgpu::Buffe
 impl Renderer {
     /// Packs `field`, bakes its acceleration grid and builds the pipelines; `scene` gives
     /// the skeleton.
-    pub fn new(gpu: &Gpu, field: &VesselField, scene: &Scene) -> Renderer {
+    pub fn new(gpu: &Gpu, field: &VesselField, scene: &Scene) -> Result<Renderer, GpuError> {
+        gpu.checked("build the renderer", || Renderer::build(gpu, field, scene))
+    }
+
+    fn build(gpu: &Gpu, field: &VesselField, scene: &Scene) -> Renderer {
         let device = &gpu.device;
-        let packed = PackedField::new(field);
         let accel = bake(field);
+        let packed = PackedField::new(field).with_index(
+            accel.origin,
+            accel.cell,
+            accel.dims,
+            &accel.cell_starts,
+            &accel.cell_ids,
+        );
         let march_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("inside.wgsl"),
             source: wgpu::ShaderSource::Wgsl(inside_source(&packed).into()),
@@ -364,9 +372,6 @@ impl Renderer {
             far: m.far as f32,
             up: f3(basis.up),
             resolution: m.resolution as f32,
-            accel_origin: self.packed.local(self.accel.origin),
-            accel_cell: self.accel.cell as f32,
-            accel_dims: self.accel.dims.into(),
             accelerated: u32::from(m.accelerated),
             width: shot.width,
             height: shot.height,
@@ -376,6 +381,7 @@ impl Renderer {
             fog_distance: m.fog_distance as f32,
             overview: u32::from(overview),
             bracket: m.bracket as f32,
+            pad: [0.0; 3],
         })
     }
 
@@ -549,8 +555,9 @@ impl Renderer {
 
     /// Renders `shot` and reads it back.
     pub fn render(&self, gpu: &Gpu, shot: &Shot) -> Result<Frame, GpuError> {
-        let targets = Targets::new(gpu, shot.width, shot.height);
-        self.draw(gpu, shot, &targets)?;
-        self.read(gpu, &targets)
+        let what = format!("render a {}x{} frame", shot.width, shot.height);
+        let targets = gpu.checked(&what, || Targets::new(gpu, shot.width, shot.height))?;
+        gpu.checked(&what, || self.draw(gpu, shot, &targets))??;
+        gpu.checked(&what, || self.read(gpu, &targets))?
     }
 }
