@@ -199,8 +199,8 @@ fn windowed_edge(p: vec2<f32>, q: vec2<f32>, at: vec2<f32>, inv: f32, reach: f32
 
 // Eight edges per iteration: the packer pads every polygon to a multiple of eight vertices
 // with repeats of its last one, zero-length edges that contribute exactly 0
-// (src/render/pack.rs). lavapipe ends a shader's loops after 65,535 iterations of all of them
-// together, so fewer iterations per evaluation let a ray evaluate F more often.
+// (src/render/pack.rs). lavapipe ends a shader's loops after about 65,535 iterations of all
+// of them together, so fewer iterations per evaluation let a ray evaluate F more often.
 fn section_field(s: PlacedSection, at: vec2<f32>) -> f32 {
     let inv = 1.0 / s.smoothing;
     let reach = s.smoothing * (1.0 + 1e-6);

@@ -167,7 +167,9 @@ const DONE: u32 = 5u;
 //
 // The march is a loop of phases with one evaluation of F per iteration (START at the camera,
 // STEP and PROBE along the ray, REFINE in the bracket, NORMAL on the tetrahedron around the
-// wall): one call site of F in the whole shader.
+// wall): one call site of F in the whole shader. A ray whose loop ends before it met a wall or
+// left the model (view.max_steps, or lavapipe's limit of about 65,535 loop iterations in all)
+// returns finished = false.
 fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
     var result = Hit(0.0, false, false, 0u, vec3<f32>(0.0));
     var phase = START;
