@@ -9,6 +9,7 @@ pub mod analysis;
 pub mod field;
 pub mod files;
 pub mod geometry;
+pub mod navigation;
 pub mod phantom;
 pub mod reconstruct;
 pub mod render;
