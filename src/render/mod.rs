@@ -29,6 +29,21 @@ use wgpu::util::DeviceExt;
 /// `shaders/field.wgsl`: the field, bindings 0-4 of group 0.
 pub const FIELD_WGSL: &str = include_str!("../../shaders/field.wgsl");
 
+/// A read-only storage buffer holding `bytes`. A zero-sized storage binding is invalid, so an
+/// empty array gets 256 zero bytes, more than one element of any array the shaders declare.
+pub(crate) fn storage_buffer(device: &wgpu::Device, label: &str, bytes: &[u8]) -> wgpu::Buffer {
+    let contents = if bytes.is_empty() {
+        &[0u8; 256][..]
+    } else {
+        bytes
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents,
+        usage: wgpu::BufferUsages::STORAGE,
+    })
+}
+
 /// The buffers behind bindings 0-4 of field.wgsl.
 pub struct FieldBuffers {
     field: wgpu::Buffer,
@@ -40,19 +55,7 @@ pub struct FieldBuffers {
 
 impl FieldBuffers {
     pub fn new(device: &wgpu::Device, packed: &PackedField) -> FieldBuffers {
-        let storage = |label, bytes: &[u8]| {
-            // A zero-sized storage binding is invalid: give empty arrays one element.
-            let contents = if bytes.is_empty() {
-                &[0u8; 16][..]
-            } else {
-                bytes
-            };
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents,
-                usage: wgpu::BufferUsages::STORAGE,
-            })
-        };
+        let storage = |label, bytes: &[u8]| storage_buffer(device, label, bytes);
         FieldBuffers {
             field: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("field"),

@@ -11,7 +11,7 @@ use super::accel::{Acceleration, bake};
 use super::lines::{GpuLineView, Segment, camera_arrow, skeleton_segments};
 use super::{
     Camera, FieldBuffers, Gpu, GpuError, PackedField, field_bind_group_entries,
-    field_layout_entries,
+    field_layout_entries, storage_buffer,
 };
 use crate::field::VesselField;
 use crate::scene::Scene;
@@ -244,20 +244,6 @@ fn pipeline(
     })
 }
 
-fn storage_init(device: &wgpu::Device, label: &str, bytes: &[u8]) -> wgpu::Buffer {
-    // A zero-sized storage binding is invalid: empty arrays get one zeroed element.
-    let contents = if bytes.is_empty() {
-        &[0u8; 48][..]
-    } else {
-        bytes
-    };
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents,
-        usage: wgpu::BufferUsages::STORAGE,
-    })
-}
-
 impl Renderer {
     /// Packs `field`, bakes its acceleration grid and builds the pipelines; `scene` gives
     /// the skeleton.
@@ -327,7 +313,7 @@ impl Renderer {
             ("segment_corner", "segment_colour"),
             &[colour_target(COLOUR_FORMAT)],
         );
-        let cells = storage_init(device, "cell_bounds", bytemuck::cast_slice(&accel.cells));
+        let cells = storage_buffer(device, "cell_bounds", bytemuck::cast_slice(&accel.cells));
         let bounds = field.bounds();
         Renderer {
             march,
@@ -472,7 +458,7 @@ impl Renderer {
             contents: bytemuck::bytes_of(&line_view),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let storage = storage_init(device, "segments", bytemuck::cast_slice(&segments));
+        let storage = storage_buffer(device, "segments", bytemuck::cast_slice(&segments));
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("lines"),
             layout: &self.lines_layout,
