@@ -1,11 +1,16 @@
 //! angioscope: virtual angioscopy of vessels modelled as skeleton-based implicit splines.
 //!
-//! - [`analysis`]: area curves along branches, lesion detection and plots.
 //! - [`field`]: the SIS field F of `docs/sis-math.md` (float64 reference path).
 //! - [`geometry`]: centrelines, frames and planar polygons the field and its tools stand on.
-//! - [`scene`]: scene files, format 1.
+//! - [`scene`]: scene files, format 1; [`phantom`]: scenes with known ground truth.
+//! - [`analysis`]: area curves along branches, lesion detection and plots.
+//! - [`navigation`]: the skeleton tree, routes, autopilot, collision, the navigator.
+//! - [`render`]: the field on the GPU, the raymarched inside view and overview.
+//! - [`app`]: the explorer: its state, input, panels and window.
+//! - [`reconstruct`]: models from segmented images.
 
 pub mod analysis;
+pub mod app;
 pub mod field;
 pub mod files;
 pub mod geometry;

@@ -35,19 +35,6 @@ pub struct Args {
     json: bool,
 }
 
-impl Args {
-    pub fn default_scene() -> Args {
-        Args {
-            file: None,
-            branch: None,
-            step: DEFAULT_STEP,
-            csv: None,
-            plot: None,
-            json: false,
-        }
-    }
-}
-
 /// One branch's area curve and the lesions found on it.
 #[derive(Serialize)]
 pub struct BranchArea {

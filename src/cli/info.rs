@@ -16,15 +16,6 @@ pub struct Args {
     json: bool,
 }
 
-impl Args {
-    pub fn default_scene() -> Args {
-        Args {
-            file: None,
-            json: false,
-        }
-    }
-}
-
 #[derive(Serialize)]
 struct BranchInfo {
     index: usize,

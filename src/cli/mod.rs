@@ -7,6 +7,7 @@ mod field;
 mod generate;
 mod info;
 mod render;
+mod view;
 
 use std::path::Path;
 
@@ -25,7 +26,8 @@ const DEFAULT_NAME: &str = "<embedded carotid.ron>";
     version,
     about = "Virtual angioscopy of vessels modelled as skeleton-based implicit splines",
     long_about = "Virtual angioscopy of vessels modelled as skeleton-based implicit splines.\n\
-                  Without a subcommand, shows the embedded default scene (a carotid bifurcation)."
+                  Without a subcommand, opens the explorer on the embedded default scene (a \
+                  carotid bifurcation with a 65% ICA stenosis)."
 )]
 pub struct Args {
     #[command(subcommand)]
@@ -34,6 +36,8 @@ pub struct Args {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The explorer: fly through a scene (default: the embedded carotid bifurcation).
+    View(view::Args),
     /// Validate scene files; exit 1 if any is invalid.
     Check(check::Args),
     /// Branches, sections, lengths, bounding box and area range of a scene.
@@ -55,6 +59,7 @@ enum Command {
 
 pub fn run(args: Args) -> Result<()> {
     match args.command {
+        Some(Command::View(a)) => view::run_view(a),
         Some(Command::Check(a)) => check::run(a),
         Some(Command::Info(a)) => info::run(a),
         Some(Command::Field(a)) => field::run(a),
@@ -62,10 +67,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(Command::Area(a)) => area::run(a),
         Some(Command::Render(a)) => render::run(a),
         Some(Command::Bench(a)) => bench::run(a),
-        None => {
-            info::run(info::Args::default_scene())?;
-            area::run(area::Args::default_scene())
-        }
+        None => view::run_view(view::Args::default()),
     }
 }
 

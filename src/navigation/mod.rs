@@ -11,8 +11,8 @@ pub mod route;
 pub mod skeleton;
 
 pub use autopilot::{Autopilot, Phase};
-pub use collision::{Sweep, move_camera, sweep};
-pub use navigator::{Intents, MARGIN, Mode, Navigator, RouteKind};
+pub use collision::{Sweep, move_camera, sweep, wall_distance};
+pub use navigator::{Intents, MARGIN, Mode, Navigator, RouteKind, SPEED_RANGE};
 pub use pose::Pose;
 pub use route::{Route, RoutePoint};
 pub use skeleton::{Place, Skeleton, SkeletonBranch};

@@ -346,16 +346,20 @@ impl Navigator {
         let n = options.len() as i64;
         let next = (current + i64::from(by)).rem_euclid(n) as usize;
         self.pick = Some(options[next].0);
-        if self.mode != Mode::Free && self.route_kind == RouteKind::Ahead {
-            let sense = self.autopilot.as_ref().map_or(1.0, |a| a.sense);
-            if sense > 0.0 {
-                if let Some(place) = self.place(skeleton) {
-                    let route = Route::ahead(skeleton, place, true, self.pick);
-                    let mut autopilot = Autopilot::new(route);
-                    autopilot.phase = Phase::Flying;
-                    self.start_autopilot(autopilot, RouteKind::Ahead);
-                }
-            }
+        self.fly_ahead_if_flying(skeleton);
+    }
+
+    /// Rebuilds the autopilot's onward route from where it is with the current pick, where
+    /// it flies one forwards.
+    pub fn fly_ahead_if_flying(&mut self, skeleton: &Skeleton) {
+        let forwards = self.autopilot.as_ref().is_some_and(|a| a.sense > 0.0);
+        if self.mode == Mode::Free || self.route_kind != RouteKind::Ahead || !forwards {
+            return;
+        }
+        if let Some(place) = self.place(skeleton) {
+            let mut autopilot = Autopilot::new(Route::ahead(skeleton, place, true, self.pick));
+            autopilot.phase = Phase::Flying;
+            self.start_autopilot(autopilot, RouteKind::Ahead);
         }
     }
 

@@ -132,6 +132,12 @@ const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 const EVALUATIONS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 
 impl Targets {
+    /// The colour target (RGBA8 holding sRGB-encoded values, as [`Frame::rgba`]), for a
+    /// window to show.
+    pub fn colour(&self) -> &wgpu::Texture {
+        &self.colour
+    }
+
     pub fn new(gpu: &Gpu, width: u32, height: u32) -> Targets {
         let texture = |label, format| {
             gpu.device.create_texture(&wgpu::TextureDescriptor {
@@ -145,7 +151,9 @@ impl Targets {
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
                 format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
                 view_formats: &[],
             })
         };
@@ -493,49 +501,15 @@ impl Renderer {
 
     /// Waits for the GPU and reads `targets` back.
     pub fn read(&self, gpu: &Gpu, targets: &Targets) -> Result<Frame, GpuError> {
-        let (w, h) = (targets.width, targets.height);
-        let row = (4 * w).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let device = &gpu.device;
-        let mut encoder = device.create_command_encoder(&Default::default());
-        let readbacks = [&targets.colour, &targets.depth, &targets.evaluations].map(|texture| {
-            let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("readback"),
-                size: u64::from(row) * u64::from(h),
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            encoder.copy_texture_to_buffer(
-                texture.as_image_copy(),
-                wgpu::TexelCopyBufferInfo {
-                    buffer: &buffer,
-                    layout: wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(row),
-                        rows_per_image: Some(h),
-                    },
-                },
-                texture.size(),
-            );
-            buffer
-        });
-        gpu.queue.submit([encoder.finish()]);
-        let unpad = |bytes: Vec<u8>| -> Vec<u8> {
-            bytes
-                .chunks(row as usize)
-                .flat_map(|r| r[..4 * w as usize].to_vec())
-                .collect()
-        };
-        let [colour, depth, evaluations] = readbacks;
-        let colour = unpad(super::read_buffer::<u8>(gpu, &colour)?);
-        let depth = unpad(super::read_buffer::<u8>(gpu, &depth)?);
-        let evaluations = unpad(super::read_buffer::<u8>(gpu, &evaluations)?);
         Ok(Frame {
-            width: w,
-            height: h,
-            rgba: colour,
-            depth: bytemuck::pod_collect_to_vec(&depth),
-            evaluations: bytemuck::pod_collect_to_vec(&evaluations),
+            width: targets.width,
+            height: targets.height,
+            rgba: super::read_texture(gpu, &targets.colour)?,
+            depth: bytemuck::pod_collect_to_vec(&super::read_texture(gpu, &targets.depth)?),
+            evaluations: bytemuck::pod_collect_to_vec(&super::read_texture(
+                gpu,
+                &targets.evaluations,
+            )?),
         })
     }
 

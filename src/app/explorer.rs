@@ -1,0 +1,243 @@
+//! The explorer's state, free of windows and GPUs: the scene and its field, the navigator, the
+//! area plot of the current branch, the cross-section at the camera, the readouts and the
+//! render scale. The window feeds it a frame's intents and draws what it holds; tests drive
+//! it directly.
+
+use glam::DVec2;
+
+use crate::analysis::{
+    AreaCurve, CrossSection, Lesion, LesionConfig, SectionPlane, area_curve, find_lesions,
+    section_in_plane,
+};
+use crate::field::VesselField;
+use crate::navigation::{Intents, Mode, Navigator, Place, Pose, Skeleton, wall_distance};
+use crate::render::Camera;
+use crate::scene::Scene;
+
+/// Area curves are sampled this finely (mm), or coarser for long branches so that a branch
+/// has at most [`MAX_PLOT_SAMPLES`].
+pub const PLOT_STEP: f64 = 0.25;
+pub const MAX_PLOT_SAMPLES: usize = 4000;
+/// The wall-distance readout looks this far, mm.
+pub const WALL_REACH: f64 = 40.0;
+
+/// One branch's area curve and its lesions, for the plot.
+#[derive(Clone, Debug)]
+pub struct BranchPlot {
+    pub curve: AreaCurve,
+    pub lesions: Vec<Lesion>,
+}
+
+/// The cross-section at the camera's place.
+#[derive(Clone, Debug)]
+pub struct SectionReadout {
+    pub place: Place,
+    /// In the plane's coordinates: x along the camera's right, y its up (as the camera sees
+    /// the section ahead of it).
+    pub section: CrossSection,
+}
+
+/// Auto render scale: the inside view's resolution as a fraction of the window's, lowered
+/// when frames take longer than the target and raised when there is headroom.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderScale {
+    pub auto: bool,
+    /// Fraction of the window's width and height, in [`RenderScale::MIN`, `max`].
+    pub scale: f64,
+    /// The largest scale, 1 unless the user lowers it.
+    pub max: f64,
+    /// Frame time target, ms.
+    pub target_ms: f64,
+    /// Smoothed frame time, ms.
+    smoothed_ms: Option<f64>,
+}
+
+impl Default for RenderScale {
+    fn default() -> RenderScale {
+        RenderScale {
+            auto: true,
+            scale: 1.0,
+            max: 1.0,
+            target_ms: 33.0,
+            smoothed_ms: None,
+        }
+    }
+}
+
+impl RenderScale {
+    pub const MIN: f64 = 0.05;
+
+    /// Takes the last frame's time. The inside view's cost goes with its pixels, the square
+    /// of the scale, so a frame over the target scales by sqrt(target / time) at once (no
+    /// lower than half); under 60% of the target the scale climbs by 10% a frame.
+    pub fn update(&mut self, frame_ms: f64) {
+        if !(frame_ms.is_finite() && frame_ms > 0.0) {
+            return;
+        }
+        let smoothed = self
+            .smoothed_ms
+            .map_or(frame_ms, |s| 0.7 * s + 0.3 * frame_ms);
+        self.smoothed_ms = Some(smoothed);
+        if self.auto {
+            if frame_ms > self.target_ms {
+                self.scale *= (self.target_ms / frame_ms).sqrt().max(0.5);
+                self.smoothed_ms = None;
+            } else if smoothed < 0.6 * self.target_ms {
+                self.scale *= 1.1;
+            }
+        }
+        self.scale = self.scale.clamp(Self::MIN, self.max.clamp(Self::MIN, 1.0));
+    }
+
+    /// The inside view's size for a window of `width` x `height` pixels, at least 1 x 1.
+    pub fn size(&self, width: u32, height: u32) -> (u32, u32) {
+        let f = |n: u32| ((f64::from(n) * self.scale).round() as u32).max(1);
+        (f(width), f(height))
+    }
+}
+
+/// Everything the explorer shows, and the camera.
+pub struct Explorer {
+    pub name: String,
+    pub scene: Scene,
+    pub field: VesselField,
+    pub skeleton: Skeleton,
+    pub navigator: Navigator,
+    /// Per branch (`None` where its curve could not be made).
+    pub plots: Vec<Option<BranchPlot>>,
+    /// The branch the plot shows: the camera's, unless the user chose one.
+    pub plot_branch: usize,
+    pub follow_camera_branch: bool,
+    /// F at the camera, and the distance to the nearest wall (mm).
+    pub camera_value: f64,
+    pub wall_distance: Option<f64>,
+    pub section: Option<SectionReadout>,
+    pub scale: RenderScale,
+    /// Things the user should read: a moved start camera, a saved screenshot.
+    pub messages: Vec<String>,
+    /// Simulated or wall-clock seconds since the scene opened.
+    pub clock: f64,
+}
+
+impl Explorer {
+    /// Opens `scene` (already checked, with its field): the navigator at the scene's start
+    /// camera (moved onto the skeleton if it is outside the lumen), the area curves of all
+    /// branches with their lesions. Fails where no point of the skeleton is in the lumen.
+    pub fn new(name: &str, scene: Scene, field: VesselField) -> Result<Explorer, String> {
+        let skeleton = Skeleton::new(&scene);
+        let start = Camera::start(&scene)
+            .and_then(|c| Pose::from_camera(&c))
+            .ok_or_else(|| format!("{name}: the scene has no start camera and no sections"))?;
+        let (navigator, message) = Navigator::new(&field, &skeleton, start);
+        let navigator =
+            navigator.ok_or_else(|| format!("{name}: {}", message.clone().unwrap_or_default()))?;
+        let plots = (0..scene.branches.len())
+            .map(|b| {
+                let length = skeleton.branch(b)?.centerline.length();
+                let step = PLOT_STEP.max(length / MAX_PLOT_SAMPLES as f64);
+                let curve = area_curve(&field, &scene, b, step).ok()?;
+                let lesions = find_lesions(&curve, &LesionConfig::default());
+                Some(BranchPlot { curve, lesions })
+            })
+            .collect();
+        let mut explorer = Explorer {
+            name: name.into(),
+            scene,
+            field,
+            skeleton,
+            navigator,
+            plots,
+            plot_branch: 0,
+            follow_camera_branch: true,
+            camera_value: 0.0,
+            wall_distance: None,
+            section: None,
+            scale: RenderScale::default(),
+            messages: message.into_iter().collect(),
+            clock: 0.0,
+        };
+        explorer.refresh();
+        Ok(explorer)
+    }
+
+    /// One frame: `dt` seconds with `intents`, then the readouts.
+    pub fn update(&mut self, intents: &Intents, dt: f64) {
+        self.navigator
+            .step(&self.field, &self.skeleton, intents, dt);
+        self.clock += dt;
+        self.refresh();
+    }
+
+    /// Recomputes the readouts from the camera: F, the wall distance, the cross-section,
+    /// the plot's branch.
+    pub fn refresh(&mut self) {
+        let pose = self.navigator.pose;
+        self.camera_value = self.field.value(pose.position);
+        self.wall_distance = wall_distance(&self.field, pose.position, WALL_REACH);
+        let place = self.place();
+        if let Some(place) = place {
+            if self.follow_camera_branch {
+                self.plot_branch = place.branch;
+            }
+        }
+        self.section = place.and_then(|place| {
+            let origin = self.skeleton.point(place)?;
+            let normal = self.skeleton.tangent(place)?;
+            let plane = SectionPlane::new(origin, normal, pose.right())?;
+            Some(SectionReadout {
+                place,
+                section: section_in_plane(&self.field, plane),
+            })
+        });
+    }
+
+    /// The camera's place on the skeleton.
+    pub fn place(&self) -> Option<Place> {
+        self.navigator.place(&self.skeleton)
+    }
+
+    /// The plot of the branch shown.
+    pub fn plot(&self) -> Option<&BranchPlot> {
+        self.plots.get(self.plot_branch)?.as_ref()
+    }
+
+    /// The plot's marker: the camera's s when it is on the plotted branch.
+    pub fn marker(&self) -> Option<f64> {
+        self.place()
+            .filter(|p| p.branch == self.plot_branch)
+            .map(|p| p.s)
+    }
+
+    /// A click on the plot at `s`: the autopilot flies to that point of the plotted branch
+    /// (guided mode stays guided).
+    pub fn seek_plot(&mut self, s: f64) {
+        if !s.is_finite() {
+            return;
+        }
+        let place = Place {
+            branch: self.plot_branch,
+            s,
+        };
+        self.navigator.seek(&self.skeleton, place);
+    }
+
+    /// Flies to the start of `branch` (the branch list).
+    pub fn fly_to_branch(&mut self, branch: usize) {
+        if self.skeleton.branch(branch).is_some() {
+            self.navigator
+                .seek(&self.skeleton, Place { branch, s: 0.0 });
+        }
+    }
+
+    pub fn set_mode(&mut self, mode: Mode) {
+        self.navigator.set_mode(mode, &self.skeleton);
+    }
+
+    /// The cross-section's contour in plane millimetres (x right, y up as the camera sees it).
+    pub fn section_contour(&self) -> Option<&[DVec2]> {
+        self.section
+            .as_ref()
+            .filter(|s| s.section.is_valid())
+            .map(|s| s.section.contour.as_slice())
+    }
+}

@@ -1,0 +1,15 @@
+//! The explorer, the program users open: its state and logic ([`Explorer`], free of windows
+//! and GPUs), input ([`input`]) and scripts ([`script`]), the egui panels ([`ui`]) and the
+//! window that puts them on screen ([`window`]).
+
+pub mod blit;
+pub mod explorer;
+pub mod input;
+pub mod script;
+pub mod ui;
+pub mod window;
+
+pub use explorer::{Explorer, RenderScale};
+pub use input::{Command, InputEvent, InputState, Key};
+pub use script::{Script, ScriptError};
+pub use window::{Ending, ViewOptions, run};

@@ -1,0 +1,449 @@
+//! The explorer's panels, in egui alone (no window, no GPU): scene and branches, navigation,
+//! readouts, the cross-section at the camera, the area plot, the overview inset and the help.
+//! [`panels`] returns the rectangle left for the inside view.
+
+use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
+use egui_plot::{Line, Plot, PlotPoints, Points, Text, VLine};
+
+use super::explorer::Explorer;
+use super::input::CONTROLS;
+use crate::analysis::LesionKind;
+use crate::navigation::{Mode, SPEED_RANGE};
+
+/// What the plot shows against s.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Quantity {
+    #[default]
+    Area,
+    Diameter,
+}
+
+/// The panels' own state.
+#[derive(Clone, Debug)]
+pub struct UiState {
+    pub show_help: bool,
+    pub show_overview: bool,
+    pub quantity: Quantity,
+}
+
+impl Default for UiState {
+    fn default() -> UiState {
+        UiState {
+            show_help: false,
+            show_overview: true,
+            quantity: Quantity::Area,
+        }
+    }
+}
+
+/// Timings the readout panel shows.
+#[derive(Clone, Debug, Default)]
+pub struct FrameStats {
+    /// The last frame, ms, and frames per second over the last second.
+    pub frame_ms: f64,
+    pub fps: f64,
+    /// The inside view's last draw, ms, and its size in pixels.
+    pub inside_ms: f64,
+    pub inside_size: (u32, u32),
+    pub adapter: String,
+}
+
+/// What the panels ask of the window.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UiAction {
+    Screenshot,
+}
+
+const LESION: Color32 = Color32::from_rgb(230, 80, 60);
+const MARKER: Color32 = Color32::from_rgb(80, 200, 120);
+
+/// Draws every panel into `ui` (the root) and returns the rectangle left for the inside view,
+/// in points, with the actions asked for. `overview` is the overview's texture, when drawn.
+pub fn panels(
+    ui: &mut egui::Ui,
+    explorer: &mut Explorer,
+    state: &mut UiState,
+    stats: &FrameStats,
+    overview: Option<(egui::TextureId, Vec2)>,
+) -> (Rect, Vec<UiAction>) {
+    let mut actions = Vec::new();
+    egui::Panel::left("scene")
+        .resizable(true)
+        .default_size(270.0)
+        .show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                scene_section(ui, explorer);
+                navigation_section(ui, explorer, state);
+                readout_section(ui, explorer, stats, &mut actions);
+                section_view(ui, explorer);
+                for m in explorer.messages.iter().rev().take(3) {
+                    ui.separator();
+                    ui.label(egui::RichText::new(m).small());
+                }
+            });
+        });
+    egui::Panel::bottom("area")
+        .resizable(true)
+        .default_size(190.0)
+        .show(ui, |ui| {
+            area_plot(ui, explorer, state);
+        });
+    let view = ui.available_rect_before_wrap();
+    let ctx = ui.ctx().clone();
+    if state.show_overview {
+        if let Some((texture, size)) = overview {
+            egui::Window::new("Overview")
+                .anchor(egui::Align2::RIGHT_TOP, Vec2::new(-8.0, 8.0))
+                .resizable(false)
+                .collapsible(true)
+                .show(&ctx, |ui| {
+                    ui.image((texture, size));
+                });
+        }
+    }
+    if state.show_help {
+        egui::Window::new("Controls")
+            .anchor(egui::Align2::CENTER_CENTER, Vec2::ZERO)
+            .collapsible(false)
+            .open(&mut state.show_help)
+            .show(&ctx, |ui| {
+                egui::Grid::new("controls").striped(true).show(ui, |ui| {
+                    for (keys, what) in CONTROLS {
+                        ui.strong(*keys);
+                        ui.label(*what);
+                        ui.end_row();
+                    }
+                });
+            });
+    }
+    (view, actions)
+}
+
+fn scene_section(ui: &mut egui::Ui, explorer: &mut Explorer) {
+    egui::CollapsingHeader::new("Scene")
+        .default_open(true)
+        .show(ui, |ui| {
+            ui.label(egui::RichText::new(&explorer.scene.name).strong());
+            ui.label(egui::RichText::new(&explorer.name).small());
+            ui.label(format!(
+                "{} branches, {} sections",
+                explorer.scene.branches.len(),
+                explorer.scene.section_count()
+            ));
+            let here = explorer.place().map(|p| p.branch);
+            let mut fly = None;
+            for (i, b) in explorer.skeleton.branches.iter().enumerate() {
+                let Some(b) = b else { continue };
+                let text = format!("{}  {:.1} mm", b.name, b.centerline.length());
+                if ui
+                    .selectable_label(here == Some(i), text)
+                    .on_hover_text("fly to its start")
+                    .clicked()
+                {
+                    fly = Some(i);
+                }
+            }
+            if let Some(i) = fly {
+                explorer.fly_to_branch(i);
+            }
+        });
+}
+
+fn navigation_section(ui: &mut egui::Ui, explorer: &mut Explorer, state: &mut UiState) {
+    egui::CollapsingHeader::new("Navigation")
+        .default_open(true)
+        .show(ui, |ui| {
+            let mut mode = explorer.navigator.mode;
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut mode, Mode::Free, "free");
+                ui.radio_value(&mut mode, Mode::Guided, "guided");
+                ui.radio_value(&mut mode, Mode::Autopilot, "autopilot");
+            });
+            if mode != explorer.navigator.mode {
+                explorer.set_mode(mode);
+            }
+            let mut speed = explorer.navigator.speed;
+            ui.add(
+                egui::Slider::new(&mut speed, SPEED_RANGE.0..=SPEED_RANGE.1)
+                    .logarithmic(true)
+                    .suffix(" mm/s")
+                    .text("speed"),
+            );
+            if speed != explorer.navigator.speed {
+                explorer.navigator.speed = speed;
+                if let Some(a) = &mut explorer.navigator.autopilot {
+                    a.speed = speed;
+                }
+            }
+            ui.horizontal(|ui| {
+                if ui
+                    .button("tour")
+                    .on_hover_text("every branch, depth first, and back (T)")
+                    .clicked()
+                {
+                    explorer.navigator.tour(&explorer.skeleton);
+                }
+                if let Some(a) = &mut explorer.navigator.autopilot {
+                    if ui
+                        .button(if a.paused { "resume" } else { "pause" })
+                        .clicked()
+                    {
+                        a.paused = !a.paused;
+                    }
+                    if ui.button("reverse").clicked() {
+                        a.reverse();
+                    }
+                }
+            });
+            let options = explorer.navigator.options_ahead(&explorer.skeleton);
+            if !options.is_empty() {
+                ui.label("next bifurcation ([ / ]):");
+                ui.horizontal_wrapped(|ui| {
+                    for (option, picked) in options {
+                        let name = match option {
+                            Some(c) => explorer
+                                .skeleton
+                                .branch(c)
+                                .map_or("?".into(), |b| b.name.clone()),
+                            None => "straight on".into(),
+                        };
+                        if ui.selectable_label(picked, name).clicked() && !picked {
+                            explorer.navigator.pick = Some(option);
+                            explorer.navigator.fly_ahead_if_flying(&explorer.skeleton);
+                        }
+                    }
+                });
+            }
+            ui.separator();
+            let scale = &mut explorer.scale;
+            ui.checkbox(&mut scale.auto, "auto render scale");
+            ui.add(egui::Slider::new(&mut scale.max, 0.1..=1.0).text("max scale"));
+            ui.add(
+                egui::Slider::new(&mut scale.target_ms, 8.0..=200.0)
+                    .suffix(" ms")
+                    .text("frame target"),
+            );
+            if !scale.auto {
+                ui.add(egui::Slider::new(&mut scale.scale, 0.05..=1.0).text("scale"));
+            }
+            ui.checkbox(&mut state.show_overview, "overview (O)");
+        });
+}
+
+fn readout_section(
+    ui: &mut egui::Ui,
+    explorer: &Explorer,
+    stats: &FrameStats,
+    actions: &mut Vec<UiAction>,
+) {
+    egui::CollapsingHeader::new("Readouts")
+        .default_open(true)
+        .show(ui, |ui| {
+            ui.label(format!(
+                "{:.1} ms/frame, {:.1} fps",
+                stats.frame_ms, stats.fps
+            ));
+            ui.label(format!(
+                "inside view {}x{} at scale {:.2}: {:.1} ms",
+                stats.inside_size.0, stats.inside_size.1, explorer.scale.scale, stats.inside_ms
+            ));
+            ui.label(egui::RichText::new(&stats.adapter).small());
+            ui.label(format!("F at the camera: {:.4}", explorer.camera_value));
+            match explorer.wall_distance {
+                Some(d) => ui.label(format!("nearest wall: {d:.2} mm")),
+                None => ui.label("nearest wall: none within 40 mm"),
+            };
+            if let Some(place) = explorer.place() {
+                let name = explorer
+                    .skeleton
+                    .branch(place.branch)
+                    .map_or("?", |b| b.name.as_str());
+                ui.label(format!("on {name} at s = {:.2} mm", place.s));
+            }
+            if explorer.navigator.blocked {
+                ui.colored_label(LESION, "at the wall");
+            }
+            if ui.button("screenshot (F12)").clicked() {
+                actions.push(UiAction::Screenshot);
+            }
+        });
+}
+
+/// The lumen's F = 0 contour in the plane at the camera's s, as the camera sees it (x right,
+/// y up), to scale on a 1 mm grid, with its measures.
+fn section_view(ui: &mut egui::Ui, explorer: &Explorer) {
+    egui::CollapsingHeader::new("Cross-section")
+        .default_open(true)
+        .show(ui, |ui| {
+            let Some(readout) = &explorer.section else {
+                ui.label("no skeleton point near the camera");
+                return;
+            };
+            let cross = &readout.section;
+            let (Some(plane), true) = (cross.plane, cross.is_valid()) else {
+                ui.label(format!("no section here ({:?})", cross.status));
+                return;
+            };
+            let pose = explorer.navigator.pose;
+            let view: Vec<(f64, f64)> = cross
+                .contour
+                .iter()
+                .map(|&q| {
+                    let w = plane.world(q) - plane.origin;
+                    (w.dot(pose.right()), w.dot(pose.up))
+                })
+                .collect();
+            let extent = view
+                .iter()
+                .fold(1.0f64, |m, &(x, y)| m.max(x.abs()).max(y.abs()))
+                * 1.1;
+            let side = ui.available_width().min(240.0);
+            let (response, painter) = ui.allocate_painter(Vec2::splat(side), Sense::hover());
+            let rect = response.rect;
+            let scale = side as f64 / (2.0 * extent);
+            let to_screen = |x: f64, y: f64| {
+                Pos2::new(
+                    rect.center().x + (x * scale) as f32,
+                    rect.center().y - (y * scale) as f32,
+                )
+            };
+            painter.rect_filled(rect, 2.0, Color32::from_gray(20));
+            let grid = Stroke::new(1.0, Color32::from_gray(50));
+            let lines = extent.ceil() as i64;
+            for k in -lines..=lines {
+                let k = k as f64;
+                painter.line_segment([to_screen(k, -extent), to_screen(k, extent)], grid);
+                painter.line_segment([to_screen(-extent, k), to_screen(extent, k)], grid);
+            }
+            let points: Vec<Pos2> = view.iter().map(|&(x, y)| to_screen(x, y)).collect();
+            painter.add(egui::Shape::closed_line(
+                points,
+                Stroke::new(2.0, Color32::from_rgb(240, 170, 140)),
+            ));
+            painter.circle_filled(to_screen(0.0, 0.0), 2.5, MARKER);
+            let name = explorer
+                .skeleton
+                .branch(readout.place.branch)
+                .map_or("?", |b| b.name.as_str());
+            ui.label(format!("{name}, s = {:.2} mm (grid 1 mm)", readout.place.s));
+            ui.label(format!(
+                "area {:.2} mm²   circle-equivalent {:.2} mm",
+                cross.area,
+                2.0 * (cross.area / std::f64::consts::PI).sqrt()
+            ));
+            ui.label(format!(
+                "Feret min {:.2} mm   max {:.2} mm",
+                cross.feret_min, cross.feret_max
+            ));
+        });
+}
+
+/// The area (or circle-equivalent diameter) of the plotted branch against s, lesions marked,
+/// the camera's s as a vertical line; a click flies there.
+fn area_plot(ui: &mut egui::Ui, explorer: &mut Explorer, state: &mut UiState) {
+    ui.horizontal(|ui| {
+        ui.label("branch");
+        let current = explorer
+            .skeleton
+            .branch(explorer.plot_branch)
+            .map_or("?".into(), |b| b.name.clone());
+        egui::ComboBox::from_id_salt("plot_branch")
+            .selected_text(current)
+            .show_ui(ui, |ui| {
+                for (i, b) in explorer.skeleton.branches.iter().enumerate() {
+                    if let Some(b) = b {
+                        if ui
+                            .selectable_label(explorer.plot_branch == i, &b.name)
+                            .clicked()
+                        {
+                            explorer.plot_branch = i;
+                            explorer.follow_camera_branch = false;
+                        }
+                    }
+                }
+            });
+        ui.checkbox(&mut explorer.follow_camera_branch, "follow the camera");
+        ui.radio_value(&mut state.quantity, Quantity::Area, "area (mm²)");
+        ui.radio_value(&mut state.quantity, Quantity::Diameter, "diameter (mm)");
+        ui.label(egui::RichText::new("click the plot to fly there").small());
+    });
+    let Some(plot) = explorer.plot() else {
+        ui.label("no area curve for this branch");
+        return;
+    };
+    let quantity = state.quantity;
+    let value = move |area: f64, d: f64| if quantity == Quantity::Area { area } else { d };
+    let samples: Vec<[f64; 2]> = plot
+        .curve
+        .samples
+        .iter()
+        .filter(|s| s.valid)
+        .map(|s| [s.s, value(s.area, s.ce_diameter)])
+        .collect();
+    let lesions: Vec<(f64, f64, String)> = plot
+        .lesions
+        .iter()
+        .map(|l| {
+            let d = 2.0 * (l.area / std::f64::consts::PI).sqrt();
+            let label = match l.kind {
+                LesionKind::Stenosis => format!(
+                    "{:.0}% area, {:.0}% diameter stenosis",
+                    100.0 * l.area_stenosis,
+                    100.0 * l.diameter_stenosis
+                ),
+                LesionKind::Aneurysm => format!("aneurysm, +{:.0}% diameter", 100.0 * l.dilation),
+                LesionKind::Dilation => format!("dilation, +{:.0}% diameter", 100.0 * l.dilation),
+            };
+            (l.s, value(l.area, d), label)
+        })
+        .collect();
+    let marker = explorer.marker();
+    let unit = if quantity == Quantity::Area {
+        "mm²"
+    } else {
+        "mm"
+    };
+    let response = Plot::new("area_plot")
+        .x_axis_label("s (mm)")
+        .y_axis_label(if quantity == Quantity::Area {
+            "area (mm²)"
+        } else {
+            "diameter (mm)"
+        })
+        .include_y(0.0)
+        .allow_scroll(false)
+        .label_formatter(move |hover| {
+            let p = match hover {
+                egui_plot::HoverPosition::NearDataPoint { position, .. } => position,
+                egui_plot::HoverPosition::Elsewhere { position } => position,
+            };
+            Some(format!("s = {:.2} mm\n{:.2} {unit}", p.x, p.y))
+        })
+        .show(ui, |plot_ui| {
+            plot_ui.line(
+                Line::new("A(s)", PlotPoints::from(samples))
+                    .color(Color32::from_rgb(120, 170, 240)),
+            );
+            for (s, v, label) in lesions {
+                plot_ui.add(
+                    Points::new(label.clone(), vec![[s, v]])
+                        .radius(5.0)
+                        .color(LESION),
+                );
+                plot_ui.text(
+                    Text::new(label.clone(), egui_plot::PlotPoint::new(s, v), label)
+                        .color(LESION)
+                        .anchor(egui::Align2::LEFT_TOP),
+                );
+            }
+            if let Some(s) = marker {
+                plot_ui.add(VLine::new("camera", s).color(MARKER).width(2.0));
+            }
+        });
+    if response.response.clicked() {
+        if let Some(pos) = response.response.interact_pointer_pos() {
+            let s = response.transform.value_from_position(pos).x;
+            explorer.seek_plot(s);
+        }
+    }
+}

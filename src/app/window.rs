@@ -1,0 +1,770 @@
+//! The explorer's window: winit for the window and its events, gilrs for gamepads, wgpu for
+//! the inside view and the overview (the [`Renderer`]), egui through egui-winit and
+//! egui-wgpu for the panels. Each frame: input -> [`InputState`] -> the explorer's update ->
+//! panels -> inside view into the panels' free rectangle at the render scale -> composed
+//! into a window-sized texture (which screenshots read) -> the swapchain.
+//!
+//! Under `--script` the clock is simulated: every frame advances it by [`SCRIPT_DT`]
+//! whatever the frame really took, so that a script replays the same on any machine.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context as _, Result, anyhow};
+use winit::application::ApplicationHandler;
+use winit::event::{DeviceEvent, ElementState, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::keyboard::{KeyCode, PhysicalKey};
+use winit::window::{CursorGrabMode, Window, WindowId};
+
+use super::blit::Blit;
+use super::explorer::Explorer;
+use super::input::{Command, GamepadAxis, GamepadButton, InputEvent, InputState, Key, MouseButton};
+use super::script::Script;
+use super::ui::{FrameStats, UiAction, UiState, panels};
+use crate::field::VesselField;
+use crate::render::{Camera, Gpu, Renderer, Shot, Targets, ViewKind, save_png};
+use crate::scene::{Scene, load_scene};
+
+/// Simulated seconds per frame under a script.
+pub const SCRIPT_DT: f64 = 1.0 / 30.0;
+/// The composed window's format: the inside view's colour (sRGB-encoded bytes), which
+/// egui-wgpu draws into as a gamma-space target.
+const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// The overview is redrawn at most this often, s of the explorer's clock.
+const OVERVIEW_PERIOD: f64 = 0.5;
+
+/// What `angioscope view` was asked to do.
+pub struct ViewOptions {
+    /// The scene's display name, the scene and its field.
+    pub name: String,
+    pub scene: Scene,
+    pub field: VesselField,
+    pub script: Option<Script>,
+    /// Quit after this many frames.
+    pub exit_after: Option<u64>,
+    /// Save the last frame here (with `exit_after`), or where F12 saves when given.
+    pub screenshot: Option<PathBuf>,
+    /// Inner size of the window, pixels.
+    pub size: (u32, u32),
+}
+
+/// The state at exit, printed as JSON by `view --exit-after`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Ending {
+    pub frames: u64,
+    pub clock: f64,
+    pub position: [f64; 3],
+    pub value: f64,
+    pub mode: String,
+    pub screenshot: Option<String>,
+}
+
+/// Opens the window and runs until it is closed (or `exit_after` frames).
+pub fn run(options: ViewOptions) -> Result<Option<Ending>> {
+    let event_loop = EventLoop::new().map_err(|e| {
+        anyhow!(
+            "cannot open a window: {e}. The explorer needs a display (X11 or Wayland: is DISPLAY \
+             or WAYLAND_DISPLAY set?); without one, run it under Xvfb (xvfb-run angioscope \
+             view ...) or use `angioscope render` for headless images"
+        )
+    })?;
+    event_loop.set_control_flow(ControlFlow::Poll);
+    let mut app = App {
+        options,
+        window: None,
+        error: None,
+        ending: None,
+    };
+    event_loop
+        .run_app(&mut app)
+        .context("the window's event loop failed")?;
+    match app.error {
+        Some(e) => Err(e),
+        None => Ok(app.ending),
+    }
+}
+
+struct App {
+    options: ViewOptions,
+    window: Option<Shown>,
+    error: Option<anyhow::Error>,
+    ending: Option<Ending>,
+}
+
+/// Everything that lives while the window is open.
+struct Shown {
+    window: Arc<Window>,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    gpu: Gpu,
+    renderer: Renderer,
+    explorer: Explorer,
+    input: InputState,
+    gamepads: Option<gilrs::Gilrs>,
+    egui: egui_winit::State,
+    painter: egui_wgpu::Renderer,
+    ui: UiState,
+    to_window: Blit,
+    to_surface: Blit,
+    composed: Option<wgpu::Texture>,
+    inside: Option<Targets>,
+    overview: Option<(Targets, egui::TextureId)>,
+    overview_drawn: f64,
+    stats: FrameStats,
+    last_frame: Instant,
+    fps_window: (Instant, u32),
+    frames: u64,
+    script: Option<Script>,
+    script_next: usize,
+    screenshot_to: Option<PathBuf>,
+    screenshot_wanted: bool,
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.window.is_some() {
+            return;
+        }
+        match self.open(event_loop) {
+            Ok(shown) => {
+                shown.window.request_redraw();
+                self.window = Some(shown);
+            }
+            Err(e) => {
+                self.error = Some(e);
+                event_loop.exit();
+            }
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
+        let Some(shown) = &mut self.window else {
+            return;
+        };
+        let consumed = shown.egui.on_window_event(&shown.window, &event).consumed;
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => {
+                shown.config.width = size.width.max(1);
+                shown.config.height = size.height.max(1);
+                shown.surface.configure(&shown.gpu.device, &shown.config);
+            }
+            WindowEvent::Focused(false) => shown.input.release_all(),
+            WindowEvent::DroppedFile(path) => shown.open_scene(path),
+            WindowEvent::KeyboardInput { event, .. } if !event.repeat => {
+                let pressed = event.state == ElementState::Pressed;
+                if let Some(key) = key_of(event.physical_key) {
+                    if !pressed {
+                        shown.input.apply(InputEvent::KeyUp(key));
+                    } else if !consumed && !shown.egui.egui_ctx().egui_wants_keyboard_input() {
+                        shown.input.apply(InputEvent::KeyDown(key));
+                    }
+                }
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                let button = match button {
+                    winit::event::MouseButton::Left => MouseButton::Left,
+                    winit::event::MouseButton::Right => MouseButton::Right,
+                    winit::event::MouseButton::Middle => MouseButton::Middle,
+                    _ => return,
+                };
+                if state == ElementState::Released {
+                    shown.input.apply(InputEvent::ButtonUp(button));
+                } else if !consumed {
+                    shown.input.apply(InputEvent::ButtonDown(button));
+                }
+            }
+            WindowEvent::MouseWheel { delta, .. } if !consumed => {
+                let lines = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => f64::from(y),
+                    MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
+                };
+                shown.input.apply(InputEvent::Scroll(lines));
+            }
+            WindowEvent::RedrawRequested => {
+                if let Err(e) = shown.frame() {
+                    self.error = Some(e);
+                    event_loop.exit();
+                    return;
+                }
+                if self.options.exit_after.is_some_and(|n| shown.frames >= n) {
+                    match shown.finish(self.options.screenshot.clone()) {
+                        Ok(ending) => self.ending = Some(ending),
+                        Err(e) => self.error = Some(e),
+                    }
+                    event_loop.exit();
+                    return;
+                }
+                shown.window.request_redraw();
+            }
+            _ => {}
+        }
+    }
+
+    fn device_event(&mut self, _: &ActiveEventLoop, _: winit::event::DeviceId, event: DeviceEvent) {
+        if let (Some(shown), DeviceEvent::MouseMotion { delta }) = (&mut self.window, event) {
+            if self.options.script.is_none() {
+                shown
+                    .input
+                    .apply(InputEvent::MouseMove(glam::DVec2::new(delta.0, delta.1)));
+            }
+        }
+    }
+}
+
+impl App {
+    fn open(&mut self, event_loop: &ActiveEventLoop) -> Result<Shown> {
+        let (w, h) = self.options.size;
+        let attributes = Window::default_attributes()
+            .with_title(format!("angioscope: {}", self.options.scene.name))
+            .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
+        let window = Arc::new(
+            event_loop
+                .create_window(attributes)
+                .context("cannot create the window")?,
+        );
+        let instance = wgpu::Instance::new(
+            wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(window.clone())),
+        );
+        let surface = instance
+            .create_surface(window.clone())
+            .context("cannot draw into the window (no surface)")?;
+        let gpu = Gpu::for_surface(&instance, &surface)?;
+        let size = window.inner_size();
+        let caps = surface.get_capabilities(&gpu.adapter);
+        let format = caps
+            .formats
+            .iter()
+            .copied()
+            .find(|f| !f.is_srgb())
+            .or_else(|| caps.formats.first().copied())
+            .ok_or_else(|| anyhow!("the window's surface offers no format on {}", gpu.name()))?;
+        let config = wgpu::SurfaceConfiguration {
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            format,
+            width: size.width.max(1),
+            height: size.height.max(1),
+            present_mode: wgpu::PresentMode::AutoVsync,
+            desired_maximum_frame_latency: 2,
+            alpha_mode: caps
+                .alpha_modes
+                .first()
+                .copied()
+                .unwrap_or(wgpu::CompositeAlphaMode::Auto),
+            view_formats: vec![],
+            color_space: wgpu::SurfaceColorSpace::Auto,
+        };
+        surface.configure(&gpu.device, &config);
+        let renderer = Renderer::new(&gpu, &self.options.field, &self.options.scene)?;
+        let explorer = Explorer::new(
+            &self.options.name,
+            self.options.scene.clone(),
+            self.options.field.clone(),
+        )
+        .map_err(|e| anyhow!(e))?;
+        for m in &explorer.messages {
+            eprintln!("{m}");
+        }
+        let ctx = egui::Context::default();
+        let egui = egui_winit::State::new(
+            ctx,
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(gpu.device.limits().max_texture_dimension_2d as usize),
+        );
+        let painter = egui_wgpu::Renderer::new(
+            &gpu.device,
+            WINDOW_FORMAT,
+            egui_wgpu::RendererOptions::default(),
+        );
+        let gamepads = match gilrs::Gilrs::new() {
+            Ok(g) => Some(g),
+            Err(e) => {
+                eprintln!("gamepads unavailable: {e}");
+                None
+            }
+        };
+        let stats = FrameStats {
+            adapter: gpu.name(),
+            ..FrameStats::default()
+        };
+        Ok(Shown {
+            to_window: Blit::new(&gpu.device, WINDOW_FORMAT, false),
+            to_surface: Blit::new(&gpu.device, format, format.is_srgb()),
+            window,
+            surface,
+            config,
+            renderer,
+            explorer,
+            input: InputState::default(),
+            gamepads,
+            egui,
+            painter,
+            ui: UiState::default(),
+            composed: None,
+            inside: None,
+            overview: None,
+            overview_drawn: f64::NEG_INFINITY,
+            stats,
+            last_frame: Instant::now(),
+            fps_window: (Instant::now(), 0),
+            frames: 0,
+            script: self.options.script.take(),
+            script_next: 0,
+            screenshot_to: self.options.screenshot.clone(),
+            screenshot_wanted: false,
+            gpu,
+        })
+    }
+}
+
+impl Shown {
+    /// One frame: input, update, panels, inside view, overview, composition, present.
+    fn frame(&mut self) -> Result<()> {
+        let now = Instant::now();
+        let wall_ms = now.duration_since(self.last_frame).as_secs_f64() * 1e3;
+        self.last_frame = now;
+        let dt = if self.script.is_some() {
+            SCRIPT_DT
+        } else {
+            (wall_ms / 1e3).min(0.25)
+        };
+        if self.frames > 0 {
+            self.stats.frame_ms = wall_ms;
+            self.explorer.scale.update(wall_ms);
+        }
+        self.fps_window.1 += 1;
+        let since = now.duration_since(self.fps_window.0).as_secs_f64();
+        if since >= 1.0 {
+            self.stats.fps = f64::from(self.fps_window.1) / since;
+            self.fps_window = (now, 0);
+        }
+        if let Some(script) = &self.script {
+            for &(_, event) in script.due(&mut self.script_next, self.explorer.clock + dt) {
+                self.input.apply(event);
+            }
+        }
+        self.poll_gamepads();
+        let (intents, commands) = self.input.frame();
+        for c in commands {
+            self.command(c);
+        }
+        self.explorer.update(&intents, dt);
+
+        let raw = self.egui.take_egui_input(&self.window);
+        let overview = self.overview.as_ref().map(|(t, id)| {
+            let ppp = self.egui.egui_ctx().pixels_per_point();
+            (
+                *id,
+                egui::Vec2::new(t.width as f32 / ppp, t.height as f32 / ppp),
+            )
+        });
+        let mut view_rect = egui::Rect::NOTHING;
+        let mut actions = Vec::new();
+        let ctx = self.egui.egui_ctx().clone();
+        let output = ctx.run_ui(raw, |ui| {
+            let (rect, a) = panels(ui, &mut self.explorer, &mut self.ui, &self.stats, overview);
+            view_rect = rect;
+            actions = a;
+        });
+        self.egui
+            .handle_platform_output(&self.window, output.platform_output);
+        let ppp = output.pixels_per_point;
+        let jobs = ctx.tessellate(output.shapes, ppp);
+        for a in actions {
+            match a {
+                UiAction::Screenshot => self.screenshot_wanted = true,
+            }
+        }
+
+        let (width, height) = (self.config.width, self.config.height);
+        let viewport = clamp_rect(view_rect, ppp, width, height);
+        self.draw_views(viewport)?;
+        let composed = self.composed_texture(width, height);
+        let composed_view = composed.create_view(&Default::default());
+        let device = &self.gpu.device;
+        let mut encoder = device.create_command_encoder(&Default::default());
+        if let Some(inside) = &self.inside {
+            let source = inside.colour().create_view(&Default::default());
+            self.to_window.draw(
+                device,
+                &mut encoder,
+                &source,
+                &composed_view,
+                viewport,
+                Some(BACKGROUND),
+            );
+        }
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [width, height],
+            pixels_per_point: ppp,
+        };
+        for (id, deltas) in &output.textures_delta.set {
+            for delta in deltas {
+                self.painter
+                    .update_texture(device, &self.gpu.queue, *id, delta);
+            }
+        }
+        self.painter
+            .update_buffers(device, &self.gpu.queue, &mut encoder, &jobs, &screen);
+        {
+            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("egui"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &composed_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Load,
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                ..Default::default()
+            });
+            self.painter
+                .render(&mut pass.forget_lifetime(), &jobs, &screen);
+        }
+        let frame = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(f)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(f) => Some(f),
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                self.surface.configure(device, &self.config);
+                None
+            }
+            _ => None,
+        };
+        if let Some(frame) = &frame {
+            let target = frame.texture.create_view(&Default::default());
+            let full = [0.0, 0.0, width as f32, height as f32];
+            self.to_surface
+                .draw(device, &mut encoder, &composed_view, &target, full, None);
+        }
+        self.gpu.queue.submit([encoder.finish()]);
+        for id in &output.textures_delta.free {
+            self.painter.free_texture(id);
+        }
+        if let Some(frame) = frame {
+            self.window.pre_present_notify();
+            self.gpu.queue.present(frame);
+        }
+        self.frames += 1;
+        if std::mem::take(&mut self.screenshot_wanted) {
+            let path = self
+                .screenshot_to
+                .clone()
+                .unwrap_or_else(|| default_screenshot_path(self.frames));
+            match self.save_screenshot(&path) {
+                Ok(()) => self.say(format!("screenshot saved to {}", path.display())),
+                Err(e) => self.say(format!("screenshot failed: {e:#}")),
+            }
+        }
+        Ok(())
+    }
+
+    /// The inside view into its targets at the render scale, and the overview when due.
+    fn draw_views(&mut self, viewport: [f32; 4]) -> Result<()> {
+        let (w, h) = self
+            .explorer
+            .scale
+            .size(viewport[2].max(1.0) as u32, viewport[3].max(1.0) as u32);
+        if self
+            .inside
+            .as_ref()
+            .is_none_or(|t| (t.width, t.height) != (w, h))
+        {
+            self.inside = Some(
+                self.gpu
+                    .checked("allocate the inside view", || Targets::new(&self.gpu, w, h))?,
+            );
+        }
+        let camera = self.explorer.navigator.pose.camera();
+        let bounds = self.explorer.field.bounds();
+        let shot = |kind, width, height| Shot {
+            kind,
+            camera,
+            orbit: Camera::orbit(&bounds, -60.0, 20.0),
+            width,
+            height,
+            marching: Default::default(),
+        };
+        let started = Instant::now();
+        if let Some(inside) = &self.inside {
+            self.renderer
+                .draw(&self.gpu, &shot(ViewKind::Inside, w, h), inside)?;
+            self.gpu
+                .device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| anyhow!("the GPU did not finish the inside view: {e}"))?;
+        }
+        self.stats.inside_ms = started.elapsed().as_secs_f64() * 1e3;
+        self.stats.inside_size = (w, h);
+        let due = self.explorer.clock - self.overview_drawn >= OVERVIEW_PERIOD;
+        if self.ui.show_overview && due {
+            self.overview_drawn = self.explorer.clock;
+            let (ow, oh) = (240, 150);
+            if self.overview.is_none() {
+                let targets = Targets::new(&self.gpu, ow, oh);
+                let view = targets.colour().create_view(&Default::default());
+                let id = self.painter.register_native_texture(
+                    &self.gpu.device,
+                    &view,
+                    wgpu::FilterMode::Linear,
+                );
+                self.overview = Some((targets, id));
+            }
+            if let Some((targets, _)) = &self.overview {
+                self.renderer
+                    .draw(&self.gpu, &shot(ViewKind::Overview, ow, oh), targets)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn composed_texture(&mut self, width: u32, height: u32) -> wgpu::Texture {
+        if let Some(t) = &self.composed {
+            if (t.width(), t.height()) == (width, height) {
+                return t.clone();
+            }
+        }
+        let texture = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("window"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: WINDOW_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        self.composed = Some(texture.clone());
+        texture
+    }
+
+    /// Writes the composed window (what the user sees) to `path` as PNG.
+    fn save_screenshot(&self, path: &std::path::Path) -> Result<()> {
+        let texture = self
+            .composed
+            .as_ref()
+            .ok_or_else(|| anyhow!("nothing drawn yet"))?;
+        let rgba = crate::render::read_texture(&self.gpu, texture)?;
+        save_png(path, texture.width(), texture.height(), &rgba)
+            .with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    fn command(&mut self, command: Command) {
+        match command {
+            Command::Screenshot => self.screenshot_wanted = true,
+            Command::ToggleHelp => self.ui.show_help = !self.ui.show_help,
+            Command::ToggleOverview => self.ui.show_overview = !self.ui.show_overview,
+            Command::ToggleCapture => self.capture(!self.input.captured),
+            Command::SetMode(mode) => self.explorer.set_mode(mode),
+            Command::Tour => self.explorer.navigator.tour(&self.explorer.skeleton),
+            Command::Release => {
+                self.capture(false);
+                self.ui.show_help = false;
+            }
+        }
+    }
+
+    /// Captures the mouse for looking around (or releases it).
+    fn capture(&mut self, on: bool) {
+        let grab = if on {
+            self.window
+                .set_cursor_grab(CursorGrabMode::Locked)
+                .or_else(|_| self.window.set_cursor_grab(CursorGrabMode::Confined))
+        } else {
+            self.window.set_cursor_grab(CursorGrabMode::None)
+        };
+        if let Err(e) = grab {
+            self.say(format!("cannot capture the mouse: {e}"));
+        }
+        self.window.set_cursor_visible(!on);
+        self.input.captured = on;
+    }
+
+    fn poll_gamepads(&mut self) {
+        let Some(gilrs) = &mut self.gamepads else {
+            return;
+        };
+        let mut messages = Vec::new();
+        while let Some(gilrs::Event { event, id, .. }) = gilrs.next_event() {
+            use gilrs::EventType as E;
+            let mapped = match event {
+                E::ButtonPressed(b, _) => pad_button(b).map(InputEvent::GamepadButtonDown),
+                E::ButtonReleased(b, _) => pad_button(b).map(InputEvent::GamepadButtonUp),
+                E::ButtonChanged(gilrs::Button::LeftTrigger2, v, _) => Some(
+                    InputEvent::GamepadAxis(GamepadAxis::LeftTrigger, f64::from(v)),
+                ),
+                E::ButtonChanged(gilrs::Button::RightTrigger2, v, _) => Some(
+                    InputEvent::GamepadAxis(GamepadAxis::RightTrigger, f64::from(v)),
+                ),
+                E::AxisChanged(a, v, _) => {
+                    pad_axis(a).map(|a| InputEvent::GamepadAxis(a, f64::from(v)))
+                }
+                E::Connected => {
+                    messages.push(format!("gamepad connected: {}", gilrs.gamepad(id).name()));
+                    None
+                }
+                E::Disconnected => {
+                    messages.push("gamepad disconnected".to_string());
+                    None
+                }
+                _ => None,
+            };
+            if let Some(e) = mapped {
+                self.input.apply(e);
+            }
+        }
+        for m in messages {
+            self.say(m);
+        }
+    }
+
+    /// Replaces the scene with the file dropped on the window; a bad file leaves the current
+    /// scene and says why.
+    fn open_scene(&mut self, path: PathBuf) {
+        let name = path.display().to_string();
+        let opened = load_scene(&path)
+            .map_err(|e| e.to_string())
+            .and_then(|loaded| {
+                let field = VesselField::new(&loaded.scene).map_err(|e| format!("{name}: {e}"))?;
+                let renderer =
+                    Renderer::new(&self.gpu, &field, &loaded.scene).map_err(|e| e.to_string())?;
+                let explorer = Explorer::new(&name, loaded.scene, field)?;
+                Ok((renderer, explorer))
+            });
+        match opened {
+            Ok((renderer, explorer)) => {
+                self.renderer = renderer;
+                self.explorer = explorer;
+                self.overview_drawn = f64::NEG_INFINITY;
+                self.window
+                    .set_title(&format!("angioscope: {}", self.explorer.scene.name));
+                self.say(format!("opened {name}"));
+            }
+            Err(e) => self.say(format!("cannot open {name}: {e}")),
+        }
+    }
+
+    fn say(&mut self, message: String) {
+        eprintln!("{message}");
+        self.explorer.messages.push(message);
+    }
+
+    /// The last frame's screenshot (when asked) and the state at exit.
+    fn finish(&mut self, screenshot: Option<PathBuf>) -> Result<Ending> {
+        if let Some(path) = &screenshot {
+            self.save_screenshot(path)?;
+        }
+        let p = self.explorer.navigator.pose.position;
+        Ok(Ending {
+            frames: self.frames,
+            clock: self.explorer.clock,
+            position: p.into(),
+            value: self.explorer.field.value(p),
+            mode: format!("{:?}", self.explorer.navigator.mode).to_lowercase(),
+            screenshot: screenshot.map(|p| p.display().to_string()),
+        })
+    }
+}
+
+const BACKGROUND: wgpu::Color = wgpu::Color {
+    r: 0.05,
+    g: 0.05,
+    b: 0.06,
+    a: 1.0,
+};
+
+/// `rect` (points) in pixels, clamped to the window.
+fn clamp_rect(rect: egui::Rect, ppp: f32, width: u32, height: u32) -> [f32; 4] {
+    let (w, h) = (width as f32, height as f32);
+    if !rect.is_positive() {
+        return [0.0, 0.0, w, h];
+    }
+    let x0 = (rect.min.x * ppp).clamp(0.0, w).round();
+    let y0 = (rect.min.y * ppp).clamp(0.0, h).round();
+    let x1 = (rect.max.x * ppp).clamp(0.0, w).round();
+    let y1 = (rect.max.y * ppp).clamp(0.0, h).round();
+    [x0, y0, (x1 - x0).max(1.0), (y1 - y0).max(1.0)]
+}
+
+fn default_screenshot_path(frame: u64) -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    PathBuf::from(format!("angioscope-{secs}-{frame}.png"))
+}
+
+fn key_of(key: PhysicalKey) -> Option<Key> {
+    let PhysicalKey::Code(code) = key else {
+        return None;
+    };
+    Some(match code {
+        KeyCode::KeyW => Key::W,
+        KeyCode::KeyA => Key::A,
+        KeyCode::KeyS => Key::S,
+        KeyCode::KeyD => Key::D,
+        KeyCode::KeyQ => Key::Q,
+        KeyCode::KeyE => Key::E,
+        KeyCode::KeyR => Key::R,
+        KeyCode::KeyF => Key::F,
+        KeyCode::KeyG => Key::G,
+        KeyCode::KeyP => Key::P,
+        KeyCode::KeyX => Key::X,
+        KeyCode::KeyC => Key::C,
+        KeyCode::KeyT => Key::T,
+        KeyCode::KeyO => Key::O,
+        KeyCode::KeyM => Key::M,
+        KeyCode::Space => Key::Space,
+        KeyCode::ShiftLeft | KeyCode::ShiftRight => Key::Shift,
+        KeyCode::ArrowLeft => Key::Left,
+        KeyCode::ArrowRight => Key::Right,
+        KeyCode::ArrowUp => Key::Up,
+        KeyCode::ArrowDown => Key::Down,
+        KeyCode::BracketLeft => Key::BracketLeft,
+        KeyCode::BracketRight => Key::BracketRight,
+        KeyCode::F12 => Key::F12,
+        KeyCode::Slash => Key::Question,
+        KeyCode::Escape => Key::Escape,
+        _ => return None,
+    })
+}
+
+fn pad_button(b: gilrs::Button) -> Option<GamepadButton> {
+    use gilrs::Button as B;
+    Some(match b {
+        B::South => GamepadButton::A,
+        B::East => GamepadButton::B,
+        B::West => GamepadButton::X,
+        B::North => GamepadButton::Y,
+        B::LeftTrigger => GamepadButton::LeftBumper,
+        B::RightTrigger => GamepadButton::RightBumper,
+        B::DPadLeft => GamepadButton::DPadLeft,
+        B::DPadRight => GamepadButton::DPadRight,
+        B::DPadUp => GamepadButton::DPadUp,
+        B::DPadDown => GamepadButton::DPadDown,
+        B::Start => GamepadButton::Start,
+        _ => return None,
+    })
+}
+
+fn pad_axis(a: gilrs::Axis) -> Option<GamepadAxis> {
+    use gilrs::Axis as A;
+    Some(match a {
+        A::LeftStickX => GamepadAxis::LeftX,
+        A::LeftStickY => GamepadAxis::LeftY,
+        A::RightStickX => GamepadAxis::RightX,
+        A::RightStickY => GamepadAxis::RightY,
+        _ => return None,
+    })
+}

@@ -1,0 +1,45 @@
+//! `angioscope view`: the explorer window.
+
+use std::path::PathBuf;
+
+use angioscope::app::{Script, ViewOptions, run};
+use anyhow::Result;
+
+use super::render::parse_size;
+
+#[derive(clap::Args, Default)]
+pub struct Args {
+    /// Scene file (default: the embedded carotid bifurcation).
+    file: Option<PathBuf>,
+    /// Replay timed input events from this file (one a line: `SECONDS EVENT ARGS`); the
+    /// clock is then simulated, 1/30 s a frame.
+    #[arg(long, value_name = "FILE")]
+    script: Option<PathBuf>,
+    /// Quit after this many frames, printing the final camera state as JSON.
+    #[arg(long, value_name = "N")]
+    exit_after: Option<u64>,
+    /// Where to save the screenshot: at exit with --exit-after, and on F12.
+    #[arg(long, value_name = "OUT.png")]
+    screenshot: Option<PathBuf>,
+    /// The window's inner size, pixels [default: 1280x720].
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    size: Option<(u32, u32)>,
+}
+
+pub fn run_view(args: Args) -> Result<()> {
+    let script = args.script.as_deref().map(Script::load).transpose()?;
+    let (scene, field) = super::open(args.file.as_deref())?;
+    let ending = run(ViewOptions {
+        name: super::scene_name(args.file.as_deref()),
+        scene,
+        field,
+        script,
+        exit_after: args.exit_after,
+        screenshot: args.screenshot,
+        size: args.size.unwrap_or((1280, 720)),
+    })?;
+    if let Some(ending) = ending {
+        println!("{}", serde_json::to_string(&ending)?);
+    }
+    Ok(())
+}
