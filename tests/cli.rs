@@ -195,13 +195,38 @@ fn area_refuses_bad_branch_and_step() {
 }
 
 #[test]
-fn no_arguments_summarises_the_default_scene() {
-    let out = angioscope(&[]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    let text = stdout(&out);
-    assert!(text.contains("<embedded carotid.ron>: carotid"), "{text}");
-    assert!(text.contains("branch 1 \"ICA\""));
-    assert!(text.contains("STENOSIS at s = 18.0"), "{text}");
+fn without_a_display_the_explorer_says_what_it_needs() {
+    for args in [&[][..], &["view", "scenes/tube.ron"][..]] {
+        let out = Command::new(env!("CARGO_BIN_EXE_angioscope"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let text = stderr(&out);
+        assert!(
+            text.contains("needs a display") && text.contains("Xvfb"),
+            "{text}"
+        );
+    }
+}
+
+#[test]
+fn view_rejects_a_bad_script_before_opening_a_window() {
+    let dir = scratch("script");
+    let script = dir.join("bad.script");
+    std::fs::write(&script, "0 key_down W\n0.5 key_down Z\n").unwrap();
+    let out = angioscope(&[
+        "view",
+        "scenes/tube.ron",
+        "--script",
+        script.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stderr(&out);
+    assert!(text.contains("bad.script:2:14: unknown key `Z`"), "{text}");
 }
 
 #[test]

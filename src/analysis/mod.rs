@@ -4,6 +4,7 @@
 pub mod area;
 pub mod lesions;
 pub mod plot;
+pub mod wall;
 
 pub use area::{
     AreaCurve, AreaError, AreaSample, CrossSection, SectionPlane, SectionStatus, area_curve,
@@ -11,3 +12,4 @@ pub use area::{
 };
 pub use lesions::{Lesion, LesionConfig, LesionKind, Trend, find_lesions, healthy_trend};
 pub use plot::{PlotCurve, plot_area};
+pub use wall::nearest_wall;

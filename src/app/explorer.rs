@@ -7,10 +7,10 @@ use glam::DVec2;
 
 use crate::analysis::{
     AreaCurve, CrossSection, Lesion, LesionConfig, SectionPlane, area_curve, find_lesions,
-    section_in_plane,
+    nearest_wall, section_in_plane,
 };
 use crate::field::VesselField;
-use crate::navigation::{Intents, Mode, Navigator, Place, Pose, Skeleton, wall_distance};
+use crate::navigation::{Intents, Mode, Navigator, Place, Pose, Skeleton};
 use crate::render::Camera;
 use crate::scene::Scene;
 
@@ -173,12 +173,12 @@ impl Explorer {
     pub fn refresh(&mut self) {
         let pose = self.navigator.pose;
         self.camera_value = self.field.value(pose.position);
-        self.wall_distance = wall_distance(&self.field, pose.position, WALL_REACH);
+        self.wall_distance = nearest_wall(&self.field, pose.position, WALL_REACH);
         let place = self.place();
-        if let Some(place) = place {
-            if self.follow_camera_branch {
-                self.plot_branch = place.branch;
-            }
+        if let Some(place) = place
+            && self.follow_camera_branch
+        {
+            self.plot_branch = place.branch;
         }
         self.section = place.and_then(|place| {
             let origin = self.skeleton.point(place)?;

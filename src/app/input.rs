@@ -346,7 +346,8 @@ impl InputState {
 fn stick(x: f64, y: f64) -> DVec2 {
     let v = DVec2::new(x, y);
     let r = v.length();
-    if !(r > STICK_DEAD_ZONE) {
+    // NaN compares false: a stick reporting NaN is at rest.
+    if r.partial_cmp(&STICK_DEAD_ZONE) != Some(std::cmp::Ordering::Greater) {
         return DVec2::ZERO;
     }
     v / r * dead_zone(r.min(1.0), STICK_DEAD_ZONE)

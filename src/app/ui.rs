@@ -90,16 +90,16 @@ pub fn panels(
         });
     let view = ui.available_rect_before_wrap();
     let ctx = ui.ctx().clone();
-    if state.show_overview {
-        if let Some((texture, size)) = overview {
-            egui::Window::new("Overview")
-                .anchor(egui::Align2::RIGHT_TOP, Vec2::new(-8.0, 8.0))
-                .resizable(false)
-                .collapsible(true)
-                .show(&ctx, |ui| {
-                    ui.image((texture, size));
-                });
-        }
+    if state.show_overview
+        && let Some((texture, size)) = overview
+    {
+        egui::Window::new("Overview")
+            .anchor(egui::Align2::RIGHT_TOP, Vec2::new(-8.0, 8.0))
+            .resizable(false)
+            .collapsible(true)
+            .show(&ctx, |ui| {
+                ui.image((texture, size));
+            });
     }
     if state.show_help {
         egui::Window::new("Controls")
@@ -351,14 +351,13 @@ fn area_plot(ui: &mut egui::Ui, explorer: &mut Explorer, state: &mut UiState) {
             .selected_text(current)
             .show_ui(ui, |ui| {
                 for (i, b) in explorer.skeleton.branches.iter().enumerate() {
-                    if let Some(b) = b {
-                        if ui
+                    if let Some(b) = b
+                        && ui
                             .selectable_label(explorer.plot_branch == i, &b.name)
                             .clicked()
-                        {
-                            explorer.plot_branch = i;
-                            explorer.follow_camera_branch = false;
-                        }
+                    {
+                        explorer.plot_branch = i;
+                        explorer.follow_camera_branch = false;
                     }
                 }
             });
@@ -440,10 +439,10 @@ fn area_plot(ui: &mut egui::Ui, explorer: &mut Explorer, state: &mut UiState) {
                 plot_ui.add(VLine::new("camera", s).color(MARKER).width(2.0));
             }
         });
-    if response.response.clicked() {
-        if let Some(pos) = response.response.interact_pointer_pos() {
-            let s = response.transform.value_from_position(pos).x;
-            explorer.seek_plot(s);
-        }
+    if response.response.clicked()
+        && let Some(pos) = response.response.interact_pointer_pos()
+    {
+        let s = response.transform.value_from_position(pos).x;
+        explorer.seek_plot(s);
     }
 }

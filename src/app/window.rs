@@ -204,12 +204,12 @@ impl ApplicationHandler for App {
     }
 
     fn device_event(&mut self, _: &ActiveEventLoop, _: winit::event::DeviceId, event: DeviceEvent) {
-        if let (Some(shown), DeviceEvent::MouseMotion { delta }) = (&mut self.window, event) {
-            if self.options.script.is_none() {
-                shown
-                    .input
-                    .apply(InputEvent::MouseMove(glam::DVec2::new(delta.0, delta.1)));
-            }
+        if let (Some(shown), DeviceEvent::MouseMotion { delta }) = (&mut self.window, event)
+            && self.options.script.is_none()
+        {
+            shown
+                .input
+                .apply(InputEvent::MouseMove(glam::DVec2::new(delta.0, delta.1)));
         }
     }
 }
@@ -525,10 +525,10 @@ impl Shown {
     }
 
     fn composed_texture(&mut self, width: u32, height: u32) -> wgpu::Texture {
-        if let Some(t) = &self.composed {
-            if (t.width(), t.height()) == (width, height) {
-                return t.clone();
-            }
+        if let Some(t) = &self.composed
+            && (t.width(), t.height()) == (width, height)
+        {
+            return t.clone();
         }
         let texture = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("window"),

@@ -131,29 +131,3 @@ pub fn move_camera(field: &VesselField, from: DVec3, motion: DVec3, margin: f64)
         blocked,
     }
 }
-
-/// Directions [`wall_distance`] looks in.
-pub const WALL_DIRECTIONS: usize = 48;
-
-/// The distance from `p` to the nearest wall (F = 0) within `reach` mm, looking along
-/// [`WALL_DIRECTIONS`] directions spread evenly over the sphere (a Fibonacci lattice) by
-/// certified sweeps: an upper bound on the true distance. Every direction is within about
-/// 0.3 rad of one of them, so for a locally flat wall the bound is at most about 5% high.
-/// `None` where no direction meets a
-/// wall within `reach`, or `p` is not in the lumen.
-pub fn wall_distance(field: &VesselField, p: DVec3, reach: f64) -> Option<f64> {
-    if !(field.value(p) > 0.0) || !(reach > 0.0) {
-        return None;
-    }
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..WALL_DIRECTIONS)
-        .filter_map(|k| {
-            let z = 1.0 - 2.0 * (k as f64 + 0.5) / WALL_DIRECTIONS as f64;
-            let r = (1.0 - z * z).sqrt();
-            let a = golden * k as f64;
-            let d = DVec3::new(r * a.cos(), r * a.sin(), z);
-            let end = sweep(field, p, p + d * reach, 0.0);
-            end.blocked.then(|| end.position.distance(p))
-        })
-        .min_by(f64::total_cmp)
-}

@@ -11,7 +11,7 @@ pub mod route;
 pub mod skeleton;
 
 pub use autopilot::{Autopilot, Phase};
-pub use collision::{Sweep, move_camera, sweep, wall_distance};
+pub use collision::{Sweep, move_camera, sweep};
 pub use navigator::{Intents, MARGIN, Mode, Navigator, RouteKind, SPEED_RANGE};
 pub use pose::Pose;
 pub use route::{Route, RoutePoint};

@@ -167,10 +167,10 @@ impl Navigator {
     /// The skeleton place the camera is at: the autopilot's route point when it flies, else
     /// the nearest skeleton point.
     pub fn place(&self, skeleton: &Skeleton) -> Option<Place> {
-        if self.mode != Mode::Free {
-            if let Some(point) = self.autopilot.as_ref().and_then(|a| a.route.at(a.distance)) {
-                return Some(point.place);
-            }
+        if self.mode != Mode::Free
+            && let Some(point) = self.autopilot.as_ref().and_then(|a| a.route.at(a.distance))
+        {
+            return Some(point.place);
         }
         skeleton.nearest(self.pose.position).map(|(place, _)| place)
     }
@@ -252,7 +252,8 @@ impl Navigator {
         let (Some(p), Some(t)) = (skeleton.point(place), skeleton.tangent(place)) else {
             return false;
         };
-        if !(field.value(p) > self.margin) {
+        let clear = field.value(p) > self.margin;
+        if !clear {
             return false;
         }
         let t = if t.dot(self.pose.forward) < 0.0 {

@@ -74,7 +74,8 @@ impl Pose {
             return *self;
         };
         let angle = self.forward.angle_between(towards);
-        if !(angle > 0.0) {
+        let turning = angle > 0.0;
+        if !turning {
             return *self;
         }
         let axis = self

@@ -139,10 +139,10 @@ impl Route {
             }
         }
         for i in boundaries {
-            if let Some(d) = route.sharp_turn_at(i) {
-                if route.stops.last().is_none_or(|&last| d > last) {
-                    route.stops.push(d);
-                }
+            if let Some(d) = route.sharp_turn_at(i)
+                && route.stops.last().is_none_or(|&last| d > last)
+            {
+                route.stops.push(d);
             }
         }
         route

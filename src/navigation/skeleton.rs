@@ -78,8 +78,10 @@ impl Skeleton {
             };
         }
         for i in 0..branches.len() {
-            if let Some(p) = branches[i].as_ref().and_then(|b| b.parent) {
-                branches[p].as_mut().map(|b| b.children.push(i));
+            if let Some(p) = branches[i].as_ref().and_then(|b| b.parent)
+                && let Some(b) = branches[p].as_mut()
+            {
+                b.children.push(i)
             }
         }
         let junctions: Vec<f64> = branches

@@ -1,0 +1,201 @@
+//! The explorer's logic without a window: the area plot's marker follows the camera and a
+//! click flies there; the render scale follows the frame time; input maps to intents with
+//! dead zones; scripts parse, and bad ones say where.
+
+mod common;
+
+use angioscope::analysis::LesionKind;
+use angioscope::app::input::{GamepadAxis, STICK_DEAD_ZONE};
+use angioscope::app::{Explorer, InputEvent, InputState, Key, RenderScale, Script};
+use angioscope::field::VesselField;
+use angioscope::navigation::{Intents, MARGIN, Mode};
+use glam::DVec2;
+
+fn carotid() -> Explorer {
+    let scene = common::scene("carotid");
+    let field = VesselField::new(&scene).unwrap();
+    Explorer::new("carotid", scene, field).unwrap()
+}
+
+#[test]
+fn plot_marker_follows_the_camera_and_a_click_seeks_there() {
+    let mut e = carotid();
+    let idle = Intents::default();
+    e.set_mode(Mode::Autopilot);
+    for _ in 0..45 {
+        e.update(&idle, 1.0 / 30.0);
+        let place = e.place().unwrap();
+        assert_eq!(
+            e.plot_branch, place.branch,
+            "the plot follows the camera's branch"
+        );
+        assert_eq!(e.marker(), Some(place.s));
+        let (nearest, _) = e.skeleton.nearest(e.navigator.pose.position).unwrap();
+        assert_eq!(nearest.branch, place.branch);
+        assert!(
+            (nearest.s - place.s).abs() < 0.6,
+            "marker {} vs camera {}",
+            place.s,
+            nearest.s
+        );
+    }
+    // The lesion on the ICA: pick its plot and click at the lesion's s.
+    let ica = (0..e.scene.branches.len())
+        .find(|&i| e.scene.branches[i].name == "ICA")
+        .unwrap();
+    e.plot_branch = ica;
+    e.follow_camera_branch = false;
+    let lesion = *e
+        .plot()
+        .unwrap()
+        .lesions
+        .iter()
+        .find(|l| l.kind == LesionKind::Stenosis)
+        .unwrap();
+    assert!(lesion.area_stenosis > 0.5);
+    e.seek_plot(lesion.s);
+    let mut frames = 0;
+    while !e.navigator.arrived() {
+        e.update(&idle, 1.0 / 30.0);
+        assert!(e.camera_value > MARGIN);
+        frames += 1;
+        assert!(frames < 3000, "the seek never arrives");
+    }
+    let place = e.place().unwrap();
+    assert_eq!(place.branch, ica);
+    assert!(
+        (place.s - lesion.s).abs() < 1e-6,
+        "arrived at s = {} for a click at {}",
+        place.s,
+        lesion.s
+    );
+    assert_eq!(e.marker(), Some(place.s));
+    // The cross-section at the lesion is the narrow one the plot shows.
+    let section = &e.section.as_ref().unwrap().section;
+    assert!(section.is_valid());
+    let plotted = e
+        .plot()
+        .unwrap()
+        .curve
+        .samples
+        .iter()
+        .min_by(|a, b| (a.s - lesion.s).abs().total_cmp(&(b.s - lesion.s).abs()));
+    assert!((section.area - plotted.unwrap().area).abs() < 0.05 * plotted.unwrap().area);
+    let wall = e.wall_distance.unwrap();
+    assert!(wall <= 0.505 * section.feret_min, "nearest wall {wall} mm, Feret {} - {} mm", section.feret_min, section.feret_max);
+}
+
+#[test]
+fn render_scale_drops_when_slow_and_climbs_back() {
+    let mut scale = RenderScale::default();
+    scale.update(132.0);
+    assert!(
+        (scale.scale - 0.5).abs() < 1e-9,
+        "4x over the target halves the scale: {}",
+        scale.scale
+    );
+    for _ in 0..20 {
+        scale.update(200.0);
+    }
+    assert_eq!(scale.scale, RenderScale::MIN);
+    for _ in 0..200 {
+        scale.update(5.0);
+    }
+    assert_eq!(scale.scale, 1.0);
+    scale.max = 0.5;
+    scale.update(5.0);
+    assert_eq!(scale.scale, 0.5);
+    assert_eq!(scale.size(640, 360), (320, 180));
+    scale.auto = false;
+    scale.update(1000.0);
+    assert_eq!(scale.scale, 0.5);
+    scale.update(f64::NAN);
+    assert_eq!(scale.size(1, 1), (1, 1));
+}
+
+#[test]
+fn input_maps_to_intents_with_dead_zones() {
+    let mut input = InputState::default();
+    input.apply(InputEvent::KeyDown(Key::W));
+    input.apply(InputEvent::KeyDown(Key::Shift));
+    input.apply(InputEvent::GamepadAxis(
+        GamepadAxis::RightX,
+        0.5 * STICK_DEAD_ZONE,
+    ));
+    input.apply(InputEvent::MouseMove(DVec2::new(100.0, 0.0)));
+    let (intents, _) = input.frame();
+    assert_eq!(intents.motion.z, 1.0);
+    assert!(intents.fast);
+    assert_eq!(intents.turn.x, 0.0, "inside the dead zone");
+    assert_eq!(
+        intents.look,
+        DVec2::ZERO,
+        "the mouse looks only with the right button held"
+    );
+    input.apply(InputEvent::ButtonDown(
+        angioscope::app::input::MouseButton::Right,
+    ));
+    input.apply(InputEvent::MouseMove(DVec2::new(100.0, 0.0)));
+    input.apply(InputEvent::GamepadAxis(GamepadAxis::RightX, 1.0));
+    input.apply(InputEvent::KeyDown(Key::Space));
+    let (intents, _) = input.frame();
+    assert!(intents.look.x > 0.0);
+    assert_eq!(intents.turn.x, 1.0);
+    assert!(intents.toggle_autopilot);
+    let (intents, _) = input.frame();
+    assert!(!intents.toggle_autopilot, "a press toggles once");
+    assert_eq!(intents.look, DVec2::ZERO, "mouse motion is used once");
+    input.apply(InputEvent::KeyUp(Key::W));
+    assert_eq!(input.frame().0.motion.z, 0.0);
+}
+
+#[test]
+fn scripts_parse_and_errors_say_where() {
+    let text = "# a flight\n0.0 key_down W\n0.5 mouse_move 10 -4  # look\n1 gamepad_axis left_x 0.5\n\
+                1.5 gamepad_button a\n0.2 scroll 2\n2 key_up w\n";
+    let script = Script::parse(text, "fly.txt").unwrap();
+    assert_eq!(script.events.len(), 7);
+    assert!(
+        script.events.windows(2).all(|w| w[0].0 <= w[1].0),
+        "sorted by time"
+    );
+    let mut next = 0;
+    assert_eq!(script.due(&mut next, 0.3).len(), 2);
+    assert_eq!(script.due(&mut next, 0.3).len(), 0);
+    assert_eq!(script.due(&mut next, 10.0).len(), 5);
+    for (text, line, column, what) in [
+        ("0 key_down W\nx key_down W", 2, 1, "time"),
+        ("0 key_down Z", 1, 12, "unknown key"),
+        ("0 fly", 1, 3, "unknown event"),
+        ("-1 key_up W", 1, 1, "negative"),
+        ("1 mouse_move 1", 1, 15, "DY"),
+        ("1 scroll 1 2", 1, 12, "unexpected"),
+        ("1 gamepad_axis left_z 1", 1, 16, "axis"),
+    ] {
+        let e = Script::parse(text, "s.txt").unwrap_err();
+        assert_eq!((e.line, e.column), (line, column), "{text}: {e}");
+        assert!(
+            e.to_string()
+                .starts_with(&format!("s.txt:{line}:{column}:")),
+            "{e}"
+        );
+        assert!(e.message.contains(what), "{text}: {e}");
+    }
+}
+
+#[test]
+fn nearest_wall_matches_the_tube_radius() {
+    let scene = common::scene("tube");
+    let field = VesselField::new(&scene).unwrap();
+    let centre = |k: usize| glam::DVec3::from(scene.branches[0].sections[k].center);
+    let n = scene.branches[0].sections.len();
+    let axis = (centre(n - 1) - centre(0)).normalize();
+    let side = axis.any_orthonormal_vector();
+    let mid = centre(n / 2);
+    // The tube's truth: A = 9 pi, so its wall is at 3 mm from the axis.
+    for offset in [0.0, 1.0, 2.0, 2.9] {
+        let d = angioscope::analysis::nearest_wall(&field, mid + side * offset, 40.0).unwrap();
+        assert!((d - (3.0 - offset)).abs() < 0.01, "at {offset} mm off the axis: {d}");
+    }
+    assert_eq!(angioscope::analysis::nearest_wall(&field, mid + side * 3.5, 40.0), None);
+}
