@@ -82,7 +82,12 @@ fn plot_marker_follows_the_camera_and_a_click_seeks_there() {
         .min_by(|a, b| (a.s - lesion.s).abs().total_cmp(&(b.s - lesion.s).abs()));
     assert!((section.area - plotted.unwrap().area).abs() < 0.05 * plotted.unwrap().area);
     let wall = e.wall_distance.unwrap();
-    assert!(wall <= 0.505 * section.feret_min, "nearest wall {wall} mm, Feret {} - {} mm", section.feret_min, section.feret_max);
+    assert!(
+        wall <= 0.505 * section.feret_min,
+        "nearest wall {wall} mm, Feret {} - {} mm",
+        section.feret_min,
+        section.feret_max
+    );
 }
 
 #[test]
@@ -195,7 +200,13 @@ fn nearest_wall_matches_the_tube_radius() {
     // The tube's truth: A = 9 pi, so its wall is at 3 mm from the axis.
     for offset in [0.0, 1.0, 2.0, 2.9] {
         let d = angioscope::analysis::nearest_wall(&field, mid + side * offset, 40.0).unwrap();
-        assert!((d - (3.0 - offset)).abs() < 0.01, "at {offset} mm off the axis: {d}");
+        assert!(
+            (d - (3.0 - offset)).abs() < 0.01,
+            "at {offset} mm off the axis: {d}"
+        );
     }
-    assert_eq!(angioscope::analysis::nearest_wall(&field, mid + side * 3.5, 40.0), None);
+    assert_eq!(
+        angioscope::analysis::nearest_wall(&field, mid + side * 3.5, 40.0),
+        None
+    );
 }

@@ -261,17 +261,16 @@ impl Route {
         (self.position(d + sense * look) - self.position(d)).try_normalize()
     }
 
-    /// The distance along the route of the route point nearest to `p`.
+    /// The distance along the route of the first route point within [`SPACING`] of the
+    /// nearest distance to `p`: where a route passes a place twice (out and back), the first
+    /// pass.
     pub fn nearest(&self, p: DVec3) -> f64 {
+        let gap = |q: &RoutePoint| q.position.distance(p);
+        let least = self.points.iter().map(gap).fold(f64::INFINITY, f64::min);
         self.points
             .iter()
-            .zip(&self.distance)
-            .min_by(|a, b| {
-                a.0.position
-                    .distance_squared(p)
-                    .total_cmp(&b.0.position.distance_squared(p))
-            })
-            .map_or(0.0, |(_, &d)| d)
+            .position(|q| gap(q) <= least + SPACING)
+            .map_or(0.0, |i| self.distance[i])
     }
 }
 

@@ -1,5 +1,5 @@
-//! Lines drawn over a raymarched view (`shaders/lines.wgsl`): the overview's skeleton and the
-//! inside camera's arrow.
+//! Lines drawn over a raymarched view (`shaders/lines.wgsl`): the overview's skeleton, the
+//! autopilot's route and the inside camera's arrow.
 
 use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
@@ -36,6 +36,8 @@ pub struct GpuLineView {
 
 /// The skeleton's colour (sRGB): dark blue, visible on the walls and the background.
 pub const SKELETON: [f32; 4] = [0.10, 0.25, 0.65, 1.0];
+/// The autopilot's route (sRGB): orange, apart from the skeleton's blue and the arrow's green.
+pub const ROUTE: [f32; 4] = [0.95, 0.55, 0.10, 1.0];
 /// The inside camera's arrow (sRGB): a saturated green no wall shading produces.
 pub const ARROW: [f32; 4] = [0.05, 0.85, 0.20, 1.0];
 
@@ -56,6 +58,19 @@ pub fn skeleton_segments(scene: &Scene, packed: &PackedField) -> Vec<Segment> {
         .iter()
         .flat_map(|b| b.centerline.windows(2))
         .map(|w| segment(packed, w[0].into(), w[1].into(), SKELETON))
+        .collect()
+}
+
+/// A polyline through `points`, every `stride`-th point (at least 1), in the route's colour.
+pub fn route_segments(points: &[DVec3], stride: usize, packed: &PackedField) -> Vec<Segment> {
+    let mut kept: Vec<DVec3> = points.iter().copied().step_by(stride.max(1)).collect();
+    if let Some(&last) = points.last()
+        && kept.last() != Some(&last)
+    {
+        kept.push(last);
+    }
+    kept.windows(2)
+        .map(|w| segment(packed, w[0], w[1], ROUTE))
         .collect()
 }
 

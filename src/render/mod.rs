@@ -17,7 +17,7 @@ pub use camera::{Camera, CameraBasis, DEFAULT_FOV_Y};
 pub use evaluate::{FieldEvaluator, evaluate_source};
 pub use gpu::{Gpu, GpuError};
 pub use image::{encode_png, save_png};
-pub use lines::{ARROW, SKELETON};
+pub use lines::{ARROW, ROUTE, SKELETON};
 pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField, kernel_wgsl};
 pub use reference::{REFERENCE_STEP, reference_hit};
 pub use view::{

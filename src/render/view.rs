@@ -8,7 +8,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::accel::{Acceleration, bake};
-use super::lines::{GpuLineView, Segment, camera_arrow, skeleton_segments};
+use super::lines::{GpuLineView, Segment, camera_arrow, route_segments, skeleton_segments};
 use super::{
     Camera, FieldBuffers, Gpu, GpuError, PackedField, field_bind_group_entries,
     field_layout_entries, storage_buffer,
@@ -178,6 +178,8 @@ pub struct Renderer {
     accel: Acceleration,
     packed: PackedField,
     skeleton: Vec<Segment>,
+    /// The route drawn over the overview (see [`Renderer::set_route`]).
+    route: Vec<Segment>,
     /// The arrow's length, mm: 6% of the tree's box diagonal.
     arrow_length: f64,
 }
@@ -331,6 +333,7 @@ impl Renderer {
             buffers: FieldBuffers::new(device, &packed),
             cells,
             skeleton: skeleton_segments(scene, &packed),
+            route: Vec::new(),
             arrow_length: if bounds.is_empty() {
                 1.0
             } else {
@@ -339,6 +342,12 @@ impl Renderer {
             accel,
             packed,
         }
+    }
+
+    /// The route the overview draws from now on (the autopilot's), a polyline through
+    /// `points`; empty for none. At most about 2,000 segments are kept.
+    pub fn set_route(&mut self, points: &[glam::DVec3]) {
+        self.route = route_segments(points, points.len().div_ceil(2000), &self.packed);
     }
 
     /// The acceleration grid this renderer baked.
@@ -448,6 +457,7 @@ impl Renderer {
     ) {
         let device = &gpu.device;
         let mut segments = self.skeleton.clone();
+        segments.extend_from_slice(&self.route);
         segments.extend(camera_arrow(&shot.camera, self.arrow_length, &self.packed));
         let line_view = GpuLineView {
             position: view.position,
