@@ -6,7 +6,7 @@ mod common;
 
 use angioscope::field::VesselField;
 use angioscope::render::{
-    ARROW, Camera, Frame, Gpu, MISS, Marching, REFERENCE_STEP, Renderer, Shot, UNFINISHED,
+    ARROW, Camera, Frame, Gpu, MISS, Marching, REFERENCE_STEP, Renderer, Shot, Targets, UNFINISHED,
     ViewKind, reference_hit,
 };
 use angioscope::scene::Scene;
@@ -266,4 +266,25 @@ fn images_are_not_blank_and_the_overview_shows_the_camera() {
     eprintln!("arrow pixels: {near} around the camera at ({px:.1}, {py:.1}), {anywhere} in all");
     assert!(near > 0, "no arrow pixel around the camera's projection");
     assert!(anywhere < 200, "the arrow colour is everywhere");
+
+    // The explorer's inset: the march drawn once, the lines redrawn over a copy of it, is
+    // the same image as drawing both at once; and a camera that moved moves the arrow.
+    let base = Targets::new(&gpu, SIZE, SIZE);
+    let shown = Targets::new(&gpu, SIZE, SIZE);
+    renderer.draw_march(&gpu, &overview_shot, &base).unwrap();
+    renderer
+        .redraw_lines(&gpu, &overview_shot, &base, &shown)
+        .unwrap();
+    assert_eq!(renderer.read(&gpu, &shown).unwrap().rgba, overview.rgba);
+    let mut moved = overview_shot;
+    moved.camera.position += DVec3::new(0.0, 0.0, 20.0);
+    moved.camera.look_at += DVec3::new(0.0, 0.0, 20.0);
+    renderer.redraw_lines(&gpu, &moved, &base, &shown).unwrap();
+    assert_eq!(
+        renderer.read(&gpu, &shown).unwrap().rgba,
+        renderer.render(&gpu, &moved).unwrap().rgba
+    );
+    assert_ne!(renderer.read(&gpu, &shown).unwrap().rgba, overview.rgba);
+    let small = Targets::new(&gpu, SIZE / 2, SIZE);
+    assert!(renderer.redraw_lines(&gpu, &moved, &base, &small).is_err());
 }

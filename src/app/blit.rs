@@ -2,6 +2,8 @@
 //! (`shaders/blit.wgsl`): the inside view, drawn at the render scale, into its part of the
 //! window; the composed window onto the swapchain.
 
+use crate::render::colour_pass;
+
 /// A blit pipeline for one target format.
 pub struct Blit {
     pipeline: wgpu::RenderPipeline,
@@ -106,19 +108,7 @@ impl Blit {
                 },
             ],
         });
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("blit"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: clear.map_or(wgpu::LoadOp::Load, wgpu::LoadOp::Clear),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            ..Default::default()
-        });
+        let mut pass = colour_pass(encoder, "blit", target, clear);
         let [x, y, w, h] = viewport;
         if w >= 1.0 && h >= 1.0 {
             pass.set_viewport(x, y, w, h, 0.0, 1.0);

@@ -24,7 +24,8 @@ use super::input::{Command, GamepadAxis, GamepadButton, InputEvent, InputState, 
 use super::script::Script;
 use super::ui::{FrameStats, UiAction, UiState, panels};
 use crate::field::VesselField;
-use crate::render::{Camera, Gpu, Renderer, Shot, Targets, ViewKind, save_png};
+use crate::navigation::Mode;
+use crate::render::{Camera, Gpu, Renderer, Shot, Targets, ViewKind, colour_pass, save_png};
 use crate::scene::{Scene, load_scene};
 
 /// Simulated seconds per frame under a script.
@@ -32,8 +33,9 @@ pub const SCRIPT_DT: f64 = 1.0 / 30.0;
 /// The composed window's format: the inside view's colour (sRGB-encoded bytes), which
 /// egui-wgpu draws into as a gamma-space target.
 const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-/// The overview is redrawn at most this often, s of the explorer's clock.
-const OVERVIEW_PERIOD: f64 = 0.5;
+/// The overview inset's size, pixels. Its march is drawn once per scene; its lines (route,
+/// camera arrow) every frame over a copy.
+const OVERVIEW_SIZE: (u32, u32) = (240, 150);
 
 /// What `angioscope view` was asked to do.
 pub struct ViewOptions {
@@ -93,6 +95,14 @@ struct App {
     ending: Option<Ending>,
 }
 
+/// The overview inset: its march (drawn once), what is shown (the march with the lines of
+/// this frame) and the egui texture showing it.
+struct Overview {
+    base: Targets,
+    shown: Targets,
+    id: egui::TextureId,
+}
+
 /// Everything that lives while the window is open.
 struct Shown {
     window: Arc<Window>,
@@ -110,8 +120,7 @@ struct Shown {
     to_surface: Blit,
     composed: Option<wgpu::Texture>,
     inside: Option<Targets>,
-    overview: Option<(Targets, egui::TextureId)>,
-    overview_drawn: f64,
+    overview: Option<Overview>,
     stats: FrameStats,
     last_frame: Instant,
     fps_window: (Instant, u32),
@@ -308,7 +317,6 @@ impl App {
             composed: None,
             inside: None,
             overview: None,
-            overview_drawn: f64::NEG_INFINITY,
             stats,
             last_frame: Instant::now(),
             fps_window: (Instant::now(), 0),
@@ -356,7 +364,8 @@ impl Shown {
         self.explorer.update(&intents, dt);
 
         let raw = self.egui.take_egui_input(&self.window);
-        let overview = self.overview.as_ref().map(|(t, id)| {
+        let overview = self.overview.as_ref().map(|o| {
+            let (t, id) = (&o.shown, &o.id);
             let ppp = self.egui.egui_ctx().pixels_per_point();
             (
                 *id,
@@ -412,19 +421,7 @@ impl Shown {
         self.painter
             .update_buffers(device, &self.gpu.queue, &mut encoder, &jobs, &screen);
         {
-            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("egui"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &composed_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Load,
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                ..Default::default()
-            });
+            let pass = colour_pass(&mut encoder, "egui", &composed_view, None);
             self.painter
                 .render(&mut pass.forget_lifetime(), &jobs, &screen);
         }
@@ -465,7 +462,7 @@ impl Shown {
         Ok(())
     }
 
-    /// The inside view into its targets at the render scale, and the overview when due.
+    /// The inside view into its targets at the render scale, and the overview's lines.
     fn draw_views(&mut self, viewport: [f32; 4]) -> Result<()> {
         let (w, h) = self
             .explorer
@@ -502,23 +499,30 @@ impl Shown {
         }
         self.stats.inside_ms = started.elapsed().as_secs_f64() * 1e3;
         self.stats.inside_size = (w, h);
-        let due = self.explorer.clock - self.overview_drawn >= OVERVIEW_PERIOD;
-        if self.ui.show_overview && due {
-            self.overview_drawn = self.explorer.clock;
-            let (ow, oh) = (240, 150);
+        if self.ui.show_overview {
+            let overview = shot(ViewKind::Overview, OVERVIEW_SIZE.0, OVERVIEW_SIZE.1);
             if self.overview.is_none() {
-                let targets = Targets::new(&self.gpu, ow, oh);
-                let view = targets.colour().create_view(&Default::default());
+                let base = Targets::new(&self.gpu, OVERVIEW_SIZE.0, OVERVIEW_SIZE.1);
+                self.renderer.draw_march(&self.gpu, &overview, &base)?;
+                let shown = Targets::new(&self.gpu, OVERVIEW_SIZE.0, OVERVIEW_SIZE.1);
+                let view = shown.colour().create_view(&Default::default());
                 let id = self.painter.register_native_texture(
                     &self.gpu.device,
                     &view,
                     wgpu::FilterMode::Linear,
                 );
-                self.overview = Some((targets, id));
+                self.overview = Some(Overview { base, shown, id });
             }
-            if let Some((targets, _)) = &self.overview {
+            let route: Vec<glam::DVec3> = match &self.explorer.navigator.autopilot {
+                Some(a) if self.explorer.navigator.mode != Mode::Free => {
+                    a.route.points.iter().map(|p| p.position).collect()
+                }
+                _ => Vec::new(),
+            };
+            self.renderer.set_route(&route);
+            if let Some(o) = &self.overview {
                 self.renderer
-                    .draw(&self.gpu, &shot(ViewKind::Overview, ow, oh), targets)?;
+                    .redraw_lines(&self.gpu, &overview, &o.base, &o.shown)?;
             }
         }
         Ok(())
@@ -647,7 +651,9 @@ impl Shown {
             Ok((renderer, explorer)) => {
                 self.renderer = renderer;
                 self.explorer = explorer;
-                self.overview_drawn = f64::NEG_INFINITY;
+                if let Some(o) = self.overview.take() {
+                    self.painter.free_texture(&o.id);
+                }
                 self.window
                     .set_title(&format!("angioscope: {}", self.explorer.scene.name));
                 self.say(format!("opened {name}"));

@@ -44,6 +44,29 @@ pub(crate) fn storage_buffer(device: &wgpu::Device, label: &str, bytes: &[u8]) -
     })
 }
 
+/// A render pass into the one colour target `view`: cleared to `clear` first, or drawn over
+/// what it holds when `clear` is `None`.
+pub fn colour_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    view: &wgpu::TextureView,
+    clear: Option<wgpu::Color>,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: clear.map_or(wgpu::LoadOp::Load, wgpu::LoadOp::Clear),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        ..Default::default()
+    })
+}
+
 /// The buffers behind bindings 0-4 of field.wgsl.
 pub struct FieldBuffers {
     field: wgpu::Buffer,

@@ -153,6 +153,7 @@ impl Targets {
                 format,
                 usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                     | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST
                     | wgpu::TextureUsages::TEXTURE_BINDING,
                 view_formats: &[],
             })
@@ -390,6 +391,32 @@ impl Renderer {
 
     /// Records and submits `shot` into `targets` (of the shot's size); returns at once.
     pub fn draw(&self, gpu: &Gpu, shot: &Shot, targets: &Targets) -> Result<(), GpuError> {
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        let view = self.encode_march(gpu, shot, targets, &mut encoder)?;
+        if shot.kind == ViewKind::Overview {
+            let colour = targets.colour.create_view(&Default::default());
+            self.draw_lines(gpu, shot, &view, &colour, &mut encoder);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        Ok(())
+    }
+
+    /// As [`Renderer::draw`], without the overview's lines: the base that
+    /// [`Renderer::redraw_lines`] draws them over.
+    pub fn draw_march(&self, gpu: &Gpu, shot: &Shot, targets: &Targets) -> Result<(), GpuError> {
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        self.encode_march(gpu, shot, targets, &mut encoder)?;
+        gpu.queue.submit([encoder.finish()]);
+        Ok(())
+    }
+
+    fn encode_march(
+        &self,
+        gpu: &Gpu,
+        shot: &Shot,
+        targets: &Targets,
+        encoder: &mut wgpu::CommandEncoder,
+    ) -> Result<GpuView, GpuError> {
         let device = &gpu.device;
         let view = self.view(shot)?;
         let view_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -424,7 +451,6 @@ impl Renderer {
                 },
             })
         };
-        let mut encoder = device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("march"),
@@ -439,9 +465,39 @@ impl Renderer {
             pass.set_bind_group(0, &bind_group, &[]);
             pass.draw(0..3, 0..1);
         }
-        if shot.kind == ViewKind::Overview {
-            self.draw_lines(gpu, shot, &view, &views[0], &mut encoder);
+        Ok(view)
+    }
+
+    /// The overview's lines for `shot` (skeleton, route, camera arrow) over a copy of
+    /// `base`'s colour, into `targets` of the same size: `base` holds the overview's march for
+    /// the same orbit ([`Renderer::draw_march`]), so the march, the costly part, is not
+    /// repeated when only the camera moved. Depth and evaluations of `targets` are left as
+    /// they were.
+    pub fn redraw_lines(
+        &self,
+        gpu: &Gpu,
+        shot: &Shot,
+        base: &Targets,
+        targets: &Targets,
+    ) -> Result<(), GpuError> {
+        if (base.width, base.height) != (targets.width, targets.height) {
+            return Err(GpuError::Refused {
+                what: "redraw the overview's lines".into(),
+                message: format!(
+                    "the base is {}x{}, the target {}x{}",
+                    base.width, base.height, targets.width, targets.height
+                ),
+            });
         }
+        let view = self.view(shot)?;
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        encoder.copy_texture_to_texture(
+            base.colour.as_image_copy(),
+            targets.colour.as_image_copy(),
+            base.colour.size(),
+        );
+        let target = targets.colour.create_view(&Default::default());
+        self.draw_lines(gpu, shot, &view, &target, &mut encoder);
         gpu.queue.submit([encoder.finish()]);
         Ok(())
     }
@@ -491,19 +547,7 @@ impl Renderer {
                 },
             ],
         });
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("lines"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            ..Default::default()
-        });
+        let mut pass = super::colour_pass(encoder, "lines", target, None);
         pass.set_pipeline(&self.lines);
         pass.set_bind_group(0, &bind_group, &[]);
         pass.draw(0..6, 0..segments.len() as u32);
