@@ -210,3 +210,37 @@ fn nearest_wall_matches_the_tube_radius() {
         None
     );
 }
+
+#[test]
+fn opening_a_file_says_what_is_wrong_and_moves_a_bad_start_camera() {
+    let dir = std::env::temp_dir().join(format!("angioscope-explorer-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = Explorer::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/tube.ron"
+    )))
+    .unwrap();
+    assert_eq!(good.scene.name, "tube");
+    assert!(good.messages.is_empty(), "{:?}", good.messages);
+    let bad = dir.join("bad.ron");
+    std::fs::write(&bad, "Scene(format: 1, name: \"x\",\n  field: Field(smoothness: 9, level: 0.5, blend: 0.1),\n  branches: [])\n").unwrap();
+    let e = Explorer::load(&bad).err().unwrap();
+    assert!(e.contains("bad.ron:2:"), "{e}");
+    let missing = Explorer::load(&dir.join("missing.ron")).err().unwrap();
+    assert!(missing.contains("missing.ron"), "{missing}");
+    // A start camera outside the lumen is moved onto the skeleton, with a message.
+    let mut scene = common::scene("tube");
+    scene.camera = Some(angioscope::scene::CameraStart {
+        position: [20.0, 0.0, 10.0],
+        look_at: [20.0, 0.0, 20.0],
+    });
+    let field = VesselField::new(&scene).unwrap();
+    let e = Explorer::new("tube", scene, field).unwrap();
+    assert!(e.camera_value > MARGIN);
+    assert!(
+        e.messages.iter().any(|m| m.contains("outside the lumen")),
+        "{:?}",
+        e.messages
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

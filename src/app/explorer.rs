@@ -3,6 +3,8 @@
 //! render scale. The window feeds it a frame's intents and draws what it holds; tests drive
 //! it directly.
 
+use std::path::Path;
+
 use glam::DVec2;
 
 use crate::analysis::{
@@ -12,7 +14,7 @@ use crate::analysis::{
 use crate::field::VesselField;
 use crate::navigation::{Intents, Mode, Navigator, Place, Pose, Skeleton};
 use crate::render::Camera;
-use crate::scene::Scene;
+use crate::scene::{Scene, load_scene};
 
 /// Area curves are sampled this finely (mm), or coarser for long branches so that a branch
 /// has at most [`MAX_PLOT_SAMPLES`].
@@ -157,6 +159,20 @@ impl Explorer {
             clock: 0.0,
         };
         explorer.refresh();
+        Ok(explorer)
+    }
+
+    /// Reads, checks and opens the scene file `path`; its warnings become messages. The
+    /// error says what is wrong and where (file:line:col, branch and section).
+    pub fn load(path: &Path) -> Result<Explorer, String> {
+        let name = path.display().to_string();
+        let loaded = load_scene(path).map_err(|e| e.to_string())?;
+        let field = VesselField::new(&loaded.scene).map_err(|e| format!("{name}: {e}"))?;
+        let mut explorer = Explorer::new(&name, loaded.scene, field)?;
+        explorer.messages.splice(
+            0..0,
+            loaded.warnings.into_iter().map(|w| format!("warning: {w}")),
+        );
         Ok(explorer)
     }
 

@@ -23,10 +23,8 @@ use super::explorer::Explorer;
 use super::input::{Command, GamepadAxis, GamepadButton, InputEvent, InputState, Key, MouseButton};
 use super::script::Script;
 use super::ui::{FrameStats, UiAction, UiState, panels};
-use crate::field::VesselField;
 use crate::navigation::Mode;
 use crate::render::{Camera, Gpu, Renderer, Shot, Targets, ViewKind, colour_pass, save_png};
-use crate::scene::{Scene, load_scene};
 
 /// Simulated seconds per frame under a script.
 pub const SCRIPT_DT: f64 = 1.0 / 30.0;
@@ -39,10 +37,6 @@ const OVERVIEW_SIZE: (u32, u32) = (240, 150);
 
 /// What `angioscope view` was asked to do.
 pub struct ViewOptions {
-    /// The scene's display name, the scene and its field.
-    pub name: String,
-    pub scene: Scene,
-    pub field: VesselField,
     pub script: Option<Script>,
     /// Quit after this many frames.
     pub exit_after: Option<u64>,
@@ -63,8 +57,8 @@ pub struct Ending {
     pub screenshot: Option<String>,
 }
 
-/// Opens the window and runs until it is closed (or `exit_after` frames).
-pub fn run(options: ViewOptions) -> Result<Option<Ending>> {
+/// Opens the window on `explorer` and runs until it is closed (or `exit_after` frames).
+pub fn run(explorer: Explorer, options: ViewOptions) -> Result<Option<Ending>> {
     let event_loop = EventLoop::new().map_err(|e| {
         anyhow!(
             "cannot open a window: {e}. The explorer needs a display (X11 or Wayland: is DISPLAY \
@@ -74,6 +68,8 @@ pub fn run(options: ViewOptions) -> Result<Option<Ending>> {
     })?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let mut app = App {
+        title: explorer.scene.name.clone(),
+        explorer: Some(explorer),
         options,
         window: None,
         error: None,
@@ -89,6 +85,9 @@ pub fn run(options: ViewOptions) -> Result<Option<Ending>> {
 }
 
 struct App {
+    title: String,
+    /// Until the window opens.
+    explorer: Option<Explorer>,
     options: ViewOptions,
     window: Option<Shown>,
     error: Option<anyhow::Error>,
@@ -214,7 +213,7 @@ impl ApplicationHandler for App {
 
     fn device_event(&mut self, _: &ActiveEventLoop, _: winit::event::DeviceId, event: DeviceEvent) {
         if let (Some(shown), DeviceEvent::MouseMotion { delta }) = (&mut self.window, event)
-            && self.options.script.is_none()
+            && shown.script.is_none()
         {
             shown
                 .input
@@ -227,7 +226,7 @@ impl App {
     fn open(&mut self, event_loop: &ActiveEventLoop) -> Result<Shown> {
         let (w, h) = self.options.size;
         let attributes = Window::default_attributes()
-            .with_title(format!("angioscope: {}", self.options.scene.name))
+            .with_title(format!("angioscope: {}", self.title))
             .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
         let window = Arc::new(
             event_loop
@@ -266,16 +265,11 @@ impl App {
             color_space: wgpu::SurfaceColorSpace::Auto,
         };
         surface.configure(&gpu.device, &config);
-        let renderer = Renderer::new(&gpu, &self.options.field, &self.options.scene)?;
-        let explorer = Explorer::new(
-            &self.options.name,
-            self.options.scene.clone(),
-            self.options.field.clone(),
-        )
-        .map_err(|e| anyhow!(e))?;
-        for m in &explorer.messages {
-            eprintln!("{m}");
-        }
+        let explorer = self
+            .explorer
+            .take()
+            .ok_or_else(|| anyhow!("the window was opened twice"))?;
+        let renderer = Renderer::new(&gpu, &explorer.field, &explorer.scene)?;
         let ctx = egui::Context::default();
         let egui = egui_winit::State::new(
             ctx,
@@ -638,17 +632,16 @@ impl Shown {
     /// scene and says why.
     fn open_scene(&mut self, path: PathBuf) {
         let name = path.display().to_string();
-        let opened = load_scene(&path)
-            .map_err(|e| e.to_string())
-            .and_then(|loaded| {
-                let field = VesselField::new(&loaded.scene).map_err(|e| format!("{name}: {e}"))?;
-                let renderer =
-                    Renderer::new(&self.gpu, &field, &loaded.scene).map_err(|e| e.to_string())?;
-                let explorer = Explorer::new(&name, loaded.scene, field)?;
-                Ok((renderer, explorer))
-            });
+        let opened = Explorer::load(&path).and_then(|explorer| {
+            let renderer = Renderer::new(&self.gpu, &explorer.field, &explorer.scene)
+                .map_err(|e| e.to_string())?;
+            Ok((renderer, explorer))
+        });
         match opened {
             Ok((renderer, explorer)) => {
+                for m in &explorer.messages {
+                    eprintln!("{m}");
+                }
                 self.renderer = renderer;
                 self.explorer = explorer;
                 if let Some(o) = self.overview.take() {

@@ -1,9 +1,10 @@
 //! `angioscope view`: the explorer window.
 
 use std::path::PathBuf;
+use std::time::Duration;
 
-use angioscope::app::{Script, ViewOptions, run};
-use anyhow::Result;
+use angioscope::app::{Explorer, Script, ViewOptions, run};
+use anyhow::{Result, anyhow};
 
 use super::render::parse_size;
 
@@ -29,15 +30,26 @@ pub struct Args {
 pub fn run_view(args: Args) -> Result<()> {
     let script = args.script.as_deref().map(Script::load).transpose()?;
     let (scene, field) = super::open(args.file.as_deref())?;
-    let ending = run(ViewOptions {
-        name: super::scene_name(args.file.as_deref()),
-        scene,
-        field,
-        script,
-        exit_after: args.exit_after,
-        screenshot: args.screenshot,
-        size: args.size.unwrap_or((1280, 720)),
-    })?;
+    let progress = indicatif::ProgressBar::new_spinner().with_message(format!(
+        "area curves of {} branches for the plot",
+        scene.branches.len()
+    ));
+    progress.enable_steady_tick(Duration::from_millis(100));
+    let explorer = Explorer::new(&super::scene_name(args.file.as_deref()), scene, field);
+    progress.finish_and_clear();
+    let explorer = explorer.map_err(|e| anyhow!(e))?;
+    for m in &explorer.messages {
+        eprintln!("{m}");
+    }
+    let ending = run(
+        explorer,
+        ViewOptions {
+            script,
+            exit_after: args.exit_after,
+            screenshot: args.screenshot,
+            size: args.size.unwrap_or((1280, 720)),
+        },
+    )?;
     if let Some(ending) = ending {
         println!("{}", serde_json::to_string(&ending)?);
     }
