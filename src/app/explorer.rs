@@ -5,8 +5,6 @@
 
 use std::path::Path;
 
-use glam::DVec2;
-
 use crate::analysis::{
     AreaCurve, CrossSection, Lesion, LesionConfig, SectionPlane, area_curve, find_lesions,
     nearest_wall, section_in_plane,
@@ -34,8 +32,8 @@ pub struct BranchPlot {
 #[derive(Clone, Debug)]
 pub struct SectionReadout {
     pub place: Place,
-    /// In the plane's coordinates: x along the camera's right, y its up (as the camera sees
-    /// the section ahead of it).
+    /// In the plane through S(s) normal to T(s), whose e1 is the camera's right made
+    /// orthogonal to T(s) (the panel draws it as the camera sees it).
     pub section: CrossSection,
 }
 
@@ -247,13 +245,5 @@ impl Explorer {
 
     pub fn set_mode(&mut self, mode: Mode) {
         self.navigator.set_mode(mode, &self.skeleton);
-    }
-
-    /// The cross-section's contour in plane millimetres (x right, y up as the camera sees it).
-    pub fn section_contour(&self) -> Option<&[DVec2]> {
-        self.section
-            .as_ref()
-            .filter(|s| s.section.is_valid())
-            .map(|s| s.section.contour.as_slice())
     }
 }
