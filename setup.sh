@@ -4,9 +4,10 @@
 #   pkg-config, libudev-dev   gamepads (gilrs) in the explorer
 #   mesa-vulkan-drivers, libvulkan1, xvfb   CPU Vulkan (lavapipe) and a virtual display, so
 #                             GPU code is tested for real on machines without a GPU
+#   ffmpeg                    MP4 and WebM recordings (`record`), and ffprobe for their tests
 set -euo pipefail
 
-packages=(pkg-config libudev-dev mesa-vulkan-drivers libvulkan1 xvfb)
+packages=(pkg-config libudev-dev mesa-vulkan-drivers libvulkan1 xvfb ffmpeg)
 
 missing=()
 for p in "${packages[@]}"; do

@@ -7,6 +7,7 @@
 //! - [`navigation`]: the skeleton tree, routes, autopilot, collision, the navigator.
 //! - [`render`]: the field on the GPU, the raymarched inside view and overview.
 //! - [`app`]: the explorer: its state, input, panels and window.
+//! - [`record`]: fly-through recordings, headless, to video or PNG frames.
 //! - [`reconstruct`]: models from segmented images.
 
 pub mod analysis;
@@ -17,5 +18,6 @@ pub mod geometry;
 pub mod navigation;
 pub mod phantom;
 pub mod reconstruct;
+pub mod record;
 pub mod render;
 pub mod scene;

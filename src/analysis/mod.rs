@@ -4,6 +4,7 @@
 pub mod area;
 pub mod lesions;
 pub mod plot;
+pub mod profile;
 pub mod wall;
 
 pub use area::{
@@ -12,4 +13,5 @@ pub use area::{
 };
 pub use lesions::{Lesion, LesionConfig, LesionKind, Trend, find_lesions, healthy_trend};
 pub use plot::{PlotCurve, plot_area};
+pub use profile::{BranchProfile, MAX_PROFILE_SAMPLES, PROFILE_STEP};
 pub use wall::nearest_wall;

@@ -5,28 +5,14 @@
 
 use std::path::Path;
 
-use crate::analysis::{
-    AreaCurve, CrossSection, Lesion, LesionConfig, SectionPlane, area_curve, find_lesions,
-    nearest_wall, section_in_plane,
-};
+use crate::analysis::{BranchProfile, CrossSection, SectionPlane, nearest_wall, section_in_plane};
 use crate::field::VesselField;
 use crate::navigation::{Intents, Mode, Navigator, Place, Pose, Skeleton};
 use crate::render::Camera;
 use crate::scene::{Scene, load_scene};
 
-/// Area curves are sampled this finely (mm), or coarser for long branches so that a branch
-/// has at most [`MAX_PLOT_SAMPLES`].
-pub const PLOT_STEP: f64 = 0.25;
-pub const MAX_PLOT_SAMPLES: usize = 4000;
 /// The wall-distance readout looks this far, mm.
 pub const WALL_REACH: f64 = 40.0;
-
-/// One branch's area curve and its lesions, for the plot.
-#[derive(Clone, Debug)]
-pub struct BranchPlot {
-    pub curve: AreaCurve,
-    pub lesions: Vec<Lesion>,
-}
 
 /// The cross-section at the camera's place.
 #[derive(Clone, Debug)]
@@ -104,7 +90,7 @@ pub struct Explorer {
     pub skeleton: Skeleton,
     pub navigator: Navigator,
     /// Per branch (`None` where its curve could not be made).
-    pub plots: Vec<Option<BranchPlot>>,
+    pub profiles: Vec<Option<BranchProfile>>,
     /// The branch the plot shows: the camera's, unless the user chose one.
     pub plot_branch: usize,
     pub follow_camera_branch: bool,
@@ -131,14 +117,8 @@ impl Explorer {
         let (navigator, message) = Navigator::new(&field, &skeleton, start);
         let navigator =
             navigator.ok_or_else(|| format!("{name}: {}", message.clone().unwrap_or_default()))?;
-        let plots = (0..scene.branches.len())
-            .map(|b| {
-                let length = skeleton.branch(b)?.centerline.length();
-                let step = PLOT_STEP.max(length / MAX_PLOT_SAMPLES as f64);
-                let curve = area_curve(&field, &scene, b, step).ok()?;
-                let lesions = find_lesions(&curve, &LesionConfig::default());
-                Some(BranchPlot { curve, lesions })
-            })
+        let profiles = (0..scene.branches.len())
+            .map(|b| BranchProfile::new(&field, &scene, b))
             .collect();
         let mut explorer = Explorer {
             name: name.into(),
@@ -146,7 +126,7 @@ impl Explorer {
             field,
             skeleton,
             navigator,
-            plots,
+            profiles,
             plot_branch: 0,
             follow_camera_branch: true,
             camera_value: 0.0,
@@ -210,9 +190,9 @@ impl Explorer {
         self.navigator.place(&self.skeleton)
     }
 
-    /// The plot of the branch shown.
-    pub fn plot(&self) -> Option<&BranchPlot> {
-        self.plots.get(self.plot_branch)?.as_ref()
+    /// The profile of the branch the plot shows.
+    pub fn plot(&self) -> Option<&BranchProfile> {
+        self.profiles.get(self.plot_branch)?.as_ref()
     }
 
     /// The plot's marker: the camera's s when it is on the plotted branch.

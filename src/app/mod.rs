@@ -5,6 +5,7 @@
 pub mod blit;
 pub mod explorer;
 pub mod input;
+pub mod profile_plot;
 pub mod script;
 pub mod ui;
 pub mod window;

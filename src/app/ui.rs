@@ -3,20 +3,11 @@
 //! [`panels`] returns the rectangle left for the inside view.
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
-use egui_plot::{Line, Plot, PlotPoints, Points, Text, VLine};
 
 use super::explorer::Explorer;
 use super::input::CONTROLS;
-use crate::analysis::LesionKind;
+use super::profile_plot::{LESION, MARKER, Quantity, profile_plot};
 use crate::navigation::{Mode, SPEED_RANGE};
-
-/// What the plot shows against s.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum Quantity {
-    #[default]
-    Area,
-    Diameter,
-}
 
 /// The panels' own state.
 #[derive(Clone, Debug)]
@@ -53,9 +44,6 @@ pub struct FrameStats {
 pub enum UiAction {
     Screenshot,
 }
-
-const LESION: Color32 = Color32::from_rgb(230, 80, 60);
-const MARKER: Color32 = Color32::from_rgb(80, 200, 120);
 
 /// Draws every panel into `ui` (the root) and returns the rectangle left for the inside view,
 /// in points, with the actions asked for. `overview` is the overview's texture, when drawn.
@@ -366,79 +354,12 @@ fn area_plot(ui: &mut egui::Ui, explorer: &mut Explorer, state: &mut UiState) {
         ui.radio_value(&mut state.quantity, Quantity::Diameter, "diameter (mm)");
         ui.label(egui::RichText::new("click the plot to fly there").small());
     });
-    let Some(plot) = explorer.plot() else {
+    let Some(profile) = explorer.plot() else {
         ui.label("no area curve for this branch");
         return;
     };
-    let quantity = state.quantity;
-    let value = move |area: f64, d: f64| if quantity == Quantity::Area { area } else { d };
-    let samples: Vec<[f64; 2]> = plot
-        .curve
-        .samples
-        .iter()
-        .filter(|s| s.valid)
-        .map(|s| [s.s, value(s.area, s.ce_diameter)])
-        .collect();
-    let lesions: Vec<(f64, f64, String)> = plot
-        .lesions
-        .iter()
-        .map(|l| {
-            let d = 2.0 * (l.area / std::f64::consts::PI).sqrt();
-            let label = match l.kind {
-                LesionKind::Stenosis => format!(
-                    "{:.0}% area, {:.0}% diameter stenosis",
-                    100.0 * l.area_stenosis,
-                    100.0 * l.diameter_stenosis
-                ),
-                LesionKind::Aneurysm => format!("aneurysm, +{:.0}% diameter", 100.0 * l.dilation),
-                LesionKind::Dilation => format!("dilation, +{:.0}% diameter", 100.0 * l.dilation),
-            };
-            (l.s, value(l.area, d), label)
-        })
-        .collect();
     let marker = explorer.marker();
-    let unit = if quantity == Quantity::Area {
-        "mm²"
-    } else {
-        "mm"
-    };
-    let response = Plot::new("area_plot")
-        .x_axis_label("s (mm)")
-        .y_axis_label(if quantity == Quantity::Area {
-            "area (mm²)"
-        } else {
-            "diameter (mm)"
-        })
-        .include_y(0.0)
-        .allow_scroll(false)
-        .label_formatter(move |hover| {
-            let p = match hover {
-                egui_plot::HoverPosition::NearDataPoint { position, .. } => position,
-                egui_plot::HoverPosition::Elsewhere { position } => position,
-            };
-            Some(format!("s = {:.2} mm\n{:.2} {unit}", p.x, p.y))
-        })
-        .show(ui, |plot_ui| {
-            plot_ui.line(
-                Line::new("A(s)", PlotPoints::from(samples))
-                    .color(Color32::from_rgb(120, 170, 240)),
-            );
-            for (s, v, label) in lesions {
-                plot_ui.add(
-                    Points::new(label.clone(), vec![[s, v]])
-                        .radius(5.0)
-                        .color(LESION),
-                );
-                plot_ui.text(
-                    Text::new(label.clone(), egui_plot::PlotPoint::new(s, v), label)
-                        .color(LESION)
-                        .anchor(egui::Align2::LEFT_TOP),
-                );
-            }
-            if let Some(s) = marker {
-                plot_ui.add(VLine::new("camera", s).color(MARKER).width(2.0));
-            }
-        });
+    let response = profile_plot(ui, "area_plot", profile, state.quantity, marker, false);
     if response.response.clicked()
         && let Some(pos) = response.response.interact_pointer_pos()
     {

@@ -6,6 +6,7 @@ mod check;
 mod field;
 mod generate;
 mod info;
+mod record;
 mod render;
 mod view;
 
@@ -53,6 +54,8 @@ enum Command {
     /// Render one frame of the inside view or the overview, headless, to PNG.
     #[command(allow_negative_numbers = true)]
     Render(render::Args),
+    /// Record a fly-through, headless, to MP4, WebM or PNG frames, with its camera path.
+    Record(record::Args),
     /// GPU frame times of the inside view, with the acceleration grid and without.
     Bench(bench::Args),
 }
@@ -66,6 +69,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(Command::Generate(a)) => generate::run(a),
         Some(Command::Area(a)) => area::run(a),
         Some(Command::Render(a)) => render::run(a),
+        Some(Command::Record(a)) => record::run(a),
         Some(Command::Bench(a)) => bench::run(a),
         None => view::run_view(view::Args::default()),
     }

@@ -229,7 +229,9 @@ impl Navigator {
         }
     }
 
-    fn start_route(&mut self, route: Route, kind: RouteKind) {
+    /// The autopilot on `route` from its start, at the navigator's speed; free flight
+    /// becomes autopilot.
+    pub fn start_route(&mut self, route: Route, kind: RouteKind) {
         self.start_autopilot(Autopilot::new(route), kind);
     }
 
