@@ -3,8 +3,8 @@
 //! the area plot, tessellation), on the default scene at 1280x720. The budget is
 //! 2 ms per frame for both together.
 
-use angioscope::app::Explorer;
 use angioscope::app::ui::{FrameStats, UiState, panels};
+use angioscope::app::{Explorer, RecordSettings, Recorder};
 use angioscope::field::VesselField;
 use angioscope::navigation::{Intents, Mode};
 use angioscope::scene::load_scene;
@@ -48,10 +48,11 @@ fn explorer_frame(c: &mut Criterion) {
     let ctx = egui::Context::default();
     let mut state = UiState::default();
     let stats = FrameStats::default();
+    let mut recorder = Recorder::new(RecordSettings::default());
     group.bench_function("panels (egui pass and tessellation)", |b| {
         b.iter(|| {
             let output = ctx.run_ui(input(), |ui| {
-                panels(ui, &mut explorer, &mut state, &stats, None);
+                panels(ui, &mut explorer, &mut state, &stats, &mut recorder, None);
             });
             ctx.tessellate(output.shapes, output.pixels_per_point)
         })
@@ -63,7 +64,7 @@ fn explorer_frame(c: &mut Criterion) {
                 explorer.navigator.autopilot.as_mut().unwrap().reverse();
             }
             let output = ctx.run_ui(input(), |ui| {
-                panels(ui, &mut explorer, &mut state, &stats, None);
+                panels(ui, &mut explorer, &mut state, &stats, &mut recorder, None);
             });
             ctx.tessellate(output.shapes, output.pixels_per_point)
         })

@@ -244,3 +244,47 @@ fn opening_a_file_says_what_is_wrong_and_moves_a_bad_start_camera() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_recorder_captures_at_increasing_times_and_refuses_a_flight_too_short() {
+    use angioscope::app::{RecordSettings, Recorder};
+    use angioscope::record::{OutputKind, PathSample};
+    let e = carotid();
+    let mut recorder = Recorder::new(RecordSettings {
+        kind: OutputKind::Frames,
+        size: (64, 36),
+        fps: 10.0,
+        overlay: false,
+        folder: std::env::temp_dir(),
+    });
+    let sample = PathSample {
+        frame: 7,
+        time: 99.0,
+        place: e.place(),
+        pose: e.navigator.pose,
+    };
+    assert_eq!(
+        recorder.stop(&e.scene, &e.field, &e.skeleton),
+        "not recording"
+    );
+    recorder.capture(1.0, sample);
+    assert!(recorder.live.is_none(), "nothing captured before start");
+    recorder.start(5.0);
+    for clock in [5.0, 5.0, 5.05, 5.04, 5.08] {
+        recorder.capture(clock, sample);
+    }
+    let live = recorder.live.as_ref().unwrap();
+    let times: Vec<f64> = live.samples.iter().map(|s| s.time).collect();
+    assert_eq!(
+        times.len(),
+        3,
+        "repeated and earlier clocks dropped: {times:?}"
+    );
+    assert!(times[0] == 0.0 && (times[1] - 0.05).abs() < 1e-12 && (times[2] - 0.08).abs() < 1e-12);
+    let frames: Vec<u64> = live.samples.iter().map(|s| s.frame).collect();
+    assert_eq!(frames, [0, 1, 2]);
+    // 0.08 s at 10 fps is one frame: too short to render, and no job is queued.
+    let message = recorder.stop(&e.scene, &e.field, &e.skeleton);
+    assert!(message.contains("too short"), "{message}");
+    assert!(recorder.live.is_none() && recorder.jobs.is_empty());
+}

@@ -85,6 +85,13 @@ fn scripted_flight_under_xvfb_ends_inside_with_a_screenshot() {
             "tests/data/fly.script",
         ])
         .args(["--exit-after", "36", "--screenshot", shot.to_str().unwrap()])
+        .args([
+            "--record-to",
+            dir.to_str().unwrap(),
+            "--record-format",
+            "png",
+        ])
+        .args(["--record-size", "64x36", "--record-fps", "10"])
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -115,6 +122,30 @@ fn scripted_flight_under_xvfb_ends_inside_with_a_screenshot() {
         ending["mode"], "autopilot",
         "gamepad A switched the autopilot on"
     );
+
+    // F9 to F9 recorded 0.75 s of the flight; F8 the autopilot's route from its start.
+    let recordings: Vec<PathBuf> = ending["recordings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| PathBuf::from(r.as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        recordings,
+        [
+            dir.join("carotid-recording-1"),
+            dir.join("carotid-recording-2")
+        ]
+    );
+    for (recording, least) in recordings.iter().zip([7, 20]) {
+        let csv = std::fs::read_to_string(recording.join("path.csv")).unwrap();
+        let rows = csv.lines().count() - 1;
+        let frames = (0..)
+            .take_while(|k| recording.join(format!("frame-{k:05}.png")).exists())
+            .count();
+        assert_eq!(frames, rows, "{}", recording.display());
+        assert!(rows >= least, "{}: {rows} frames", recording.display());
+    }
 
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
     let mut reader = decoder.read_info().unwrap();

@@ -35,6 +35,8 @@ pub enum Key {
     Down,
     BracketLeft,
     BracketRight,
+    F8,
+    F9,
     F12,
     Question,
     Escape,
@@ -69,6 +71,8 @@ impl Key {
             "down" => Down,
             "[" => BracketLeft,
             "]" => BracketRight,
+            "f8" => F8,
+            "f9" => F9,
             "f12" => F12,
             "?" => Question,
             "escape" | "esc" => Escape,
@@ -170,6 +174,8 @@ pub enum Command {
     ToggleCapture,
     SetMode(Mode),
     Tour,
+    ToggleRecording,
+    RecordRoute,
     /// Escape: release the mouse, close the help.
     Release,
 }
@@ -191,6 +197,8 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ("[ / ]", "branch to take at the next bifurcation"),
     ("C", "recentre on the skeleton"),
     ("O", "overview on / off"),
+    ("F9", "record the flight: start / stop"),
+    ("F8", "record the autopilot's route from its start"),
     ("F12", "screenshot"),
     ("?", "this help"),
     (
@@ -331,6 +339,8 @@ impl InputState {
                 Press::Key(Key::O) => commands.push(Command::ToggleOverview),
                 Press::Key(Key::M) => commands.push(Command::ToggleCapture),
                 Press::Key(Key::F12) => commands.push(Command::Screenshot),
+                Press::Key(Key::F9) => commands.push(Command::ToggleRecording),
+                Press::Key(Key::F8) => commands.push(Command::RecordRoute),
                 Press::Key(Key::Question) => commands.push(Command::ToggleHelp),
                 Press::Key(Key::Escape) => commands.push(Command::Release),
                 _ => {}

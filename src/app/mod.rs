@@ -6,11 +6,13 @@ pub mod blit;
 pub mod explorer;
 pub mod input;
 pub mod profile_plot;
+pub mod recorder;
 pub mod script;
 pub mod ui;
 pub mod window;
 
 pub use explorer::{Explorer, RenderScale};
 pub use input::{Command, InputEvent, InputState, Key};
+pub use recorder::{RecordSettings, Recorder};
 pub use script::{Script, ScriptError};
 pub use window::{Ending, ViewOptions, run};

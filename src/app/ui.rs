@@ -7,7 +7,9 @@ use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use super::explorer::Explorer;
 use super::input::CONTROLS;
 use super::profile_plot::{LESION, MARKER, Quantity, profile_plot};
+use super::recorder::Recorder;
 use crate::navigation::{Mode, SPEED_RANGE};
+use crate::record::OutputKind;
 
 /// The panels' own state.
 #[derive(Clone, Debug)]
@@ -43,6 +45,10 @@ pub struct FrameStats {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum UiAction {
     Screenshot,
+    /// Start or stop capturing the flight for a recording.
+    ToggleRecording,
+    /// Record the autopilot's route, flown from its start.
+    RecordRoute,
 }
 
 /// Draws every panel into `ui` (the root) and returns the rectangle left for the inside view,
@@ -52,6 +58,7 @@ pub fn panels(
     explorer: &mut Explorer,
     state: &mut UiState,
     stats: &FrameStats,
+    recorder: &mut Recorder,
     overview: Option<(egui::TextureId, Vec2)>,
 ) -> (Rect, Vec<UiAction>) {
     let mut actions = Vec::new();
@@ -63,6 +70,7 @@ pub fn panels(
                 scene_section(ui, explorer);
                 navigation_section(ui, explorer, state);
                 readout_section(ui, explorer, stats, &mut actions);
+                recording_section(ui, explorer, recorder, &mut actions);
                 section_view(ui, explorer);
                 for m in explorer.messages.iter().rev().take(3) {
                     ui.separator();
@@ -255,6 +263,124 @@ fn readout_section(
                 actions.push(UiAction::Screenshot);
             }
         });
+}
+
+/// Recording: the record button, "record this route", the settings and the queued jobs.
+fn recording_section(
+    ui: &mut egui::Ui,
+    explorer: &Explorer,
+    recorder: &mut Recorder,
+    actions: &mut Vec<UiAction>,
+) {
+    egui::CollapsingHeader::new("Recording")
+        .default_open(false)
+        .show(ui, |ui| {
+            ui.horizontal(|ui| {
+                let label = match &recorder.live {
+                    Some(live) => format!("⏹ stop (F9), {:.1} s", explorer.clock - live.started),
+                    None => "⏺ record (F9)".into(),
+                };
+                if ui.button(label).clicked() {
+                    actions.push(UiAction::ToggleRecording);
+                }
+                let flying =
+                    explorer.navigator.mode != Mode::Free && explorer.navigator.autopilot.is_some();
+                if ui
+                    .add_enabled(flying, egui::Button::new("record this route (F8)"))
+                    .clicked()
+                {
+                    actions.push(UiAction::RecordRoute);
+                }
+            });
+            let settings = &mut recorder.settings;
+            ui.horizontal(|ui| {
+                egui::ComboBox::from_id_salt("record_kind")
+                    .selected_text(kind_name(settings.kind))
+                    .show_ui(ui, |ui| {
+                        for kind in [OutputKind::Mp4, OutputKind::Webm, OutputKind::Frames] {
+                            ui.selectable_value(&mut settings.kind, kind, kind_name(kind));
+                        }
+                    });
+                egui::ComboBox::from_id_salt("record_size")
+                    .selected_text(format!("{}x{}", settings.size.0, settings.size.1))
+                    .show_ui(ui, |ui| {
+                        for size in [(640, 360), (1280, 720), (1920, 1080)] {
+                            ui.selectable_value(
+                                &mut settings.size,
+                                size,
+                                format!("{}x{}", size.0, size.1),
+                            );
+                        }
+                    });
+                egui::ComboBox::from_id_salt("record_fps")
+                    .selected_text(format!("{} fps", settings.fps))
+                    .show_ui(ui, |ui| {
+                        for fps in [24.0, 30.0, 60.0] {
+                            ui.selectable_value(&mut settings.fps, fps, format!("{fps} fps"));
+                        }
+                    });
+            });
+            ui.checkbox(
+                &mut settings.overlay,
+                "overlay: branch, s, area, stenosis, plot",
+            );
+            ui.horizontal(|ui| {
+                ui.label("into");
+                let mut folder = settings.folder.display().to_string();
+                if ui.text_edit_singleline(&mut folder).changed() {
+                    settings.folder = folder.into();
+                }
+            });
+            for job in &recorder.jobs {
+                ui.separator();
+                let name = job.output.file_name().map_or_else(
+                    || job.output.display().to_string(),
+                    |n| n.to_string_lossy().into(),
+                );
+                ui.label(format!("{name}: the {}", job.label));
+                let result = job.progress.result.lock().ok().and_then(|r| r.clone());
+                match result {
+                    None => {
+                        let done = job.progress.done.load(std::sync::atomic::Ordering::Relaxed);
+                        let total = job
+                            .progress
+                            .total
+                            .load(std::sync::atomic::Ordering::Relaxed);
+                        ui.horizontal(|ui| {
+                            let fraction = if total > 0 {
+                                done as f32 / total as f32
+                            } else {
+                                0.0
+                            };
+                            ui.add(
+                                egui::ProgressBar::new(fraction)
+                                    .desired_width(150.0)
+                                    .text(format!("{done}/{total} frames")),
+                            );
+                            if ui.small_button("cancel").clicked() {
+                                job.progress
+                                    .cancel
+                                    .store(true, std::sync::atomic::Ordering::Relaxed);
+                            }
+                        });
+                    }
+                    Some(Ok(r)) => {
+                        ui.label(format!("{} frames, {:.1} s: written", r.frames, r.seconds));
+                    }
+                    Some(Err(e)) => {
+                        ui.colored_label(LESION, e);
+                    }
+                }
+            }
+        });
+}
+
+fn kind_name(kind: OutputKind) -> &'static str {
+    match kind {
+        OutputKind::Mp4 => "MP4",
+        OutputKind::Webm => "WebM",
+        OutputKind::Frames => "PNG frames",
+    }
 }
 
 /// The lumen's F = 0 contour in the plane at the camera's s, as the camera sees it (x right,

@@ -21,9 +21,11 @@ use winit::window::{CursorGrabMode, Window, WindowId};
 use super::blit::Blit;
 use super::explorer::Explorer;
 use super::input::{Command, GamepadAxis, GamepadButton, InputEvent, InputState, Key, MouseButton};
+use super::recorder::{RecordSettings, Recorder};
 use super::script::Script;
 use super::ui::{FrameStats, UiAction, UiState, panels};
 use crate::navigation::Mode;
+use crate::record::PathSample;
 use crate::render::{Camera, Gpu, Renderer, Shot, Targets, ViewKind, colour_pass, save_png};
 
 /// Simulated seconds per frame under a script.
@@ -44,6 +46,8 @@ pub struct ViewOptions {
     pub screenshot: Option<PathBuf>,
     /// Inner size of the window, pixels.
     pub size: (u32, u32),
+    /// How recordings (F9, F8) are made, until the panel changes it.
+    pub record: RecordSettings,
 }
 
 /// The state at exit, printed as JSON by `view --exit-after`.
@@ -55,6 +59,8 @@ pub struct Ending {
     pub value: f64,
     pub mode: String,
     pub screenshot: Option<String>,
+    /// The recordings made, finished before the program ends.
+    pub recordings: Vec<String>,
 }
 
 /// Opens the window on `explorer` and runs until it is closed (or `exit_after` frames).
@@ -78,10 +84,72 @@ pub fn run(explorer: Explorer, options: ViewOptions) -> Result<Option<Ending>> {
     event_loop
         .run_app(&mut app)
         .context("the window's event loop failed")?;
+    let recordings = app.window.take().map(|mut shown| {
+        if shown.recorder.live.is_some() {
+            let e = &shown.explorer;
+            eprintln!("{}", shown.recorder.stop(&e.scene, &e.field, &e.skeleton));
+        }
+        finish_recordings(shown.recorder)
+    });
     match app.error {
         Some(e) => Err(e),
-        None => Ok(app.ending),
+        None => {
+            let (written, failed) = recordings.unwrap_or_default();
+            if let Some(e) = failed {
+                return Err(e);
+            }
+            Ok(app.ending.map(|ending| Ending {
+                recordings: written,
+                ..ending
+            }))
+        }
     }
+}
+
+/// Waits for the recordings still being rendered (with a progress bar on the terminal) and
+/// reports them: the outputs written, and the first failure.
+fn finish_recordings(recorder: Recorder) -> (Vec<String>, Option<anyhow::Error>) {
+    let pending = recorder.pending();
+    let bar = (pending > 0).then(|| {
+        let bar = indicatif::ProgressBar::new(0).with_message(format!(
+            "finishing {pending} recording(s) before quitting; Ctrl-C abandons them"
+        ));
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{msg} {wide_bar} {pos}/{len} frames, {eta} left",
+        ) {
+            bar.set_style(style);
+        }
+        bar
+    });
+    let results = recorder.finish(&mut |done, total| {
+        if let Some(bar) = &bar {
+            bar.set_length(total);
+            bar.set_position(done);
+        }
+    });
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    let mut written = Vec::new();
+    let mut failed = None;
+    for (output, result) in results {
+        match result {
+            Ok(r) => {
+                eprintln!(
+                    "recorded {} frames to {} (camera path {})",
+                    r.frames,
+                    output.display(),
+                    r.path_csv.display()
+                );
+                written.push(output.display().to_string());
+            }
+            Err(e) => {
+                eprintln!("recording {} failed: {e}", output.display());
+                failed.get_or_insert_with(|| anyhow!("recording {} failed: {e}", output.display()));
+            }
+        }
+    }
+    (written, failed)
 }
 
 struct App {
@@ -128,6 +196,7 @@ struct Shown {
     script_next: usize,
     screenshot_to: Option<PathBuf>,
     screenshot_wanted: bool,
+    recorder: Recorder,
 }
 
 impl ApplicationHandler for App {
@@ -319,6 +388,7 @@ impl App {
             script_next: 0,
             screenshot_to: self.options.screenshot.clone(),
             screenshot_wanted: false,
+            recorder: Recorder::new(self.options.record.clone()),
             gpu,
         })
     }
@@ -356,6 +426,15 @@ impl Shown {
             self.command(c);
         }
         self.explorer.update(&intents, dt);
+        self.recorder.capture(
+            self.explorer.clock,
+            PathSample {
+                frame: 0,
+                time: 0.0,
+                place: self.explorer.place(),
+                pose: self.explorer.navigator.pose,
+            },
+        );
 
         let raw = self.egui.take_egui_input(&self.window);
         let overview = self.overview.as_ref().map(|o| {
@@ -370,7 +449,14 @@ impl Shown {
         let mut actions = Vec::new();
         let ctx = self.egui.egui_ctx().clone();
         let output = ctx.run_ui(raw, |ui| {
-            let (rect, a) = panels(ui, &mut self.explorer, &mut self.ui, &self.stats, overview);
+            let (rect, a) = panels(
+                ui,
+                &mut self.explorer,
+                &mut self.ui,
+                &self.stats,
+                &mut self.recorder,
+                overview,
+            );
             view_rect = rect;
             actions = a;
         });
@@ -381,6 +467,8 @@ impl Shown {
         for a in actions {
             match a {
                 UiAction::Screenshot => self.screenshot_wanted = true,
+                UiAction::ToggleRecording => self.command(Command::ToggleRecording),
+                UiAction::RecordRoute => self.command(Command::RecordRoute),
             }
         }
 
@@ -567,6 +655,32 @@ impl Shown {
             Command::ToggleCapture => self.capture(!self.input.captured),
             Command::SetMode(mode) => self.explorer.set_mode(mode),
             Command::Tour => self.explorer.navigator.tour(&self.explorer.skeleton),
+            Command::ToggleRecording => {
+                let e = &self.explorer;
+                let message = if self.recorder.live.is_some() {
+                    self.recorder.stop(&e.scene, &e.field, &e.skeleton)
+                } else {
+                    self.recorder.start(e.clock);
+                    "recording the flight: F9 again to stop".into()
+                };
+                self.say(message);
+            }
+            Command::RecordRoute => {
+                let e = &self.explorer;
+                let message = match &e.navigator.autopilot {
+                    Some(a) if e.navigator.mode != Mode::Free => self.recorder.record_route(
+                        &e.scene,
+                        &e.field,
+                        &e.skeleton,
+                        a.route.clone(),
+                        e.navigator.speed,
+                    ),
+                    _ => {
+                        "no route to record: start the autopilot (Space) or a tour (T) first".into()
+                    }
+                };
+                self.say(message);
+            }
             Command::Release => {
                 self.capture(false);
                 self.ui.show_help = false;
@@ -673,6 +787,7 @@ impl Shown {
             value: self.explorer.field.value(p),
             mode: format!("{:?}", self.explorer.navigator.mode).to_lowercase(),
             screenshot: screenshot.map(|p| p.display().to_string()),
+            recordings: Vec::new(),
         })
     }
 }
@@ -732,6 +847,8 @@ fn key_of(key: PhysicalKey) -> Option<Key> {
         KeyCode::ArrowDown => Key::Down,
         KeyCode::BracketLeft => Key::BracketLeft,
         KeyCode::BracketRight => Key::BracketRight,
+        KeyCode::F8 => Key::F8,
+        KeyCode::F9 => Key::F9,
         KeyCode::F12 => Key::F12,
         KeyCode::Slash => Key::Question,
         KeyCode::Escape => Key::Escape,

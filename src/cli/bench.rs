@@ -1,10 +1,16 @@
-//! `angioscope bench FILE [--size WxH] [--frames N] [--naive-frames N] [--json]`: GPU frame
-//! times of the inside view at a fixed set of poses, with the acceleration grid and without.
+//! `angioscope bench FILE [--size WxH] [--frames N] [--naive-frames N] [--record] [--json]`:
+//! GPU frame times of the inside view at a fixed set of poses, with the acceleration grid and
+//! without; with `--record`, frames of a recording (the inside view, the overlay, the read
+//! back and the PNG encoding) against the inside view alone at the same poses, in one run.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use angioscope::analysis::area::branch_centerline;
+use angioscope::navigation::Skeleton;
+use angioscope::record::{
+    FlightOptions, PathSample, RecordOptions, RecordScene, RouteSpec, flight, record,
+};
 use angioscope::render::{
     Camera, Frame, Gpu, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind,
 };
@@ -26,6 +32,10 @@ pub struct Args {
     /// the baseline.
     #[arg(long, default_value_t = 2)]
     naive_frames: usize,
+    /// Time recording frames instead: the first --frames frames of the scene's tour at 30 fps,
+    /// 1 s apart, recorded with the overlay to PNG, against the inside view alone.
+    #[arg(long)]
+    record: bool,
     /// Print the figures as JSON.
     #[arg(long)]
     json: bool,
@@ -60,6 +70,11 @@ fn summary(ms: &mut [f64]) -> serde_json::Value {
         0.5 * (ms[n / 2 - 1] + ms[n / 2])
     };
     serde_json::json!({ "median": median, "min": ms[0], "max": ms[n - 1] })
+}
+
+/// `summary(..)[key]` as a number (NaN when absent), for printing with a precision.
+fn at(summary: &serde_json::Value, key: &str) -> f64 {
+    summary[key].as_f64().unwrap_or(f64::NAN)
 }
 
 struct Timing {
@@ -100,7 +115,120 @@ fn time_frames(
     })
 }
 
+/// `--record`: seconds per recording frame (from the progress callback's times, the first
+/// frame, which waits for the set-up, left out) and per inside view alone, same poses.
+fn bench_recording(args: &Args) -> Result<()> {
+    ensure!(args.frames >= 2, "--record needs --frames of at least 2");
+    let gpu = Gpu::headless()?;
+    let (scene, field) = super::open(Some(&args.file))?;
+    let skeleton = Skeleton::new(&scene);
+    let route = RouteSpec::Tour
+        .route(&skeleton)
+        .map_err(anyhow::Error::msg)?;
+    let options = FlightOptions {
+        speed: 10.0,
+        fps: 30.0,
+        duration: None,
+    };
+    let flown = flight(&field, &skeleton, route, &options).map_err(anyhow::Error::msg)?;
+    let samples: Vec<PathSample> = flown
+        .iter()
+        .step_by(30)
+        .take(args.frames + 1)
+        .copied()
+        .collect();
+    let (width, height) = args.size;
+    let progress = ProgressBar::new(2 * samples.len() as u64);
+    let dir = std::env::temp_dir().join(format!("angioscope-bench-{}", std::process::id()));
+    let mut stamps = Vec::new();
+    let recorded = record(
+        &gpu,
+        &RecordScene {
+            scene: &scene,
+            field: &field,
+            skeleton: &skeleton,
+        },
+        &samples,
+        &RecordOptions {
+            width,
+            height,
+            fps: 30.0,
+            overlay: true,
+        },
+        &dir,
+        &mut |_, _| {
+            stamps.push(Instant::now());
+            progress.inc(1);
+            true
+        },
+    );
+    // The frames were only timed: removing them may fail without consequence.
+    let _ = std::fs::remove_dir_all(&dir);
+    recorded?;
+    let mut recording_ms: Vec<f64> = stamps
+        .windows(2)
+        .map(|w| (w[1] - w[0]).as_secs_f64() * 1e3)
+        .collect();
+    let renderer = Renderer::new(&gpu, &field, &scene)?;
+    let shots: Vec<Shot> = samples[1..]
+        .iter()
+        .map(|s| Shot {
+            kind: ViewKind::Inside,
+            camera: s.pose.camera(),
+            orbit: s.pose.camera(),
+            width,
+            height,
+            marching: Marching::default(),
+        })
+        .collect();
+    progress.inc(1);
+    let mut inside = time_frames(&gpu, &renderer, &shots, shots.len(), &progress)?;
+    progress.finish_and_clear();
+    let recording = summary(&mut recording_ms);
+    let view = summary(&mut inside.ms);
+    let median = |v: &serde_json::Value| at(v, "median");
+    let report = serde_json::json!({
+        "adapter": gpu.name(),
+        "size": [width, height],
+        "frames": shots.len(),
+        "recording_ms": recording,
+        "recording_fps": 1e3 / median(&recording),
+        "inside_view_ms": view,
+        "ratio": median(&recording) / median(&view),
+    });
+    if args.json {
+        println!("{report}");
+        return Ok(());
+    }
+    println!(
+        "{} on {}, {width}x{height}, {} frames of the tour",
+        args.file.display(),
+        gpu.name(),
+        shots.len()
+    );
+    println!(
+        "recording frame (inside view, overlay, read back, PNG): median {:.1} ms (min {:.1}, \
+         max {:.1}): {:.3} frames/s",
+        median(&recording),
+        at(&recording, "min"),
+        at(&recording, "max"),
+        1e3 / median(&recording)
+    );
+    println!(
+        "inside view alone, same poses: median {:.1} ms (min {:.1}, max {:.1}); recording / \
+         view {:.2}",
+        median(&view),
+        at(&view, "min"),
+        at(&view, "max"),
+        median(&recording) / median(&view)
+    );
+    Ok(())
+}
+
 pub fn run(args: Args) -> Result<()> {
+    if args.record {
+        return bench_recording(&args);
+    }
     ensure!(args.frames >= 1, "--frames must be at least 1");
     let gpu = Gpu::headless()?;
     let start = Instant::now();
@@ -171,7 +299,7 @@ pub fn run(args: Args) -> Result<()> {
         println!("{report}");
         return Ok(());
     }
-    let median = |v: &serde_json::Value| v["median"].as_f64().unwrap_or(f64::NAN);
+    let median = |v: &serde_json::Value| at(v, "median");
     println!("{} on {}", args.file.display(), gpu.name());
     println!(
         "inside view {width}x{height}, {} poses on the longest branch, {} sections",
@@ -182,8 +310,8 @@ pub fn run(args: Args) -> Result<()> {
         "accelerated: median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.1} evaluations \
          of F per pixel; {:.2}% of rays unfinished",
         median(&fast_ms),
-        fast_ms["min"],
-        fast_ms["max"],
+        at(&fast_ms, "min"),
+        at(&fast_ms, "max"),
         args.frames,
         fast.evaluations,
         100.0 * fast.unfinished
@@ -193,8 +321,8 @@ pub fn run(args: Args) -> Result<()> {
             "naive:       median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.1} \
              evaluations per pixel; {:.2}% of rays unfinished; speed-up {:.1}x",
             median(slow_ms),
-            slow_ms["min"],
-            slow_ms["max"],
+            at(slow_ms, "min"),
+            at(slow_ms, "max"),
             args.naive_frames,
             slow.evaluations,
             100.0 * slow.unfinished,

@@ -3,8 +3,9 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use angioscope::app::{Explorer, Script, ViewOptions, run};
-use anyhow::{Result, anyhow};
+use angioscope::app::{Explorer, RecordSettings, Script, ViewOptions, run};
+use angioscope::record::OutputKind;
+use anyhow::{Result, anyhow, bail};
 
 use super::render::parse_size;
 
@@ -25,10 +26,58 @@ pub struct Args {
     /// The window's inner size, pixels [default: 1280x720].
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     size: Option<(u32, u32)>,
+    /// Recordings (F9, F8) go into this folder [default: the current directory].
+    #[arg(long, value_name = "DIR")]
+    record_to: Option<PathBuf>,
+    /// Recordings as MP4 or WebM video (by ffmpeg) or PNG frames [default: mp4].
+    #[arg(long, value_enum)]
+    record_format: Option<Format>,
+    /// Recordings' frame size [default: 1280x720].
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    record_size: Option<(u32, u32)>,
+    /// Recordings' frames per second [default: 30].
+    #[arg(long, value_name = "N")]
+    record_fps: Option<f64>,
+    /// Recordings without the overlay (branch, s, area, stenosis, plot).
+    #[arg(long)]
+    record_no_overlay: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Mp4,
+    Webm,
+    Png,
+}
+
+impl Args {
+    fn record_settings(&self) -> Result<RecordSettings> {
+        let default = RecordSettings::default();
+        let fps = self.record_fps.unwrap_or(default.fps);
+        if !(fps.is_finite() && (1.0..=240.0).contains(&fps)) {
+            bail!("--record-fps must be 1 to 240, not {fps}");
+        }
+        let folder = self.record_to.clone().unwrap_or(default.folder);
+        if !folder.is_dir() {
+            bail!("--record-to {}: not a directory", folder.display());
+        }
+        Ok(RecordSettings {
+            kind: match self.record_format {
+                Some(Format::Mp4) | None => OutputKind::Mp4,
+                Some(Format::Webm) => OutputKind::Webm,
+                Some(Format::Png) => OutputKind::Frames,
+            },
+            size: self.record_size.unwrap_or(default.size),
+            fps,
+            overlay: !self.record_no_overlay,
+            folder,
+        })
+    }
 }
 
 pub fn run_view(args: Args) -> Result<()> {
     let script = args.script.as_deref().map(Script::load).transpose()?;
+    let record = args.record_settings()?;
     let (scene, field) = super::open(args.file.as_deref())?;
     let progress = indicatif::ProgressBar::new_spinner().with_message(format!(
         "area curves of {} branches for the plot",
@@ -48,6 +97,7 @@ pub fn run_view(args: Args) -> Result<()> {
             exit_after: args.exit_after,
             screenshot: args.screenshot,
             size: args.size.unwrap_or((1280, 720)),
+            record,
         },
     )?;
     if let Some(ending) = ending {
