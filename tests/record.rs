@@ -91,6 +91,28 @@ fn tours_of_every_phantom_stay_in_the_lumen_and_repeat_exactly() {
 }
 
 #[test]
+fn a_route_from_a_later_point_keeps_its_shape() {
+    let scene = common::scene("tree");
+    let skeleton = Skeleton::new(&scene);
+    let route = RouteSpec::Tour.route(&skeleton).unwrap();
+    assert!(!route.stops.is_empty());
+    let k = route.points.len() / 3;
+    let later = route.from_point(k);
+    let d0 = route.distance[k];
+    assert_eq!(later.points[..], route.points[k..]);
+    assert_eq!(later.distance[0], 0.0);
+    assert!((later.length() - (route.length() - d0)).abs() < 1e-9);
+    let stops: Vec<f64> = route
+        .stops
+        .iter()
+        .filter(|&&d| d > d0)
+        .map(|d| d - d0)
+        .collect();
+    assert_eq!(later.stops, stops);
+    assert!(route.from_point(route.points.len()).is_empty());
+}
+
+#[test]
 fn a_duration_cuts_the_flight_and_bad_options_are_refused() {
     let scene = common::scene("carotid");
     let field = VesselField::new(&scene).unwrap();

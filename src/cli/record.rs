@@ -2,6 +2,8 @@
 //! [--size WxH] [--duration S] [--overlay] [--path-in PATH.csv] -o OUT`
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use angioscope::navigation::Skeleton;
@@ -90,6 +92,13 @@ pub fn run(args: Args) -> Result<()> {
     );
     bar.set_message(format!("recording on {}", gpu.name()));
     bar.enable_steady_tick(Duration::from_millis(250));
+    // Ctrl-C stops the recording between frames, so that what it staged is removed and the
+    // previous output stays as it was.
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
+        eprintln!("warning: Ctrl-C will not clean up ({e})");
+    }
     let started = Instant::now();
     let options = RecordOptions {
         width: args.size.0,
@@ -109,7 +118,7 @@ pub fn run(args: Args) -> Result<()> {
         &args.output,
         &mut |done, _| {
             bar.set_position(done);
-            true
+            !interrupted.load(Ordering::Relaxed)
         },
     );
     bar.finish_and_clear();

@@ -184,6 +184,24 @@ impl Route {
         self.distance.last().copied().unwrap_or(0.0)
     }
 
+    /// The route from point `first` on, its distances and stops measured from there (empty
+    /// past the last point).
+    pub fn from_point(&self, first: usize) -> Route {
+        let Some(&d0) = self.distance.get(first) else {
+            return Route::default();
+        };
+        Route {
+            points: self.points[first..].to_vec(),
+            distance: self.distance[first..].iter().map(|d| d - d0).collect(),
+            stops: self
+                .stops
+                .iter()
+                .filter(|&&d| d > d0)
+                .map(|d| d - d0)
+                .collect(),
+        }
+    }
+
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
     }

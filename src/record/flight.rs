@@ -4,7 +4,7 @@
 //! arguments give the same camera path on every machine.
 
 use crate::field::VesselField;
-use crate::navigation::{Navigator, Phase, Place, Pose, Route, RouteKind, Skeleton};
+use crate::navigation::{MARGIN, Navigator, Phase, Place, Pose, Route, RouteKind, Skeleton};
 
 use super::path::PathSample;
 
@@ -149,10 +149,10 @@ pub struct FlightOptions {
 }
 
 /// The camera path of the autopilot flying `route` from its start, one sample every 1 / fps
-/// simulated seconds: frame 0 at the route's start looking along it, the last where the
-/// autopilot arrives (or the last before `duration`). Errors for impossible options, a route
-/// start outside the lumen, a flight longer than [`MAX_FRAMES`], or an autopilot stuck
-/// against the wall.
+/// simulated seconds: frame 0 at the route's first point with F above the navigator's margin,
+/// looking along the route; the last where the autopilot arrives (or the last before
+/// `duration`). Errors for impossible options, a route with no point in the lumen, a flight
+/// longer than [`MAX_FRAMES`], or an autopilot stuck against the wall.
 pub fn flight(
     field: &VesselField,
     skeleton: &Skeleton,
@@ -182,6 +182,14 @@ pub fn flight(
             route.length()
         ));
     }
+    // A route may begin on an open end where the lumen's cap is within the margin: the
+    // flight starts at its first point properly inside.
+    let first = route
+        .points
+        .iter()
+        .position(|p| field.value(p.position) > MARGIN)
+        .ok_or("no point of the route is inside the lumen")?;
+    let route = route.from_point(first);
     let start = route.points.first().ok_or("the route is empty")?;
     let heading = route
         .heading(0.0, 1.0, crate::navigation::autopilot::DEFAULT_LOOKAHEAD)
@@ -192,19 +200,8 @@ pub fn flight(
         glam::DVec3::Y
     };
     let pose = Pose::new(start.position, heading, up).ok_or("the route's start is not finite")?;
-    let (navigator, message) = Navigator::new(field, skeleton, pose);
-    let mut navigator = match (navigator, message) {
-        (Some(n), None) => n,
-        _ => {
-            let p = start.position;
-            return Err(format!(
-                "the route starts outside the lumen, at ({:.2}, {:.2}, {:.2}) (F = {:.4})",
-                p.x,
-                p.y,
-                p.z,
-                field.value(p)
-            ));
-        }
+    let (Some(mut navigator), None) = Navigator::new(field, skeleton, pose) else {
+        return Err("cannot place the camera at the route's start".into());
     };
     navigator.speed = speed;
     navigator.start_route(route, RouteKind::Seek);

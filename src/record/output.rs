@@ -233,6 +233,10 @@ fn spawn_ffmpeg(kind: OutputKind, to: &Path, width: u32, height: u32, fps: f64) 
             ])
             .args(["-pix_fmt", "yuv420p", "-f", "webm"]),
     };
+    // Its own process group: Ctrl-C at the terminal reaches angioscope, which stops the
+    // recording and ends ffmpeg itself, rather than ffmpeg dying under a frame being written.
+    #[cfg(unix)]
+    std::os::unix::process::CommandExt::process_group(&mut command, 0);
     command
         .arg(to)
         .stdin(Stdio::piped())
