@@ -426,15 +426,17 @@ impl Shown {
             self.command(c);
         }
         self.explorer.update(&intents, dt);
-        self.recorder.capture(
-            self.explorer.clock,
-            PathSample {
-                frame: 0,
-                time: 0.0,
-                place: self.explorer.place(),
-                pose: self.explorer.navigator.pose,
-            },
-        );
+        if self.recorder.live.is_some() {
+            self.recorder.capture(
+                self.explorer.clock,
+                PathSample {
+                    frame: 0,
+                    time: 0.0,
+                    place: self.explorer.place(),
+                    pose: self.explorer.navigator.pose,
+                },
+            );
+        }
 
         let raw = self.egui.take_egui_input(&self.window);
         let overview = self.overview.as_ref().map(|o| {

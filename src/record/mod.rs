@@ -1,7 +1,7 @@
 //! Recordings: fly-throughs rendered headless, frame by frame at fixed simulated time steps,
 //! to a video or PNG frames, with the camera path beside them.
 //!
-//! - [`flight`]: the route ([`RouteSpec`]) and the autopilot flying it into a camera path.
+//! - [`mod@flight`]: the route ([`RouteSpec`]) and the autopilot flying it into a camera path.
 //! - [`path`]: the camera path ([`PathSample`]), its CSV form, its resampling at a fixed rate
 //!   (a path recorded in the viewer, at the viewer's uneven frame times, replays that way).
 //! - [`overlay`]: the branch, s, area, % stenosis and area plot drawn into the frames.
