@@ -3,8 +3,10 @@
 
 pub mod area;
 pub mod lesions;
+pub mod mesh;
 pub mod plot;
 pub mod profile;
+pub mod validate;
 pub mod wall;
 
 pub use area::{

@@ -3,11 +3,14 @@
 mod area;
 mod bench;
 mod check;
+mod export_mesh;
 mod field;
 mod generate;
 mod info;
+mod reconstruct;
 mod record;
 mod render;
+mod validate;
 mod view;
 
 use std::path::Path;
@@ -54,10 +57,17 @@ enum Command {
     /// Render one frame of the inside view or the overview, headless, to PNG.
     #[command(allow_negative_numbers = true)]
     Render(render::Args),
+    /// A scene from a segmented CT/MR volume (mask, label map or level set).
+    #[command(allow_negative_numbers = true)]
+    Reconstruct(reconstruct::Args),
     /// Record a fly-through, headless, to MP4, WebM or PNG frames, with its camera path.
     Record(record::Args),
     /// GPU frame times of the inside view, with the acceleration grid and without.
     Bench(bench::Args),
+    /// The surface F = 0 as a closed triangle mesh (STL, PLY or OBJ), timed step by step.
+    ExportMesh(export_mesh::Args),
+    /// The scene against a reference surface, centreline or segmentation (Hull, table 4.1).
+    Validate(validate::Args),
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -70,7 +80,10 @@ pub fn run(args: Args) -> Result<()> {
         Some(Command::Area(a)) => area::run(a),
         Some(Command::Render(a)) => render::run(a),
         Some(Command::Record(a)) => record::run(a),
+        Some(Command::Reconstruct(a)) => reconstruct::run(a),
         Some(Command::Bench(a)) => bench::run(a),
+        Some(Command::ExportMesh(a)) => export_mesh::run(a),
+        Some(Command::Validate(a)) => validate::run(a),
         None => view::run_view(view::Args::default()),
     }
 }
@@ -88,6 +101,17 @@ pub fn open(path: Option<&Path>) -> Result<(Scene, VesselField)> {
     let name = scene_name(path);
     let field = VesselField::new(&loaded.scene).context(name)?;
     Ok((loaded.scene, field))
+}
+
+/// A progress bar of `len` steps labelled `what`, with the time left.
+pub fn progress_bar(len: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len as u64).with_style(
+        indicatif::ProgressStyle::with_template("{msg:>18} [{bar:30}] {percent:>3}% ({eta} left)")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
 }
 
 /// The display name of an optional scene path.

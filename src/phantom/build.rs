@@ -2,13 +2,13 @@
 //! minimising frames, and a fitted polygon per section whose F = 0 curve lies on the
 //! designed lumen.
 
-use glam::{DVec2, DVec3};
-use rayon::prelude::*;
+use glam::DVec3;
 
-use crate::field::{Kernel, VesselField, psp_weight, section_field};
-use crate::geometry::{Centerline, CenterlineError, Frame, any_normal, rotation_minimising_frames};
-use crate::reconstruct::{FitError, SectionFit, fit_polygon, fit_polygon_over};
-use crate::scene::{Branch, CameraStart, Field, Scene, Section};
+use crate::field::Kernel;
+use crate::geometry::{Centerline, CenterlineError, any_normal, rotation_minimising_frames};
+use crate::reconstruct::FitError;
+use crate::reconstruct::sections::{Knot, Layout, fit_sections};
+use crate::scene::{Branch, CameraStart, Field, Scene};
 
 use super::Lumen;
 
@@ -113,111 +113,6 @@ fn knot_spacing(lumen: &dyn Fn(f64) -> Lumen, length: f64, sampling: &Sampling) 
     spacing.min(length)
 }
 
-/// One knot of a branch: where its section sits and what its lumen must be.
-struct Knot {
-    s: f64,
-    frame: Frame,
-    /// The designed lumen's boundary, dense.
-    contour: Vec<DVec2>,
-    fit: SectionFit,
-}
-
-impl Knot {
-    fn new(frame: Frame, s: f64, lumen: Lumen, sampling: &Sampling, kernel: &Kernel) -> Knot {
-        let smoothing = sampling.smoothing * lumen.feature();
-        let contour = lumen.contour(2000);
-        let perimeter: f64 = (0..contour.len())
-            .map(|i| contour[i].distance(contour[(i + 1) % contour.len()]))
-            .sum();
-        let vertices = ((perimeter / (sampling.edge * smoothing)).ceil() as usize).clamp(16, 64);
-        Knot {
-            s,
-            frame,
-            contour,
-            fit: SectionFit {
-                kernel: kernel.clone(),
-                level: PHANTOM_FIELD.level,
-                smoothing,
-                vertices,
-                tolerance: 1e-5,
-            },
-        }
-    }
-
-    fn section(&self, polygon: Vec<DVec2>, spacing: f64, sampling: &Sampling) -> Section {
-        Section {
-            s: self.s,
-            center: self.frame.point.into(),
-            tangent: self.frame.tangent.into(),
-            normal: self.frame.normal.into(),
-            polygon: polygon.into_iter().map(Into::into).collect(),
-            smoothing: self.fit.smoothing,
-            extent: (-0.5 * spacing, 0.5 * spacing),
-            falloff: sampling.falloff * spacing,
-        }
-    }
-
-    /// The world point of (u, v) in this knot's plane.
-    fn at(&self, q: DVec2) -> DVec3 {
-        self.frame.point + self.frame.normal * q.x + self.frame.binormal() * q.y
-    }
-}
-
-/// Most in-place refitting sweeps over a branch.
-const MAX_SWEEPS: usize = 12;
-/// Sweeps stop once no vertex moved more than this, mm.
-const SWEEP_TOLERANCE: f64 = 1e-4;
-
-/// Refits every section in place (Jacobi): with its neighbours' current terms as the
-/// background, so that the blended branch field, not the section alone, is zero on the
-/// designed contour in the knot's plane. Returns the new sections and the largest vertex move.
-fn sweep(
-    knots: &[Knot],
-    sections: &[Section],
-    spacing: f64,
-    sampling: &Sampling,
-) -> Result<(Vec<Section>, f64), (f64, FitError)> {
-    let scene = Scene {
-        format: 1,
-        name: String::new(),
-        field: PHANTOM_FIELD,
-        branches: vec![Branch {
-            name: String::new(),
-            parent: None,
-            centerline: Vec::new(),
-            sections: sections.to_vec(),
-        }],
-        camera: None,
-        notes: None,
-    };
-    let field = VesselField::new(&scene).map_err(|_| (0.0, FitError::BadParameters))?;
-    let kernel = field.kernel();
-    let level = field.level();
-    let refitted: Vec<(Section, f64)> = knots
-        .par_iter()
-        .zip(sections)
-        .map(|(k, old)| {
-            let own: Vec<DVec2> = old.polygon.iter().map(|&v| DVec2::from(v)).collect();
-            let weight = psp_weight(kernel, old.extent, old.falloff, 0.0);
-            let background = |q: DVec2| {
-                field.branch_value(0, k.at(q)) + level
-                    - weight * section_field(kernel, &own, old.smoothing, q)
-            };
-            let fitted =
-                fit_polygon_over(&k.contour, &k.fit, weight, background).map_err(|e| (k.s, e))?;
-            let moved = fitted
-                .polygon
-                .iter()
-                .zip(&own)
-                .map(|(a, b)| a.distance(*b))
-                .fold(0.0, f64::max);
-            Ok((k.section(fitted.polygon, spacing, sampling), moved))
-        })
-        .collect::<Result<_, _>>()?;
-    let moved = refitted.iter().map(|(_, m)| *m).fold(0.0, f64::max);
-    Ok((refitted.into_iter().map(|(s, _)| s).collect(), moved))
-}
-
 /// A generated scene and its truth: the designed area at arc lengths along each branch.
 pub struct Phantom {
     pub scene: Scene,
@@ -252,29 +147,32 @@ pub fn build(design: &Design, sampling: &Sampling) -> Result<Phantom, BuildError
         let knots: Vec<Knot> = frames
             .iter()
             .zip(&s_knots)
-            .map(|(frame, &s)| Knot::new(*frame, s, (bd.lumen)(s), sampling, &kernel))
+            .map(|(frame, &s)| {
+                let lumen = (bd.lumen)(s);
+                let smoothing = sampling.smoothing * lumen.feature();
+                let contour = lumen.contour(2000);
+                Knot::new(
+                    *frame,
+                    s,
+                    contour,
+                    smoothing,
+                    sampling.edge,
+                    &kernel,
+                    PHANTOM_FIELD.level,
+                )
+            })
             .collect();
-        let fail = |s: f64, source| BuildError::Fit {
+        let layout = Layout {
+            field: PHANTOM_FIELD,
+            spacing: d,
+            falloff: sampling.falloff,
+        };
+        let sections = fit_sections(&knots, &layout).map_err(|(s, source)| BuildError::Fit {
             branch: b,
             name: bd.name.clone(),
             s,
             source,
-        };
-        let mut sections: Vec<Section> = knots
-            .par_iter()
-            .map(|k| {
-                let fitted = fit_polygon(&k.contour, &k.fit).map_err(|e| fail(k.s, e))?;
-                Ok(k.section(fitted.polygon, d, sampling))
-            })
-            .collect::<Result<_, BuildError>>()?;
-        for _ in 0..MAX_SWEEPS {
-            let (next, moved) =
-                sweep(&knots, &sections, d, sampling).map_err(|(s, e)| fail(s, e))?;
-            sections = next;
-            if moved < SWEEP_TOLERANCE {
-                break;
-            }
-        }
+        })?;
         let steps = (length / TRUTH_STEP).floor() as usize;
         truth.extend((0..=steps).map(|i| {
             let s = TRUTH_STEP * i as f64;

@@ -1,7 +1,18 @@
-//! Reconstruction: from lumen contours to SIS sections. [`fit`] turns one contour into the
-//! polygon whose smoothed level curve passes through it; phantoms use it for their designed
-//! lumens, and image-based reconstruction for the contours it finds.
+//! Reconstruction: from segmented images to SIS scenes (thesis chapter 4). [`volume`] reads
+//! images into the world (LPS), [`distance`] makes the signed distance of a segmentation,
+//! [`probe`] finds the skeleton with a probing sphere, [`contour`] the lumen's boundary in
+//! each knot's plane, [`fit`] the polygon whose smoothed level curve passes through a
+//! contour, [`sections`] a branch's sections fitted in place (phantoms use it for their
+//! designed lumens), and [`model`] puts them together into a scene.
 
+pub mod contour;
+pub mod distance;
 pub mod fit;
+pub mod model;
+pub mod probe;
+pub mod sections;
+pub mod volume;
 
+pub use distance::{DistanceError, Segmentation, signed_distance, signed_distance_f64};
 pub use fit::{FitError, FittedPolygon, SectionFit, fit_polygon, fit_polygon_over, level_offset};
+pub use volume::{Volume, VolumeError, read_volume};

@@ -1,0 +1,42 @@
+//! Wavefront OBJ writer: `v` lines (float64, shortest text that reads back exactly), `vn`
+//! lines where the mesh has a normal per vertex, and `f` lines with 1-based indices
+//! (`f a//a b//b c//c` with normals). Hand-written: the format is three kinds of text line.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::{MeshError, TriangleMesh};
+use crate::files::write_atomically;
+
+/// The mesh as OBJ text. Triangles with an index past the vertices are left out.
+pub fn obj_text(mesh: &TriangleMesh) -> String {
+    let n = mesh.vertices.len();
+    let with_normals = mesh.normals.len() == n;
+    let mut text = String::from("# angioscope: the surface F = 0, mm\n");
+    for p in &mesh.vertices {
+        let _ = writeln!(text, "v {} {} {}", p.x, p.y, p.z);
+    }
+    if with_normals {
+        for v in &mesh.normals {
+            let _ = writeln!(text, "vn {} {} {}", v.x, v.y, v.z);
+        }
+    }
+    for t in mesh
+        .triangles
+        .iter()
+        .filter(|t| t.iter().all(|&i| (i as usize) < n))
+    {
+        let [a, b, c] = t.map(|i| i as u64 + 1);
+        let _ = if with_normals {
+            writeln!(text, "f {a}//{a} {b}//{b} {c}//{c}")
+        } else {
+            writeln!(text, "f {a} {b} {c}")
+        };
+    }
+    text
+}
+
+/// Writes the mesh to `path` as OBJ ([`obj_text`]), atomically.
+pub fn write_obj(mesh: &TriangleMesh, path: &Path) -> Result<(), MeshError> {
+    write_atomically(path, obj_text(mesh).as_bytes()).map_err(|e| MeshError::io(path, e))
+}

@@ -1,0 +1,149 @@
+//! `angioscope reconstruct IN -o OUT.ron [--label N | --inside negative|positive]
+//! [--seed X,Y,Z]`: a SIS scene from a segmented volume.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use angioscope::reconstruct::model::{ModelOptions, model};
+use angioscope::reconstruct::{Segmentation, read_volume, signed_distance};
+use angioscope::scene::save_scene;
+use anyhow::{Context, Result, anyhow};
+use glam::DVec3;
+use indicatif::ProgressBar;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Inside {
+    /// Inside where the level set is negative (vmtk's convention).
+    Negative,
+    /// Inside where it is positive.
+    Positive,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The segmentation: MetaImage (.mha, .mhd), NIfTI-1 (.nii, .nii.gz) or NRRD (.nrrd,
+    /// .nhdr). Without --label or --inside, a binary mask (inside above 0.5).
+    input: PathBuf,
+    /// A label map: the lumen is label N.
+    #[arg(long, value_name = "N", conflicts_with = "inside")]
+    label: Option<i64>,
+    /// A level set: which sign is inside.
+    #[arg(long, value_enum)]
+    inside: Option<Inside>,
+    /// Where the probing sphere starts, world mm (LPS); default: the point deepest inside.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_point)]
+    seed: Option<DVec3>,
+    /// The scene to write (.ron).
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+fn parse_point(text: &str) -> Result<DVec3, String> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("'{x}': {e}")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(DVec3::new(x, y, z)),
+        _ => Err(format!("'{text}' is not a point X,Y,Z")),
+    }
+}
+
+/// The segmentation `--label` and `--inside` describe: a label map, a level set, else a
+/// binary mask.
+pub fn segmentation(label: Option<i64>, inside: Option<Inside>) -> Segmentation {
+    match (label, inside) {
+        (Some(label), _) => Segmentation::Label(label),
+        (None, Some(Inside::Negative)) => Segmentation::LevelSet {
+            inside_negative: true,
+        },
+        (None, Some(Inside::Positive)) => Segmentation::LevelSet {
+            inside_negative: false,
+        },
+        (None, None) => Segmentation::Mask,
+    }
+}
+
+/// A spinner for one stage, cleared when it ends.
+fn stage(what: &str) -> ProgressBar {
+    let bar = ProgressBar::new_spinner().with_message(what.to_string());
+    bar.enable_steady_tick(Duration::from_millis(100));
+    bar
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let started = Instant::now();
+    let segmentation = segmentation(args.label, args.inside);
+    let bar = stage("reading the volume");
+    let volume = read_volume(&args.input)?;
+    bar.set_message("signed distance");
+    let distance = signed_distance(&volume, &segmentation)
+        .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
+    bar.finish_and_clear();
+    let mut options = ModelOptions::for_voxel(volume.spacing.min_element());
+    options.seed = args.seed;
+    let name = args.input.file_stem().map_or("reconstruction".into(), |s| {
+        s.to_string_lossy().into_owned()
+    });
+    let notes = format!(
+        "Reconstructed by `angioscope reconstruct` from {} ({}x{}x{} voxels of {:.3} x {:.3} x \
+         {:.3} mm, {:?}). Skeleton by a probing sphere ({} local radii, divisions seen at {}, \
+         a second vessel at least {} as deep), seed {}; knots at most {} of the branch's radius \
+         apart and {} rad of bend; contours by marching squares on the trilinear signed \
+         distance, sampled every voxel/4 over a square of 3 r + 1 voxel, points beyond its \
+         inscribed circle dropped; polygons fitted in place, smoothing {} of the local radius, \
+         falloff {} of the spacing.",
+        args.input.display(),
+        volume.dims[0],
+        volume.dims[1],
+        volume.dims[2],
+        volume.spacing.x,
+        volume.spacing.y,
+        volume.spacing.z,
+        segmentation,
+        options.probe.sphere,
+        options.probe.divide_sphere,
+        options.probe.branch_ratio,
+        args.seed.map_or("the deepest voxel".into(), |p| format!(
+            "({:.2}, {:.2}, {:.2})",
+            p.x, p.y, p.z
+        )),
+        options.spacing,
+        options.bend,
+        options.section_smoothing,
+        options.falloff,
+    );
+    let bar = ProgressBar::new(1).with_message("skeleton and sections");
+    let (scene, reports) = model(&distance, &name, notes, &options, &mut |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })
+    .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
+    bar.finish_and_clear();
+    save_scene(&scene, &args.output)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    eprintln!(
+        "{}: {} branches, {} sections, in {:.1} s",
+        args.output.display(),
+        scene.branches.len(),
+        scene.section_count(),
+        started.elapsed().as_secs_f64()
+    );
+    for (b, (branch, r)) in scene.branches.iter().zip(&reports).enumerate() {
+        eprintln!(
+            "  {b} {}: parent {:?}, {:.1} mm, radius {:.2}-{:.2} mm, {} knots{}",
+            branch.name,
+            branch.parent,
+            r.length,
+            r.radius.0,
+            r.radius.1,
+            r.knots,
+            if r.without_contour > 0 {
+                format!(", {} without a contour (circles)", r.without_contour)
+            } else {
+                String::new()
+            }
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,333 @@
+//! `angioscope validate SCENE.ron --against REF [--reference-frame lps|ras]
+//! [--label N | --inside negative|positive] [--voxel MM] [--json]`: the scene's F = 0 against
+//! a reference, the figures of Hull's table 4.1 (section 4.3.5.2), by the reference's kind:
+//!
+//! - a surface (`.stl`, or `.vtp` with polygons): the distance from each reference vertex to
+//!   F = 0 (mean, median, 95th percentile, max, mm; unprojected vertices counted), and the
+//!   AUMC of both surfaces (ours from F's derivatives on a mesh of F = 0, the reference's by
+//!   Meyer et al.'s cotangent Laplacian);
+//! - a segmentation volume (`.mha`, `.mhd`, `.nii`, `.nii.gz`, `.nrrd`, `.nhdr`; `--label` or
+//!   `--inside` as for `reconstruct`, else a binary mask): the Dice coefficient over its
+//!   voxels, and the AUMC of our surface;
+//! - a centreline (`.vtp` with lines and no polygons): the distance between skeletons, from
+//!   each reference point to the scene's branch centrelines and back; "mean" and "max" are
+//!   the symmetric figures.
+//!
+//! `--reference-frame ras` converts a surface or centreline from RAS to LPS (x and y negated);
+//! volumes are LPS as read. The methods are [`angioscope::analysis::validate`]'s. `--json`
+//! prints one object: mean, median, p95, max (mm), aumc, aumc_reference (1/mm), dice, where
+//! they apply, and extra counts under their own names.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use angioscope::analysis::mesh::{TriangleMesh, read_vtp, stl::read_stl};
+use angioscope::analysis::validate::{
+    ReferenceFrame, SKELETON_STEP, VALIDATION_VOXEL, dice, discrete_aumc, implicit_aumc,
+    scene_skeleton, skeleton_distance, summarise, surface_distances, surface_mesh,
+};
+use angioscope::field::VesselField;
+use angioscope::reconstruct::read_volume;
+use anyhow::{Context, Result, anyhow, bail};
+use glam::DVec3;
+use indicatif::ProgressBar;
+
+use super::reconstruct::{Inside, segmentation};
+
+/// The reference's frame, as given on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FrameArg {
+    /// Left-posterior-superior: the scene's (and ITK's) frame.
+    Lps,
+    /// Right-anterior-superior: x and y negated (VTK-based tools).
+    Ras,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (.ron).
+    scene: PathBuf,
+    /// The reference: a surface (.stl, .vtp), a centreline (.vtp with lines) or a segmentation
+    /// volume (.mha, .mhd, .nii, .nii.gz, .nrrd, .nhdr).
+    #[arg(long, value_name = "REF")]
+    against: PathBuf,
+    /// The frame of a surface or centreline reference.
+    #[arg(long, value_enum, default_value = "lps")]
+    reference_frame: FrameArg,
+    /// A label-map volume: the lumen is label N.
+    #[arg(long, value_name = "N", conflicts_with = "inside")]
+    label: Option<i64>,
+    /// A level-set volume: which sign is inside.
+    #[arg(long, value_enum)]
+    inside: Option<Inside>,
+    /// Voxel of the mesh of F = 0 on which our AUMC is evaluated, mm.
+    #[arg(long, value_name = "MM", default_value_t = VALIDATION_VOXEL)]
+    voxel: f64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// What the reference is, read and in LPS.
+enum Reference {
+    Surface(TriangleMesh),
+    Centerline(Vec<Vec<DVec3>>),
+    Volume(PathBuf),
+}
+
+/// One figure of the report: JSON key, table label, value, unit.
+struct Figure {
+    key: &'static str,
+    label: &'static str,
+    value: f64,
+    unit: &'static str,
+}
+
+fn figure(key: &'static str, label: &'static str, value: f64, unit: &'static str) -> Figure {
+    Figure {
+        key,
+        label,
+        value,
+        unit,
+    }
+}
+
+pub fn run(args: Args) -> Result<()> {
+    if !(args.voxel > 0.0 && args.voxel.is_finite()) {
+        bail!("--voxel {} must be a positive number of mm", args.voxel);
+    }
+    let frame = match args.reference_frame {
+        FrameArg::Lps => ReferenceFrame::Lps,
+        FrameArg::Ras => ReferenceFrame::Ras,
+    };
+    let reference = read_reference(&args.against, frame)?;
+    let (scene, field) = super::open(Some(&args.scene))?;
+    let name = super::scene_name(Some(&args.scene));
+    if field.bounds().is_empty() {
+        bail!("{name}: the scene has no sections, so no surface");
+    }
+    let figures = match reference {
+        Reference::Surface(mesh) => surface_figures(&field, &mesh, args.voxel)?,
+        Reference::Centerline(lines) => {
+            let t = Instant::now();
+            let ours = scene_skeleton(&scene, SKELETON_STEP).context(name.clone())?;
+            let d = skeleton_distance(&lines, &ours)
+                .ok_or_else(|| anyhow!("{name}: no skeleton points to compare"))?;
+            eprintln!("skeleton distance: {:.2} s", t.elapsed().as_secs_f64());
+            vec![
+                figure("mean", "skeleton distance, mean (symmetric)", d.mean, "mm"),
+                figure("max", "skeleton distance, max (symmetric)", d.max, "mm"),
+                figure(
+                    "reference_to_scene_mean",
+                    "  reference -> scene, mean",
+                    d.reference_to_scene.mean,
+                    "mm",
+                ),
+                figure(
+                    "reference_to_scene_max",
+                    "  reference -> scene, max",
+                    d.reference_to_scene.max,
+                    "mm",
+                ),
+                figure(
+                    "scene_to_reference_mean",
+                    "  scene -> reference, mean",
+                    d.scene_to_reference.mean,
+                    "mm",
+                ),
+                figure(
+                    "scene_to_reference_max",
+                    "  scene -> reference, max",
+                    d.scene_to_reference.max,
+                    "mm",
+                ),
+                figure(
+                    "reference_points",
+                    "reference points",
+                    d.reference_to_scene.points as f64,
+                    "",
+                ),
+            ]
+        }
+        Reference::Volume(path) => {
+            let segmentation = segmentation(args.label, args.inside);
+            let volume = read_volume(&path)?;
+            let t = Instant::now();
+            let spinner = ProgressBar::new_spinner().with_message("Dice over the voxels");
+            spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+            let overlap = dice(&field, &volume, &segmentation);
+            spinner.finish_and_clear();
+            eprintln!("Dice: {:.2} s", t.elapsed().as_secs_f64());
+            let dice = overlap.dice.ok_or_else(|| {
+                anyhow!(
+                    "{}: no voxel is inside the segmentation or the scene",
+                    path.display()
+                )
+            })?;
+            let mut figures = vec![
+                figure("dice", "Dice coefficient", dice, ""),
+                figure(
+                    "voxels_reference",
+                    "voxels inside the reference",
+                    overlap.reference as f64,
+                    "",
+                ),
+                figure("voxels_ours", "voxels with F > 0", overlap.ours as f64, ""),
+                figure("voxels_both", "voxels in both", overlap.both as f64, ""),
+            ];
+            figures.extend(our_aumc(&field, args.voxel)?);
+            figures
+        }
+    };
+    if args.json {
+        let object: serde_json::Map<String, serde_json::Value> = figures
+            .iter()
+            .map(|f| (f.key.to_string(), serde_json::Value::from(f.value)))
+            .collect();
+        println!("{}", serde_json::Value::Object(object));
+    } else {
+        println!("{name} against {}", args.against.display());
+        let width = figures.iter().map(|f| f.label.len()).max().unwrap_or(0);
+        for f in &figures {
+            let value = if f.unit.is_empty() && f.value.fract() == 0.0 {
+                format!("{:>12}", f.value)
+            } else {
+                format!("{:>12.4}", f.value)
+            };
+            println!("  {:<width$}  {value} {}", f.label, f.unit);
+        }
+    }
+    Ok(())
+}
+
+/// Reads the reference by its extension, in LPS.
+fn read_reference(path: &Path, frame: ReferenceFrame) -> Result<Reference> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let volume = [".mha", ".mhd", ".nii", ".nii.gz", ".nrrd", ".nhdr"];
+    if volume.iter().any(|e| name.ends_with(e)) {
+        return Ok(Reference::Volume(path.to_path_buf()));
+    }
+    let to_lps = |points: &mut Vec<DVec3>| {
+        for p in points.iter_mut() {
+            *p = frame.to_lps(*p);
+        }
+    };
+    if name.ends_with(".stl") {
+        let mut mesh = read_stl(path)?;
+        to_lps(&mut mesh.vertices);
+        return check_surface(path, mesh);
+    }
+    if name.ends_with(".vtp") {
+        let data = read_vtp(path)?;
+        if !data.triangles.is_empty() {
+            let mut mesh = data.surface();
+            to_lps(&mut mesh.vertices);
+            return check_surface(path, mesh);
+        }
+        let mut lines: Vec<Vec<DVec3>> = data
+            .lines
+            .iter()
+            .map(|line| {
+                line.iter()
+                    .filter_map(|&i| data.points.get(i as usize).copied())
+                    .collect()
+            })
+            .filter(|line: &Vec<DVec3>| !line.is_empty())
+            .collect();
+        if lines.is_empty() {
+            bail!("{}: neither polygons nor lines to compare", path.display());
+        }
+        lines.iter_mut().for_each(to_lps);
+        return Ok(Reference::Centerline(lines));
+    }
+    bail!(
+        "{}: unknown reference format; use a surface (.stl, .vtp), a centreline (.vtp) or a \
+         volume (.mha, .mhd, .nii, .nii.gz, .nrrd, .nhdr)",
+        path.display()
+    )
+}
+
+fn check_surface(path: &Path, mesh: TriangleMesh) -> Result<Reference> {
+    if mesh.vertices.is_empty() || mesh.triangles.is_empty() {
+        bail!("{}: the surface has no triangles", path.display());
+    }
+    Ok(Reference::Surface(mesh))
+}
+
+/// Distances from the reference's vertices and both AUMCs.
+fn surface_figures(field: &VesselField, mesh: &TriangleMesh, voxel: f64) -> Result<Vec<Figure>> {
+    let t = Instant::now();
+    let progress = super::progress_bar(mesh.vertices.len(), "distances");
+    let distances = surface_distances(field, &mesh.vertices, || progress.inc(1));
+    progress.finish_and_clear();
+    let summary = summarise(&distances)
+        .ok_or_else(|| anyhow!("no reference vertex is within reach of the surface F = 0"))?;
+    eprintln!(
+        "distances: {:.2} s ({} vertices)",
+        t.elapsed().as_secs_f64(),
+        mesh.vertices.len()
+    );
+    let t = Instant::now();
+    let reference_aumc = discrete_aumc(mesh)
+        .ok_or_else(|| anyhow!("the reference surface has no interior vertex with area"))?;
+    eprintln!(
+        "reference AUMC (cotangent Laplacian): {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
+    let mut figures = vec![
+        figure("mean", "distance to F = 0, mean", summary.mean, "mm"),
+        figure("median", "distance to F = 0, median", summary.median, "mm"),
+        figure(
+            "p95",
+            "distance to F = 0, 95th percentile",
+            summary.p95,
+            "mm",
+        ),
+        figure("max", "distance to F = 0, max", summary.max, "mm"),
+        figure(
+            "vertices",
+            "reference vertices measured",
+            summary.measured as f64,
+            "",
+        ),
+        figure(
+            "unprojected",
+            "reference vertices without a zero in 10 mm",
+            summary.unprojected as f64,
+            "",
+        ),
+    ];
+    figures.extend(our_aumc(field, voxel)?);
+    figures.push(figure(
+        "aumc_reference",
+        "AUMC, reference (cotangent Laplacian)",
+        reference_aumc,
+        "1/mm",
+    ));
+    Ok(figures)
+}
+
+/// Our AUMC, on a mesh of F = 0 at `voxel`.
+fn our_aumc(field: &VesselField, voxel: f64) -> Result<Vec<Figure>> {
+    let t = Instant::now();
+    let spinner = ProgressBar::new_spinner().with_message("mesh of F = 0 and its curvature");
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    let (mesh, used) = surface_mesh(field, voxel)?;
+    let aumc = implicit_aumc(|p| field.value_grad(p).1, &mesh);
+    spinner.finish_and_clear();
+    eprintln!(
+        "our AUMC: {:.2} s (mesh voxel {used:.3} mm, {} vertices)",
+        t.elapsed().as_secs_f64(),
+        mesh.vertices.len()
+    );
+    let aumc = aumc.ok_or_else(|| anyhow!("the surface F = 0 has no area"))?;
+    Ok(vec![figure(
+        "aumc",
+        "AUMC, ours (implicit, Goldman 2005)",
+        aumc,
+        "1/mm",
+    )])
+}

@@ -1,0 +1,289 @@
+//! From a signed distance map to a format-1 scene (thesis chapter 4): the skeleton by the
+//! probing sphere ([`super::probe`]), each branch smoothed into a C^2 centreline, knots
+//! along it, the lumen's contour in each knot's normal plane ([`super::contour`]) and a
+//! polygon fitted in place through it ([`super::sections`]).
+
+use glam::DVec3;
+
+use super::contour::section_contour;
+use super::probe::{ProbeError, ProbeOptions, probe_skeleton, smooth};
+use super::sections::{Knot, Layout, fit_sections};
+use super::volume::Volume;
+use crate::field::Kernel;
+use crate::geometry::{Centerline, any_normal, rotation_minimising_frames};
+use crate::scene::{Branch, CameraStart, Field, Scene};
+
+/// How a distance map becomes a scene.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelOptions {
+    /// The probe's seed, world mm; `None`: the voxel deepest inside.
+    pub seed: Option<DVec3>,
+    pub probe: ProbeOptions,
+    /// Laplacian smoothing passes over the probe's points.
+    pub smoothing_passes: usize,
+    /// Knots at most this fraction of the branch's radius apart (thesis: half the local
+    /// radius), and closer where the centreline bends (at most `bend` radians between
+    /// knots).
+    pub spacing: f64,
+    pub bend: f64,
+    /// ... and where the lumen changes, at most this fraction of the smoothing of wall
+    /// movement between knots.
+    pub change: f64,
+    /// Section smoothing delta_i as a fraction of the local radius.
+    pub section_smoothing: f64,
+    /// Polygon edge length as a multiple of the smoothing.
+    pub edge: f64,
+    /// Falloff delta_t as a fraction of the knot spacing.
+    pub falloff: f64,
+    pub field: Field,
+}
+
+impl ModelOptions {
+    /// The project's values for an image whose smallest voxel side is `voxel` mm.
+    pub fn for_voxel(voxel: f64) -> ModelOptions {
+        ModelOptions {
+            seed: None,
+            probe: ProbeOptions::for_voxel(voxel),
+            smoothing_passes: 3,
+            spacing: 0.5,
+            bend: 0.1,
+            change: 0.5,
+            section_smoothing: 0.15,
+            edge: 1.5,
+            falloff: 0.9,
+            field: Field {
+                smoothness: 2,
+                level: 0.45,
+                blend: 0.2,
+            },
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{0}")]
+    Probe(#[from] ProbeError),
+    #[error("the distance map has no voxel inside the lumen")]
+    Empty,
+    #[error("branch {branch}: its centreline cannot be built: {why}")]
+    Centerline { branch: usize, why: String },
+    #[error("branch {branch}, section at s = {s:.2} mm: {why}")]
+    Fit { branch: usize, s: f64, why: String },
+}
+
+/// What the reconstruction found, beyond the scene: per branch, its length, radius range and
+/// how many knots had no contour (a circle of the inscribed radius stood in).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BranchReport {
+    pub length: f64,
+    pub radius: (f64, f64),
+    pub knots: usize,
+    pub without_contour: usize,
+}
+
+/// The scene of the vessel tree in `distance` (signed distance, mm, positive inside), named
+/// `name`, its notes `notes`. `progress(done, total)` counts branches.
+pub fn model(
+    distance: &Volume,
+    name: &str,
+    notes: String,
+    options: &ModelOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<(Scene, Vec<BranchReport>), ModelError> {
+    let voxel = distance.spacing.min_element();
+    let d = |p: DVec3| distance.sample(p);
+    let seed = match options.seed {
+        Some(seed) => seed,
+        None => deepest(distance).ok_or(ModelError::Empty)?,
+    };
+    let probed = probe_skeleton(&d, seed, &options.probe)?;
+    let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
+    let mut branches = Vec::new();
+    let mut reports = Vec::new();
+    for (b, probe) in probed.iter().enumerate() {
+        progress(b, probed.len());
+        let points = smooth(&probe.points, options.smoothing_passes, voxel.max(0.5));
+        let centerline = Centerline::new(&points).map_err(|e| ModelError::Centerline {
+            branch: b,
+            why: e.to_string(),
+        })?;
+        let (branch, report) = branch(
+            &d,
+            &centerline,
+            points,
+            probe.parent,
+            b,
+            voxel,
+            &kernel,
+            options,
+        )?;
+        branches.push(branch);
+        reports.push(report);
+    }
+    progress(probed.len(), probed.len());
+    let camera = camera(&branches, &reports);
+    let scene = Scene {
+        format: 1,
+        name: name.into(),
+        field: options.field,
+        branches,
+        camera,
+        notes: Some(notes),
+    };
+    Ok((scene, reports))
+}
+
+/// The world position of the voxel deepest inside.
+fn deepest(distance: &Volume) -> Option<DVec3> {
+    let (k, _) = distance
+        .data
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+        .max_by(|a, b| a.1.total_cmp(b.1))?;
+    let [nx, ny, _] = distance.dims;
+    let index = DVec3::new(
+        (k % nx) as f64,
+        ((k / nx) % ny) as f64,
+        (k / (nx * ny)) as f64,
+    );
+    Some(distance.world(index))
+}
+
+/// One branch's sections along `centerline` (through `points`).
+#[allow(clippy::too_many_arguments)]
+fn branch(
+    d: &dyn Fn(DVec3) -> Option<f64>,
+    centerline: &Centerline,
+    points: Vec<DVec3>,
+    parent: Option<usize>,
+    index: usize,
+    voxel: f64,
+    kernel: &Kernel,
+    options: &ModelOptions,
+) -> Result<(Branch, BranchReport), ModelError> {
+    let length = centerline.length();
+    let probes = (length / voxel).ceil().max(1.0) as usize;
+    let samples: Vec<(f64, f64, f64)> = (0..=probes)
+        .map(|i| {
+            let s = length * i as f64 / probes as f64;
+            let r = d(centerline.point(s)).unwrap_or(0.0).max(voxel);
+            (s, r, centerline.curvature_vector(s).length())
+        })
+        .collect();
+    let mut radii: Vec<f64> = samples.iter().map(|x| x.1).collect();
+    radii.sort_by(f64::total_cmp);
+    // The tenth percentile: a narrowing sets the spacing, a closed tip's last voxels do not.
+    let small = radii[radii.len() / 10];
+    let bent = samples.iter().map(|x| x.2).fold(0.0, f64::max);
+    let mut spacing = options.spacing * small;
+    if bent > 0.0 {
+        spacing = spacing.min(options.bend / bent);
+    }
+    // Where the lumen widens or narrows, knots close enough that the wall moves at most
+    // `change` of the smoothing between them (blending sections further apart steps rather
+    // than glides): the radius's slope, averaged over a window of the smallest radius
+    // (the distance map's voxel steps average out).
+    let window = ((small / voxel).round() as usize).max(2);
+    let mean: Vec<f64> = (0..samples.len())
+        .map(|i| {
+            let (a, b) = (
+                i.saturating_sub(window),
+                (i + window).min(samples.len() - 1),
+            );
+            samples[a..=b].iter().map(|x| x.1).sum::<f64>() / (b - a + 1) as f64
+        })
+        .collect();
+    let ds = length / probes as f64;
+    let slope = mean
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs() / ds)
+        .fold(0.0, f64::max);
+    if slope > 0.0 {
+        spacing = spacing.min(options.change * options.section_smoothing * small / slope);
+    }
+    let spacing = spacing.clamp(voxel.min(length), length);
+    let knots = ((length / spacing).ceil() as usize).max(1);
+    let step = length / knots as f64;
+    let s_knots: Vec<f64> = (0..=knots).map(|i| step * i as f64).collect();
+    let frames =
+        rotation_minimising_frames(centerline, &s_knots, any_normal(centerline.tangent(0.0)));
+    let mut without_contour = 0;
+    let knots: Vec<Knot> = frames
+        .iter()
+        .zip(&s_knots)
+        .map(|(frame, &s)| {
+            let r = d(frame.point).unwrap_or(0.0).max(voxel);
+            let contour = section_contour(d, frame, r, voxel).unwrap_or_else(|| {
+                without_contour += 1;
+                circle(r)
+            });
+            let smoothing = options.section_smoothing * r;
+            Knot::new(
+                *frame,
+                s,
+                contour,
+                smoothing,
+                options.edge,
+                kernel,
+                options.field.level,
+            )
+        })
+        .collect();
+    let layout = Layout {
+        field: options.field,
+        spacing: step,
+        falloff: options.falloff,
+    };
+    let sections = fit_sections(&knots, &layout).map_err(|(s, e)| ModelError::Fit {
+        branch: index,
+        s,
+        why: e.to_string(),
+    })?;
+    let report = BranchReport {
+        length,
+        radius: (radii[0], radii[radii.len() - 1]),
+        knots: knots.len(),
+        without_contour,
+    };
+    let branch = Branch {
+        name: format!("branch {index}"),
+        parent,
+        centerline: points.into_iter().map(Into::into).collect(),
+        sections,
+    };
+    Ok((branch, report))
+}
+
+/// A circle of radius `r`, counter-clockwise: the stand-in contour of a knot whose plane
+/// holds no closed lumen curve.
+fn circle(r: f64) -> Vec<glam::DVec2> {
+    (0..64)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 64.0;
+            glam::DVec2::new(a.cos(), a.sin()) * r
+        })
+        .collect()
+}
+
+/// The start camera: a quarter of the way along the widest branch (by its largest radius),
+/// looking along it.
+fn camera(branches: &[Branch], reports: &[BranchReport]) -> Option<CameraStart> {
+    let (widest, _) = reports
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.radius.1.total_cmp(&b.1.radius.1))?;
+    let points: Vec<DVec3> = branches[widest]
+        .centerline
+        .iter()
+        .map(|&p| DVec3::from(p))
+        .collect();
+    let line = Centerline::new(&points).ok()?;
+    let s = 0.25 * line.length();
+    let (p, t) = (line.point(s), line.tangent(s));
+    Some(CameraStart {
+        position: p.into(),
+        look_at: (p + t * 10.0).into(),
+    })
+}

@@ -1,0 +1,452 @@
+//! The skeleton of a segmented vessel tree by a probing sphere (thesis section 4.3.1).
+//!
+//! The input is the signed distance D to the lumen's boundary, positive inside (mm). From a
+//! seed on the medial axis the probe moves along the vessel: at the current point p, of local
+//! radius r = D(p), it samples D on a sphere of radius `sphere` r about p, within `cap` degrees
+//! of the direction of motion. The sphere cuts the vessel ahead in a disc whose centre, where
+//! the medial axis pierces the sphere, is where D is largest; that maximum, re-centred in the
+//! plane normal to the new direction, is the next point. Where the sphere finds a second
+//! maximum as deep as `branch_ratio` of the first, the vessel divides: the branch ends there
+//! and each maximum starts a child branch. A branch ends at the boundary (no maximum with D
+//! above `min_radius`), where it leaves the volume, or where it runs into a branch already
+//! traced (a loop). The raw points are then smoothed and resampled (see [`smooth`]).
+
+use std::f64::consts::PI;
+
+use glam::DVec3;
+
+/// How the probe moves and when it divides.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProbeOptions {
+    /// The probing sphere's radius as a multiple of the local radius D(p): above 1, so that
+    /// it cuts the vessel ahead.
+    pub sphere: f64,
+    /// Maxima are sought within this angle of the direction of motion, degrees.
+    pub cap: f64,
+    /// Divisions are sought on a wider sphere, this multiple of the local radius, which
+    /// sees the daughter vessels apart sooner than the stepping sphere.
+    pub divide_sphere: f64,
+    /// A second vessel on the wider sphere at least this fraction as deep as the first (and
+    /// as the current point: two shallow remnants where a vessel ends are not a division)
+    /// divides the branch.
+    pub branch_ratio: f64,
+    /// A step is taken to a maximum at least this fraction as deep as the current point; a
+    /// shallower one (a narrowing, or the vessel's end) is retried on a sphere half the size,
+    /// down to `min_step`, where the branch ends.
+    pub depth_ratio: f64,
+    /// The boundary: a branch ends where no maximum is deeper than this, mm.
+    pub min_radius: f64,
+    /// The smallest step, mm (about a voxel).
+    pub min_step: f64,
+    /// Directions sampled on the whole sphere (the cap holds its share of them).
+    pub directions: usize,
+    /// Most steps per branch, and most branches.
+    pub max_steps: usize,
+    pub max_branches: usize,
+}
+
+impl ProbeOptions {
+    /// Options for an image of voxel size `voxel` (the smallest spacing), mm.
+    pub fn for_voxel(voxel: f64) -> ProbeOptions {
+        ProbeOptions {
+            sphere: 1.5,
+            cap: 75.0,
+            divide_sphere: 2.5,
+            branch_ratio: 0.35,
+            depth_ratio: 0.5,
+            min_radius: voxel,
+            min_step: voxel,
+            directions: 4000,
+            max_steps: 2000,
+            max_branches: 64,
+        }
+    }
+}
+
+/// One branch of the skeleton as the probe found it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProbedBranch {
+    /// Points along the medial axis, from the branch's start (its parent's end, for a
+    /// child) to its end.
+    pub points: Vec<DVec3>,
+    /// D at each point: the inscribed radius, mm.
+    pub radii: Vec<f64>,
+    pub parent: Option<usize>,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProbeError {
+    #[error(
+        "the seed ({0:.2}, {1:.2}, {2:.2}) is not inside the lumen (D = {3:.3} mm): give \
+         --seed inside a vessel"
+    )]
+    SeedOutside(f64, f64, f64, f64),
+    #[error("the probe found no vessel around the seed: no direction leads along the lumen")]
+    NoDirection,
+}
+
+/// Fibonacci points on the unit sphere: nearly uniform directions.
+fn sphere_directions(n: usize) -> Vec<DVec3> {
+    let golden = PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let a = golden * i as f64;
+            DVec3::new(r * a.cos(), r * a.sin(), z)
+        })
+        .collect()
+}
+
+/// A maximum of D on the sphere: its point, direction from the centre and depth.
+#[derive(Clone, Copy, Debug)]
+struct Maximum {
+    point: DVec3,
+    direction: DVec3,
+    depth: f64,
+}
+
+/// The vessels crossing the sphere of radius `radius` about `p`: the connected regions of
+/// the sampled directions (within `cap` of `ahead`; all when `ahead` is `None`) where D
+/// exceeds `min_radius`, each given by its deepest sample, deepest first. Two vessels
+/// crossing the sphere are two regions, however close in angle, because the wall between
+/// them is outside. A region touching the image's edge (a sample with no value) or the
+/// cap's rim is dropped: its deepest point may be that edge rather than a vessel's axis, and
+/// a vessel leaving sideways at the rim is one behind or beside the probe, not ahead.
+fn maxima(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    p: DVec3,
+    radius: f64,
+    ahead: Option<DVec3>,
+    directions: &[DVec3],
+    options: &ProbeOptions,
+) -> Vec<Maximum> {
+    let cos_cap = options.cap.to_radians().cos();
+    let samples: Vec<(DVec3, Option<f64>)> = directions
+        .iter()
+        .filter(|u| ahead.is_none_or(|a| u.dot(a) >= cos_cap))
+        .map(|&u| (u, distance(p + u * radius)))
+        .collect();
+    let spacing = 2.0 * (4.0 / directions.len() as f64).sqrt();
+    let neighbourhood = spacing.cos();
+    let rim = (options.cap.to_radians() - spacing).cos();
+    let inside = |k: usize| samples[k].1.is_some_and(|d| d > options.min_radius);
+    let on_rim = |k: usize| ahead.is_some_and(|a| samples[k].0.dot(a) < rim);
+    let mut region = vec![usize::MAX; samples.len()];
+    let mut found = Vec::new();
+    for seed in 0..samples.len() {
+        if region[seed] != usize::MAX || !inside(seed) {
+            continue;
+        }
+        let id = found.len();
+        region[seed] = id;
+        let mut stack = vec![seed];
+        let mut deepest = seed;
+        let mut at_edge = false;
+        while let Some(k) = stack.pop() {
+            if samples[k].1 > samples[deepest].1 {
+                deepest = k;
+            }
+            at_edge |= on_rim(k);
+            for (n, (v, d)) in samples.iter().enumerate() {
+                if samples[k].0.dot(*v) < neighbourhood || region[n] != usize::MAX {
+                    continue;
+                }
+                if d.is_none() {
+                    at_edge = true;
+                } else if inside(n) {
+                    region[n] = id;
+                    stack.push(n);
+                }
+            }
+        }
+        let (u, d) = samples[deepest];
+        found.push((
+            Maximum {
+                point: p + u * radius,
+                direction: u,
+                depth: d.unwrap_or(0.0),
+            },
+            at_edge,
+        ));
+    }
+    let mut found: Vec<Maximum> = found
+        .into_iter()
+        .filter(|(_, at_edge)| !at_edge)
+        .map(|(m, _)| m)
+        .collect();
+    found.sort_by(|a, b| b.depth.total_cmp(&a.depth));
+    found
+}
+
+/// `q` moved to the deepest point of D in the plane through it normal to `normal`, within
+/// `reach` (pattern search, to a twentieth of `min_step`).
+fn centre(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    q: DVec3,
+    normal: DVec3,
+    reach: f64,
+    min_step: f64,
+) -> (DVec3, f64) {
+    let e1 = normal.any_orthonormal_vector();
+    let e2 = normal.cross(e1);
+    let mut best = (q, distance(q).unwrap_or(f64::NEG_INFINITY));
+    let mut step = 0.25 * reach;
+    while step > 0.05 * min_step {
+        let mut moved = false;
+        for k in 0..8 {
+            let a = PI / 4.0 * k as f64;
+            let c = best.0 + (e1 * a.cos() + e2 * a.sin()) * step;
+            if c.distance(q) > reach {
+                continue;
+            }
+            if let Some(d) = distance(c)
+                && d > best.1
+            {
+                best = (c, d);
+                moved = true;
+            }
+        }
+        if !moved {
+            step *= 0.5;
+        }
+    }
+    best
+}
+
+/// Where a branch starts: a point on the axis and the direction to go.
+#[derive(Clone, Copy, Debug)]
+struct Start {
+    from: DVec3,
+    from_radius: f64,
+    towards: Maximum,
+    parent: Option<usize>,
+}
+
+/// The skeleton of the vessel tree around `seed` (mm, world), from `distance`: D at a world
+/// point, positive inside, `None` outside the image. The first branch runs through the seed
+/// (its two directions joined); every other branch starts at its parent's end.
+pub fn probe_skeleton(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    seed: DVec3,
+    options: &ProbeOptions,
+) -> Result<Vec<ProbedBranch>, ProbeError> {
+    let d0 = distance(seed)
+        .filter(|d| d.is_finite())
+        .unwrap_or(f64::NEG_INFINITY);
+    if d0 <= options.min_radius {
+        return Err(ProbeError::SeedOutside(seed.x, seed.y, seed.z, d0));
+    }
+    let directions = sphere_directions(options.directions);
+    let (seed, r0) = {
+        let mut best = (seed, d0);
+        for u in &directions[..directions.len().min(200)] {
+            let (c, d) = centre(distance, seed, *u, 0.5 * d0, options.min_step);
+            if d > best.1 {
+                best = (c, d);
+            }
+        }
+        best
+    };
+    let around = maxima(
+        distance,
+        seed,
+        (options.sphere * r0).max(options.min_step),
+        None,
+        &directions,
+        options,
+    );
+    let first = *around.first().ok_or(ProbeError::NoDirection)?;
+    // The way back: the deepest maximum roughly opposite the first.
+    let back = around
+        .iter()
+        .skip(1)
+        .filter(|m| m.direction.dot(first.direction) < 0.0)
+        .copied()
+        .next();
+    let mut branches: Vec<ProbedBranch> = Vec::new();
+    let mut queue: Vec<Start> = Vec::new();
+    let forward = trace(distance, seed, r0, first, &directions, options, &branches);
+    let mut root = ProbedBranch {
+        points: vec![seed],
+        radii: vec![r0],
+        parent: None,
+    };
+    if let Some(back) = back {
+        let backward = trace(distance, seed, r0, back, &directions, options, &branches);
+        root.points = backward.points.iter().rev().copied().collect();
+        root.radii = backward.radii.iter().rev().copied().collect();
+        root.points.push(seed);
+        root.radii.push(r0);
+        // The way back may divide too: its children start where it ends, the root's start.
+        queue.extend(backward.divides.into_iter().map(|m| Start {
+            from: backward.end,
+            from_radius: backward.end_radius,
+            towards: m,
+            parent: Some(0),
+        }));
+    }
+    root.points.extend(forward.points.iter().skip(1));
+    root.radii.extend(forward.radii.iter().skip(1));
+    branches.push(root);
+    queue.extend(forward.divides.into_iter().map(|m| Start {
+        from: forward.end,
+        from_radius: forward.end_radius,
+        towards: m,
+        parent: Some(0),
+    }));
+    while let Some(start) = queue.pop() {
+        if branches.len() >= options.max_branches {
+            break;
+        }
+        let traced = trace(
+            distance,
+            start.from,
+            start.from_radius,
+            start.towards,
+            &directions,
+            options,
+            &branches,
+        );
+        if traced.points.len() < 2 {
+            continue;
+        }
+        let index = branches.len();
+        branches.push(ProbedBranch {
+            points: traced.points,
+            radii: traced.radii,
+            parent: start.parent,
+        });
+        queue.extend(traced.divides.into_iter().map(|m| Start {
+            from: traced.end,
+            from_radius: traced.end_radius,
+            towards: m,
+            parent: Some(index),
+        }));
+    }
+    Ok(branches)
+}
+
+/// A traced stretch of vessel: its points from `from` on, and the maxima where it divides.
+struct Traced {
+    points: Vec<DVec3>,
+    radii: Vec<f64>,
+    end: DVec3,
+    end_radius: f64,
+    divides: Vec<Maximum>,
+}
+
+/// Follows the vessel from `from` towards `first` until it ends, divides, leaves the image
+/// or meets one of `branches`.
+fn trace(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    from: DVec3,
+    from_radius: f64,
+    first: Maximum,
+    directions: &[DVec3],
+    options: &ProbeOptions,
+    branches: &[ProbedBranch],
+) -> Traced {
+    let mut points = vec![from];
+    let mut radii = vec![from_radius];
+    let mut next = first;
+    for _ in 0..options.max_steps {
+        let (p, r) = centre(
+            distance,
+            next.point,
+            next.direction,
+            0.5 * next.depth.max(options.min_step),
+            options.min_step,
+        );
+        if met(branches, p, from, 2.0 * options.sphere * from_radius) {
+            break;
+        }
+        let heading = (p - *points.last().unwrap_or(&from))
+            .try_normalize()
+            .unwrap_or(next.direction);
+        points.push(p);
+        radii.push(r);
+        let mut ahead = Vec::new();
+        let mut radius = (options.sphere * r).max(options.min_step);
+        while radius >= options.min_step {
+            ahead = maxima(distance, p, radius, Some(heading), directions, options);
+            if ahead
+                .first()
+                .is_some_and(|m| m.depth >= options.depth_ratio * r)
+            {
+                break;
+            }
+            ahead.clear();
+            radius *= 0.5;
+        }
+        let Some(&best) = ahead.first() else {
+            break;
+        };
+        let wide = maxima(
+            distance,
+            p,
+            options.divide_sphere * r,
+            Some(heading),
+            directions,
+            options,
+        );
+        let deepest = wide.first().map_or(0.0, |m| m.depth).max(r);
+        let divides: Vec<Maximum> = wide
+            .iter()
+            .filter(|m| m.depth >= options.branch_ratio * deepest)
+            .copied()
+            .collect();
+        if divides.len() > 1 {
+            return Traced {
+                end: p,
+                end_radius: r,
+                points,
+                radii,
+                divides,
+            };
+        }
+        next = best;
+    }
+    let end = *points.last().unwrap_or(&from);
+    let end_radius = *radii.last().unwrap_or(&from_radius);
+    Traced {
+        points,
+        radii,
+        end,
+        end_radius,
+        divides: Vec::new(),
+    }
+}
+
+/// Whether `p` lies in the tube of a branch already traced (within the radius of one of its
+/// points), leaving out the points within `clear` of `start`, where the branch being traced
+/// leaves its parent and siblings by design.
+fn met(branches: &[ProbedBranch], p: DVec3, start: DVec3, clear: f64) -> bool {
+    branches.iter().any(|b| {
+        b.points
+            .iter()
+            .zip(&b.radii)
+            .any(|(q, r)| q.distance(start) > clear && q.distance(p) < *r)
+    })
+}
+
+/// A branch's raw points smoothed and resampled: `iterations` of Laplacian smoothing (each
+/// interior point moved halfway to its neighbours' mean; the ends fixed), then points every
+/// `spacing` mm along the interpolating C^2 spline through them. Noise of the probe's steps
+/// (a fraction of a voxel) averages out; the vessel's own bends, many steps long, stay.
+pub fn smooth(points: &[DVec3], iterations: usize, spacing: f64) -> Vec<DVec3> {
+    let mut p = points.to_vec();
+    for _ in 0..iterations {
+        let q = p.clone();
+        for i in 1..p.len().saturating_sub(1) {
+            p[i] = 0.5 * q[i] + 0.25 * (q[i - 1] + q[i + 1]);
+        }
+    }
+    let Ok(line) = crate::geometry::Centerline::new(&p) else {
+        return p;
+    };
+    let n = (line.length() / spacing).ceil().max(1.0) as usize;
+    (0..=n)
+        .map(|i| line.point(line.length() * i as f64 / n as f64))
+        .collect()
+}

@@ -1,0 +1,351 @@
+//! Image volumes: a regular grid of scalar values and its place in the world, as ITK reads
+//! it (LPS). world = origin + direction (index * spacing), with index = (i, j, k) the voxel's
+//! integer position along the grid's axes (i fastest in memory) and `direction`'s columns the
+//! world directions of those axes. Voxel values are the voxels' centres' values.
+//!
+//! [`read_volume`] reads MetaImage ([`metaimage`]), NIfTI-1 ([`nifti`]) and NRRD ([`nrrd`])
+//! files into a [`Volume`], every value converted to `f32` and every geometry brought to ITK's
+//! LPS frame. The readers are written here rather than taken from a crate: no well-kept Rust
+//! crate reads MetaImage or NRRD with ITK's LPS geometry, and nifti-rs brings ndarray and
+//! leaves the RAS/LPS frame and the sform/qform choice to the caller. Each reader parses its
+//! header into a plain struct, then reads the data; none panics on any input, and each error
+//! names the file (and, for a header field, its line).
+
+pub mod metaimage;
+pub mod nifti;
+pub mod nrrd;
+
+use std::io::{self, Read};
+use std::path::{Path, PathBuf};
+
+use glam::{DMat3, DVec3};
+
+/// A scalar volume in world millimetres (LPS).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Volume {
+    /// Voxels along i, j, k.
+    pub dims: [usize; 3],
+    /// mm between voxel centres along i, j, k.
+    pub spacing: DVec3,
+    /// World position of voxel (0, 0, 0), mm.
+    pub origin: DVec3,
+    /// Columns: the unit world directions of the i, j and k axes.
+    pub direction: DMat3,
+    /// Values, index `i + dims[0] (j + dims[1] k)`.
+    pub data: Vec<f32>,
+}
+
+impl Volume {
+    /// The voxel count, `dims[0] dims[1] dims[2]`.
+    pub fn len(&self) -> usize {
+        self.dims.iter().product()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The memory index of voxel (i, j, k).
+    pub fn offset(&self, i: usize, j: usize, k: usize) -> usize {
+        i + self.dims[0] * (j + self.dims[1] * k)
+    }
+
+    /// The value of voxel (i, j, k); `None` outside the grid.
+    pub fn get(&self, i: usize, j: usize, k: usize) -> Option<f32> {
+        (i < self.dims[0] && j < self.dims[1] && k < self.dims[2])
+            .then(|| self.data[self.offset(i, j, k)])
+    }
+
+    /// World position of the continuous index `index` (voxel centres at integers).
+    pub fn world(&self, index: DVec3) -> DVec3 {
+        self.origin + self.direction * (index * self.spacing)
+    }
+
+    /// The continuous index of world point `p` (the inverse of [`Volume::world`]).
+    pub fn index_of(&self, p: DVec3) -> DVec3 {
+        (self.direction.inverse() * (p - self.origin)) / self.spacing
+    }
+
+    /// The value at world point `p`, trilinear between voxel centres; `None` outside the
+    /// grid's hull of centres.
+    pub fn sample(&self, p: DVec3) -> Option<f64> {
+        let q = self.index_of(p);
+        let max = DVec3::new(
+            self.dims[0] as f64 - 1.0,
+            self.dims[1] as f64 - 1.0,
+            self.dims[2] as f64 - 1.0,
+        );
+        if !(q.cmpge(DVec3::ZERO).all() && q.cmple(max).all()) {
+            return None;
+        }
+        let base = q.floor().min(max - DVec3::ONE).max(DVec3::ZERO);
+        let t = q - base;
+        let (i, j, k) = (base.x as usize, base.y as usize, base.z as usize);
+        let v = |di: usize, dj: usize, dk: usize| {
+            let at = |n: usize, d: usize, dim: usize| (n + d).min(dim - 1);
+            f64::from(
+                self.data[self.offset(
+                    at(i, di, self.dims[0]),
+                    at(j, dj, self.dims[1]),
+                    at(k, dk, self.dims[2]),
+                )],
+            )
+        };
+        let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
+        let x00 = lerp(v(0, 0, 0), v(1, 0, 0), t.x);
+        let x10 = lerp(v(0, 1, 0), v(1, 1, 0), t.x);
+        let x01 = lerp(v(0, 0, 1), v(1, 0, 1), t.x);
+        let x11 = lerp(v(0, 1, 1), v(1, 1, 1), t.x);
+        Some(lerp(lerp(x00, x10, t.y), lerp(x01, x11, t.y), t.z))
+    }
+}
+
+/// Why a volume could not be read. Every message starts with the file it is about.
+#[derive(Debug, thiserror::Error)]
+pub enum VolumeError {
+    /// The file could not be read at all.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: io::Error,
+    },
+    /// A header field (at `line`, counted from 1) is malformed or not supported.
+    #[error("{}:{line}: {message}", path.display())]
+    Header {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    /// The file as a whole is wrong: a missing field, its data, or its geometry.
+    #[error("{}: {message}", path.display())]
+    Invalid { path: PathBuf, message: String },
+    /// The file's name ends in none of the extensions [`read_volume`] knows.
+    #[error(
+        "{}: unknown volume format (expected .mha, .mhd, .nii, .nii.gz, .nrrd or .nhdr)",
+        path.display()
+    )]
+    UnknownFormat { path: PathBuf },
+}
+
+impl VolumeError {
+    fn header(path: &Path, line: usize, message: impl Into<String>) -> Self {
+        VolumeError::Header {
+            path: path.to_path_buf(),
+            line,
+            message: message.into(),
+        }
+    }
+
+    fn invalid(path: &Path, message: impl Into<String>) -> Self {
+        VolumeError::Invalid {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Reads the volume at `path`, choosing the format by its extension (case-insensitive):
+/// `.mha`/`.mhd` MetaImage, `.nii`/`.nii.gz` NIfTI-1, `.nrrd`/`.nhdr` NRRD. The result is in
+/// ITK's LPS frame whatever the file's own frame.
+pub fn read_volume(path: &Path) -> Result<Volume, VolumeError> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if name.ends_with(".mha") || name.ends_with(".mhd") {
+        metaimage::read(path)
+    } else if name.ends_with(".nii") || name.ends_with(".nii.gz") {
+        nifti::read(path)
+    } else if name.ends_with(".nrrd") || name.ends_with(".nhdr") {
+        nrrd::read(path)
+    } else {
+        Err(VolumeError::UnknownFormat {
+            path: path.to_path_buf(),
+        })
+    }
+}
+
+/// The most voxels a volume may have (2^31, 8 GiB of `f32`).
+const MAX_VOXELS: u64 = 1 << 31;
+
+/// The stored type of a voxel value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum ScalarType {
+    U8,
+    I8,
+    U16,
+    I16,
+    U32,
+    I32,
+    U64,
+    I64,
+    F32,
+    F64,
+}
+
+impl ScalarType {
+    fn size(self) -> usize {
+        match self {
+            ScalarType::U8 | ScalarType::I8 => 1,
+            ScalarType::U16 | ScalarType::I16 => 2,
+            ScalarType::U32 | ScalarType::I32 | ScalarType::F32 => 4,
+            ScalarType::U64 | ScalarType::I64 | ScalarType::F64 => 8,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            ScalarType::U8 => "uint8",
+            ScalarType::I8 => "int8",
+            ScalarType::U16 => "uint16",
+            ScalarType::I16 => "int16",
+            ScalarType::U32 => "uint32",
+            ScalarType::I32 => "int32",
+            ScalarType::U64 => "uint64",
+            ScalarType::I64 => "int64",
+            ScalarType::F32 => "float32",
+            ScalarType::F64 => "float64",
+        }
+    }
+
+    /// The values of `bytes` (a whole number of values, in the given byte order) as `f32`.
+    fn decode(self, bytes: &[u8], big_endian: bool) -> Vec<f32> {
+        match self {
+            ScalarType::U8 => bytes.iter().map(|&b| f32::from(b)).collect(),
+            ScalarType::I8 => bytes.iter().map(|&b| f32::from(b as i8)).collect(),
+            ScalarType::U16 => decode_as(bytes, big_endian, |b| f32::from(u16::from_le_bytes(b))),
+            ScalarType::I16 => decode_as(bytes, big_endian, |b| f32::from(i16::from_le_bytes(b))),
+            ScalarType::U32 => decode_as(bytes, big_endian, |b| u32::from_le_bytes(b) as f32),
+            ScalarType::I32 => decode_as(bytes, big_endian, |b| i32::from_le_bytes(b) as f32),
+            ScalarType::U64 => decode_as(bytes, big_endian, |b| u64::from_le_bytes(b) as f32),
+            ScalarType::I64 => decode_as(bytes, big_endian, |b| i64::from_le_bytes(b) as f32),
+            ScalarType::F32 => decode_as(bytes, big_endian, f32::from_le_bytes),
+            ScalarType::F64 => decode_as(bytes, big_endian, |b| f64::from_le_bytes(b) as f32),
+        }
+    }
+}
+
+/// `value` of each `N`-byte chunk, handed over in little-endian order.
+fn decode_as<const N: usize>(
+    bytes: &[u8],
+    big_endian: bool,
+    value: impl Fn([u8; N]) -> f32,
+) -> Vec<f32> {
+    bytes
+        .chunks_exact(N)
+        .map(|chunk| {
+            let mut b = [0; N];
+            b.copy_from_slice(chunk);
+            if big_endian {
+                b.reverse();
+            }
+            value(b)
+        })
+        .collect()
+}
+
+/// The voxel count of a grid of `dims`, refused when an axis is empty or the count exceeds
+/// [`MAX_VOXELS`].
+fn voxel_count(dims: [u64; 3]) -> Result<usize, String> {
+    if dims.contains(&0) {
+        return Err(format!(
+            "the grid {} has an empty axis",
+            grid_name(dims.map(|d| d as usize))
+        ));
+    }
+    dims.iter()
+        .try_fold(1u64, |n, &d| n.checked_mul(d))
+        .filter(|&n| n <= MAX_VOXELS)
+        .and_then(|n| usize::try_from(n).ok())
+        .ok_or_else(|| {
+            format!(
+                "the grid {}x{}x{} has more than 2^31 voxels",
+                dims[0], dims[1], dims[2]
+            )
+        })
+}
+
+fn grid_name(dims: [usize; 3]) -> String {
+    format!("{}x{}x{}", dims[0], dims[1], dims[2])
+}
+
+/// The first `dims` voxels of `bytes` as `f32`; an error when `bytes` is too short.
+fn decode_voxels(
+    bytes: &[u8],
+    dims: [usize; 3],
+    ty: ScalarType,
+    big_endian: bool,
+) -> Result<Vec<f32>, String> {
+    let needed = dims[0] * dims[1] * dims[2] * ty.size();
+    if bytes.len() < needed {
+        return Err(format!(
+            "the data is {} bytes but {} {} voxels need {needed}",
+            bytes.len(),
+            grid_name(dims),
+            ty.name(),
+        ));
+    }
+    Ok(ty.decode(&bytes[..needed], big_endian))
+}
+
+/// The whole file at `path`; an empty file is an error.
+fn read_file(path: &Path) -> Result<Vec<u8>, VolumeError> {
+    let bytes = std::fs::read(path).map_err(|source| VolumeError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if bytes.is_empty() {
+        return Err(VolumeError::invalid(path, "the file is empty"));
+    }
+    Ok(bytes)
+}
+
+/// At most `limit` bytes decompressed from `reader` (a zlib or gzip decoder).
+fn decompress(mut reader: impl Read, limit: usize) -> Result<Vec<u8>, String> {
+    let mut out = Vec::new();
+    reader
+        .by_ref()
+        .take(limit as u64)
+        .read_to_end(&mut out)
+        .map_err(|e| format!("cannot decompress: {e}"))?;
+    Ok(out)
+}
+
+/// A number of a header field: finite, or an error naming the text.
+fn parse_number(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(format!("'{text}' is not a finite number")),
+        Err(_) => Err(format!("'{text}' is not a number")),
+    }
+}
+
+/// Spacing and direction from the grid's index-to-world axes (column c: the world step of one
+/// voxel along axis c, mm): spacing their lengths, direction their unit vectors. Refused when a
+/// value is not finite, an axis has no length, or the axes are (nearly) coplanar.
+fn axes_geometry(axes: DMat3) -> Result<(DVec3, DMat3), String> {
+    if !axes.is_finite() {
+        return Err("the direction or spacing is not finite".into());
+    }
+    let spacing = DVec3::new(
+        axes.x_axis.length(),
+        axes.y_axis.length(),
+        axes.z_axis.length(),
+    );
+    if let Some(axis) = (0..3).find(|&a| spacing[a] <= 0.0) {
+        return Err(format!("axis {axis} has zero length (spacing 0)"));
+    }
+    let direction = DMat3::from_cols(
+        axes.x_axis / spacing.x,
+        axes.y_axis / spacing.y,
+        axes.z_axis / spacing.z,
+    );
+    if direction.determinant().abs() < 1e-6 {
+        return Err("the direction matrix is singular (its axes are coplanar)".into());
+    }
+    Ok((spacing, direction))
+}
+
+/// LPS from RAS (and back): x and y negated.
+const RAS_TO_LPS: DMat3 = DMat3::from_diagonal(DVec3::new(-1.0, -1.0, 1.0));

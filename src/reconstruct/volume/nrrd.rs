@@ -1,0 +1,370 @@
+//! NRRD: `.nrrd`, the data attached after the header, and `.nhdr`, a header naming its data
+//! file (`data file`, relative to the header's folder). The header is the `NRRD000n` magic
+//! line, then `field: value` lines (`#` comments, `key:=value` pairs ignored), ending at the
+//! first blank line. Encodings `raw` and `gzip` (`gz`); `line skip` lines and then
+//! `byte skip` bytes are skipped (`byte skip` counts decompressed bytes for gzip, and -1 takes
+//! the last bytes of raw data).
+//!
+//! Geometry: world = `space origin` + Σ index_c `space directions`_c, so each direction is a
+//! voxel step and its length the spacing, in the frame `space` names. Left-posterior-superior
+//! (`LPS`), `3D-right-handed`, a bare `space dimension: 3` and no space at all are taken as
+//! LPS; right-anterior-superior (`RAS`) and left-anterior-superior (`LAS`) are brought to LPS
+//! by negating x and y, or y. Without `space directions`, the older `spacings` scale the
+//! grid's axes, taken as the LPS axes. Only `dimension: 3` is read, every axis spatial.
+
+use std::path::{Path, PathBuf};
+
+use flate2::read::MultiGzDecoder;
+use glam::{DMat3, DVec3};
+
+use super::{
+    RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, decode_voxels, decompress,
+    parse_number, read_file, voxel_count,
+};
+
+/// One `field: value` line of the header, its field name in lower case.
+struct Field {
+    key: String,
+    value: String,
+    line: usize,
+}
+
+/// A NRRD header, checked; its geometry in LPS.
+struct Header {
+    dims: [usize; 3],
+    ty: ScalarType,
+    gzip: bool,
+    big_endian: bool,
+    axes: DMat3,
+    origin: DVec3,
+    line_skip: usize,
+    byte_skip: i64,
+    /// The separate data file, joined to the header's folder, and its line.
+    data_file: Option<(PathBuf, usize)>,
+}
+
+/// Reads the NRRD (`.nrrd` or `.nhdr`) at `path`.
+pub fn read(path: &Path) -> Result<Volume, VolumeError> {
+    let bytes = read_file(path)?;
+    let (fields, data_start) = fields(path, &bytes)?;
+    let header = header(path, &fields)?;
+    let data = match &header.data_file {
+        Some((data_path, line)) => {
+            let data_bytes = std::fs::read(data_path).map_err(|e| {
+                VolumeError::header(
+                    path,
+                    *line,
+                    format!("cannot read data file '{}': {e}", data_path.display()),
+                )
+            })?;
+            voxels(&data_bytes, &header).map_err(|m| VolumeError::invalid(data_path, m))?
+        }
+        None => voxels(&bytes[data_start..], &header).map_err(|m| VolumeError::invalid(path, m))?,
+    };
+    let (spacing, direction) = axes_geometry(header.axes).map_err(|m| {
+        match find(&fields, &["space directions"]).or_else(|| find(&fields, &["spacings"])) {
+            Some(f) => VolumeError::header(path, f.line, format!("{}: {m}", f.key)),
+            None => VolumeError::invalid(path, m),
+        }
+    })?;
+    Ok(Volume {
+        dims: header.dims,
+        spacing,
+        origin: header.origin,
+        direction,
+        data,
+    })
+}
+
+/// The header's fields, and the offset of the first byte after the blank line ending it (the
+/// file's length when it has none).
+fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError> {
+    if !bytes.starts_with(b"NRRD") {
+        return Err(VolumeError::invalid(
+            path,
+            "not a NRRD file (it does not start with 'NRRD')",
+        ));
+    }
+    let mut fields = Vec::new();
+    let mut start = 0;
+    let mut line = 0;
+    while start < bytes.len() {
+        line += 1;
+        let end = bytes[start..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(bytes.len(), |n| start + n + 1);
+        let raw = &bytes[start..end];
+        start = end;
+        let text = std::str::from_utf8(raw)
+            .map_err(|_| VolumeError::header(path, line, "not a NRRD header line (not text)"))?
+            .trim_end_matches(['\n', '\r']);
+        if text.trim().is_empty() {
+            break;
+        }
+        if line == 1 || text.starts_with('#') || text.contains(":=") {
+            continue;
+        }
+        let Some((key, value)) = text.split_once(": ") else {
+            return Err(VolumeError::header(
+                path,
+                line,
+                format!(
+                    "expected 'field: value', found '{}'",
+                    text.chars().take(40).collect::<String>()
+                ),
+            ));
+        };
+        fields.push(Field {
+            key: key.trim().to_ascii_lowercase(),
+            value: value.trim().to_string(),
+            line,
+        });
+    }
+    Ok((fields, start))
+}
+
+/// The field named any of `keys` (lower case).
+fn find<'a>(fields: &'a [Field], keys: &[&str]) -> Option<&'a Field> {
+    fields.iter().find(|f| keys.contains(&f.key.as_str()))
+}
+
+fn scalar_type(name: &str) -> Option<ScalarType> {
+    Some(match name {
+        "signed char" | "int8" | "int8_t" => ScalarType::I8,
+        "uchar" | "unsigned char" | "uint8" | "uint8_t" => ScalarType::U8,
+        "short" | "short int" | "signed short" | "signed short int" | "int16" | "int16_t" => {
+            ScalarType::I16
+        }
+        "ushort" | "unsigned short" | "unsigned short int" | "uint16" | "uint16_t" => {
+            ScalarType::U16
+        }
+        "int" | "signed int" | "int32" | "int32_t" => ScalarType::I32,
+        "uint" | "unsigned int" | "uint32" | "uint32_t" => ScalarType::U32,
+        "longlong"
+        | "long long"
+        | "long long int"
+        | "signed long long"
+        | "signed long long int"
+        | "int64"
+        | "int64_t" => ScalarType::I64,
+        "ulonglong" | "unsigned long long" | "unsigned long long int" | "uint64" | "uint64_t" => {
+            ScalarType::U64
+        }
+        "float" => ScalarType::F32,
+        "double" => ScalarType::F64,
+        _ => return None,
+    })
+}
+
+/// The vectors `(x,y,z)` of a `space directions` or `space origin` value.
+fn vectors(value: &str) -> Result<Vec<DVec3>, String> {
+    let mut rest = value.trim();
+    let mut out = Vec::new();
+    while !rest.is_empty() {
+        if rest.starts_with("none") {
+            return Err("an axis is 'none'; every axis must be spatial".into());
+        }
+        let Some(inner) = rest.strip_prefix('(') else {
+            return Err(format!("expected '(x,y,z)', found '{rest}'"));
+        };
+        let Some((inner, after)) = inner.split_once(')') else {
+            return Err("a vector has no closing ')'".into());
+        };
+        let numbers = inner
+            .split(',')
+            .map(|n| parse_number(n.trim()))
+            .collect::<Result<Vec<_>, _>>()?;
+        if numbers.len() != 3 {
+            return Err(format!(
+                "a vector has {} components but the space has 3",
+                numbers.len()
+            ));
+        }
+        out.push(DVec3::from_slice(&numbers));
+        rest = after.trim_start();
+    }
+    Ok(out)
+}
+
+fn header(path: &Path, fields: &[Field]) -> Result<Header, VolumeError> {
+    let at = |f: &Field, m: String| VolumeError::header(path, f.line, format!("{}: {m}", f.key));
+    let required = |key: &str| {
+        find(fields, &[key])
+            .ok_or_else(|| VolumeError::invalid(path, format!("the header has no '{key}' field")))
+    };
+    let dimension = required("dimension")?;
+    if dimension.value != "3" {
+        return Err(at(
+            dimension,
+            format!("is {}; only 3-D volumes are read", dimension.value),
+        ));
+    }
+    let sizes = required("sizes")?;
+    let words: Vec<&str> = sizes.value.split_whitespace().collect();
+    if words.len() != 3 {
+        return Err(at(
+            sizes,
+            format!("has {} numbers but dimension is 3", words.len()),
+        ));
+    }
+    let mut dims = [0u64; 3];
+    for (d, word) in dims.iter_mut().zip(&words) {
+        *d = word
+            .parse()
+            .map_err(|_| at(sizes, format!("'{word}' is not a positive integer")))?;
+    }
+    voxel_count(dims).map_err(|m| at(sizes, m))?;
+
+    let type_field = required("type")?;
+    let ty = scalar_type(&type_field.value)
+        .ok_or_else(|| at(type_field, format!("unknown type '{}'", type_field.value)))?;
+    let encoding = required("encoding")?;
+    let gzip = match encoding.value.as_str() {
+        "raw" => false,
+        "gzip" | "gz" => true,
+        "ascii" | "text" | "txt" | "hex" | "bzip2" | "bz2" => {
+            return Err(at(
+                encoding,
+                format!("'{}' is not read; only raw and gzip are", encoding.value),
+            ));
+        }
+        other => return Err(at(encoding, format!("unknown encoding '{other}'"))),
+    };
+    let big_endian = match find(fields, &["endian"]) {
+        Some(f) if f.value == "big" => true,
+        Some(f) if f.value == "little" => false,
+        Some(f) => return Err(at(f, format!("is '{}', not little or big", f.value))),
+        None if ty.size() == 1 => false,
+        None => {
+            return Err(VolumeError::invalid(
+                path,
+                format!(
+                    "the header has no 'endian' field, needed for {} data",
+                    ty.name()
+                ),
+            ));
+        }
+    };
+
+    let frame = match (find(fields, &["space"]), find(fields, &["space dimension"])) {
+        (Some(f), _) => match f.value.as_str() {
+            "left-posterior-superior" | "LPS" | "3D-right-handed" => DMat3::IDENTITY,
+            "right-anterior-superior" | "RAS" => RAS_TO_LPS,
+            "left-anterior-superior" | "LAS" => DMat3::from_diagonal(DVec3::new(1.0, -1.0, 1.0)),
+            other => return Err(at(f, format!("space '{other}' is not read"))),
+        },
+        (None, Some(f)) if f.value == "3" => DMat3::IDENTITY,
+        (None, Some(f)) => return Err(at(f, format!("is {}; only 3 is read", f.value))),
+        (None, None) => DMat3::IDENTITY,
+    };
+    let origin = match find(fields, &["space origin"]) {
+        Some(f) => match vectors(&f.value).map_err(|m| at(f, m))?[..] {
+            [o] => frame * o,
+            _ => return Err(at(f, "must be one vector".into())),
+        },
+        None => DVec3::ZERO,
+    };
+    let axes = match (
+        find(fields, &["space directions"]),
+        find(fields, &["spacings"]),
+    ) {
+        (Some(f), _) => match vectors(&f.value).map_err(|m| at(f, m))?[..] {
+            [i, j, k] => frame * DMat3::from_cols(i, j, k),
+            ref v => {
+                return Err(at(f, format!("has {} vectors but dimension is 3", v.len())));
+            }
+        },
+        (None, Some(f)) => {
+            let s = f
+                .value
+                .split_whitespace()
+                .map(parse_number)
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|m| at(f, m))?;
+            if s.len() != 3 {
+                return Err(at(f, format!("has {} numbers but dimension is 3", s.len())));
+            }
+            if s.iter().any(|&v| v <= 0.0) {
+                return Err(at(f, "must be positive".into()));
+            }
+            DMat3::from_diagonal(DVec3::from_slice(&s))
+        }
+        (None, None) => DMat3::IDENTITY,
+    };
+
+    let line_skip = match find(fields, &["line skip", "lineskip"]) {
+        Some(f) => f
+            .value
+            .parse()
+            .map_err(|_| at(f, format!("'{}' is not a count of lines", f.value)))?,
+        None => 0,
+    };
+    let byte_skip = match find(fields, &["byte skip", "byteskip"]) {
+        Some(f) => match f.value.parse::<i64>() {
+            Ok(-1) if gzip => return Err(at(f, "-1 is only for raw data".into())),
+            Ok(n) if n >= -1 => n,
+            _ => {
+                return Err(at(
+                    f,
+                    format!("'{}' is not -1 or a count of bytes", f.value),
+                ));
+            }
+        },
+        None => 0,
+    };
+    let data_file = match find(fields, &["data file", "datafile"]) {
+        Some(f) if f.value.starts_with("LIST") || f.value.split_whitespace().count() > 1 => {
+            return Err(at(
+                f,
+                "names several files; only one data file is read".into(),
+            ));
+        }
+        Some(f) => {
+            let folder = path.parent().unwrap_or(Path::new(""));
+            Some((folder.join(&f.value), f.line))
+        }
+        None => None,
+    };
+    Ok(Header {
+        dims: dims.map(|d| d as usize),
+        ty,
+        gzip,
+        big_endian,
+        axes,
+        origin,
+        line_skip,
+        byte_skip,
+        data_file,
+    })
+}
+
+/// The voxels of `bytes`, the data as stored (after the header, or a whole data file).
+fn voxels(bytes: &[u8], h: &Header) -> Result<Vec<f32>, String> {
+    let mut bytes = bytes;
+    for _ in 0..h.line_skip {
+        let Some(n) = bytes.iter().position(|&b| b == b'\n') else {
+            return Err(format!(
+                "line skip is {} but the data has fewer lines",
+                h.line_skip
+            ));
+        };
+        bytes = &bytes[n + 1..];
+    }
+    let needed = h.dims.iter().product::<usize>() * h.ty.size();
+    let skip = usize::try_from(h.byte_skip).ok();
+    if h.gzip {
+        let skip = skip.unwrap_or_default();
+        let raw = decompress(MultiGzDecoder::new(bytes), skip.saturating_add(needed))?;
+        let raw = raw.get(skip..).unwrap_or_default();
+        return decode_voxels(raw, h.dims, h.ty, h.big_endian)
+            .map_err(|m| format!("decompressed, {m}"));
+    }
+    let data = match skip {
+        Some(skip) => bytes
+            .get(skip..)
+            .ok_or_else(|| format!("byte skip is {skip} but the data is {} bytes", bytes.len()))?,
+        None => &bytes[bytes.len().saturating_sub(needed)..],
+    };
+    decode_voxels(data, h.dims, h.ty, h.big_endian)
+}
