@@ -2,9 +2,10 @@
 //! and on random ones), STL, VTP, PLY and OBJ files, and `angioscope export-mesh` (CPU and GPU
 //! giving the same mesh).
 
+mod common;
+
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use angioscope::analysis::mesh::{
     GridError, SampleGrid, TriangleMesh, bounding_box, components, edge_report,
@@ -19,6 +20,7 @@ use angioscope::analysis::{SectionPlane, section_in_plane};
 use angioscope::field::VesselField;
 use angioscope::scene::load_scene;
 use base64::Engine as _;
+use common::{angioscope, stderr};
 use glam::DVec3;
 
 const PI: f64 = std::f64::consts::PI;
@@ -718,19 +720,6 @@ fn bad_vtp_files_are_errors_not_panics() {
 }
 
 // --- export-mesh ---------------------------------------------------------------------------
-
-fn angioscope(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_angioscope"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// Vertices and `f` lines of an OBJ file.
 fn read_obj(path: &Path) -> (Vec<DVec3>, Vec<DVec3>, Vec<String>) {

@@ -7,7 +7,7 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use angioscope::analysis::{BranchProfile, LesionKind};
 use angioscope::field::VesselField;
@@ -15,19 +15,8 @@ use angioscope::navigation::{MARGIN, Pose, Skeleton};
 use angioscope::record::{
     FlightOptions, OutputKind, PathSample, RouteSpec, flight, parse_path, path_csv, resample,
 };
+use common::{angioscope, stderr};
 use glam::DVec3;
-
-fn angioscope(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_angioscope"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("angioscope-record-{}-{name}", std::process::id()));

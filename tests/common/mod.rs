@@ -1,4 +1,5 @@
-//! Scenes built in code for tests that must not depend on the generator.
+//! Scenes built in code for tests that must not depend on the generator, and running the
+//! real binary.
 
 #![allow(dead_code)]
 
@@ -69,4 +70,21 @@ pub fn scene(name: &str) -> Scene {
     load_scene(std::path::Path::new(&path))
         .unwrap_or_else(|e| panic!("{e}"))
         .scene
+}
+
+/// Runs the real binary with `args` in the project's root.
+pub fn angioscope(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_angioscope"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+pub fn stdout(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
 }
