@@ -338,17 +338,14 @@ fn cli_json_against_a_surface_and_errors() {
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("unknown reference format"));
 }
 
-/// Real data (vmtk's aorta), printed and not asserted against the project's targets: run
-/// with `cargo test --release --test validate -- --ignored --nocapture`.
+/// Real data: the committed reconstruction of vmtk's aorta against vmtk's own surface,
+/// centerlines and level set (issue 6's targets: mean surface distance <= 0.25 mm, skeleton
+/// within 1.0 mm mean; AUMC no higher than vmtk's surface's, which is not met: held at the
+/// measured 0.141 against 0.119 so that it cannot get worse unseen; Dice as measured).
 #[test]
-#[ignore]
 fn real_data_vmtk_aorta() {
     let data = "tests/data/vmtk-aorta";
-    for (reference, extra) in [
-        ("aorta-surface.stl", ["--reference-frame", "ras"]),
-        ("aorta-centerline.vtp", ["--reference-frame", "ras"]),
-        ("aorta-final-levelset.mha", ["--inside", "negative"]),
-    ] {
+    let against = |reference: &str, extra: [&str; 2]| {
         let path = format!("{data}/{reference}");
         let json = validate_json(&[
             "scenes/vmtk-aorta.ron",
@@ -357,6 +354,16 @@ fn real_data_vmtk_aorta() {
             extra[0],
             extra[1],
         ]);
-        println!("{reference}: {json:?}");
-    }
+        eprintln!("{reference}: {json:?}");
+        json
+    };
+    let surface = against("aorta-surface.stl", ["--reference-frame", "ras"]);
+    assert!(number(&surface, "mean") <= 0.25, "{surface:?}");
+    assert_eq!(number(&surface, "unprojected"), 0.0, "{surface:?}");
+    assert!(number(&surface, "p95") <= 0.5, "{surface:?}");
+    assert!(number(&surface, "aumc") <= 0.15, "{surface:?}");
+    let centerline = against("aorta-centerline.vtp", ["--reference-frame", "ras"]);
+    assert!(number(&centerline, "mean") <= 1.0, "{centerline:?}");
+    let volume = against("aorta-final-levelset.mha", ["--inside", "negative"]);
+    assert!(number(&volume, "dice") >= 0.9, "{volume:?}");
 }

@@ -37,7 +37,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::area::{AreaError, branch_centerline};
-use super::mesh::{GridError, SampleGrid, TriangleMesh, polygonise};
+use super::mesh::TriangleMesh;
+use super::mesh::surface::{self, SurfaceError, SurfaceOptions, Voxel};
 use crate::field::VesselField;
 use crate::reconstruct::{Segmentation, Volume};
 use crate::scene::Scene;
@@ -87,10 +88,8 @@ impl ReferenceFrame {
 /// Why validation could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum ValidateError {
-    #[error("the scene has no sections, so no surface")]
-    NoSections,
-    #[error("the surface F = 0: {0}")]
-    Grid(#[from] GridError),
+    #[error(transparent)]
+    Surface(#[from] SurfaceError),
     #[error("{0}")]
     Skeleton(#[from] AreaError),
 }
@@ -376,47 +375,25 @@ pub fn discrete_aumc(mesh: &TriangleMesh) -> Option<f64> {
     weighted_mean_abs(discrete_mean_curvature(mesh).into_iter().flatten())
 }
 
-/// A mesh of F = 0 for validation: F sampled on a grid of `voxel` mm (coarsened to at most
-/// [`MAX_VALIDATION_SAMPLES`] samples) over the field's bounds plus two voxels, polygonised
-/// by marching tetrahedra, each vertex moved onto F = 0 by Newton steps where they converge
-/// within a voxel. Returns the mesh and the voxel used.
+/// A mesh of F = 0 for validation: [`surface::refined_surface`] of F evaluated on the CPU on
+/// a grid of `voxel` mm ([`VALIDATION_VOXEL`] when that is not a positive number), coarsened
+/// to at most [`MAX_VALIDATION_SAMPLES`] samples, over the field's bounds plus two voxels:
+/// the mesh `angioscope export-mesh --voxel` writes at the voxel used, its vertices on F = 0
+/// to [`surface::REFINE_TOLERANCE`]. Returns the mesh and the voxel used.
 pub fn surface_mesh(field: &VesselField, voxel: f64) -> Result<(TriangleMesh, f64), ValidateError> {
-    let bounds = field.bounds();
-    if bounds.is_empty() {
-        return Err(ValidateError::NoSections);
-    }
-    let grid_for = |h: f64| {
-        let dims = (bounds.size() / h)
-            .ceil()
-            .to_array()
-            .map(|n| n as usize + 5);
-        SampleGrid {
-            dims,
-            origin: bounds.min - DVec3::splat(2.0 * h),
-            spacing: DVec3::splat(h),
-        }
-    };
-    let mut h = if voxel > 0.0 && voxel.is_finite() {
+    let voxel = if voxel > 0.0 && voxel.is_finite() {
         voxel
     } else {
         VALIDATION_VOXEL
     };
-    while grid_for(h).len() > MAX_VALIDATION_SAMPLES {
-        h *= 1.05;
-    }
-    let grid = grid_for(h);
-    let values: Vec<f64> = (0..grid.len())
-        .into_par_iter()
-        .with_min_len(4096)
-        .map(|n| field.value(grid.point_at(n)))
-        .collect();
-    let mut mesh = polygonise(&values, &grid, 0.0)?.mesh;
-    mesh.vertices.par_iter_mut().for_each(|p| {
-        if let Some(q) = newton(field, *p).filter(|q| q.distance(*p) <= h) {
-            *p = q;
-        }
-    });
-    Ok((mesh, h))
+    let options = SurfaceOptions {
+        voxel: Voxel::OrCoarser(voxel),
+        max_samples: MAX_VALIDATION_SAMPLES,
+    };
+    let grid = surface::choose_grid(field, &options)?.grid;
+    let evaluation = surface::evaluate_cpu(field, &grid, &|_, _| {});
+    let surface = surface::refined_surface(field, &grid, evaluation, &|_, _| {})?;
+    Ok((surface.mesh, grid.spacing.x))
 }
 
 /// Voxel counts and the Dice coefficient 2 |A n B| / (|A| + |B|) of A, the voxels inside the

@@ -1,11 +1,16 @@
-//! `angioscope generate NAME -o FILE`: a phantom scene, and its truth table beside it.
+//! `angioscope generate NAME -o FILE [--volume OUT.mha ...]`: a phantom scene, its truth
+//! table beside it, and optionally the phantom imaged as a volume.
 
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
+use angioscope::field::VesselField;
 use angioscope::files::write_atomically;
-use angioscope::phantom::{PHANTOMS, Sampling, build, design};
-use angioscope::scene::{parse_scene, save_scene, write_scene};
-use anyhow::{Context, Result, anyhow};
+use angioscope::phantom::{Imaging, PHANTOMS, Sampling, build, design, voxel_to_fit, voxelise};
+use angioscope::reconstruct::Volume;
+use angioscope::reconstruct::volume::write_metaimage;
+use angioscope::scene::{Scene, parse_scene, save_scene, write_scene};
+use anyhow::{Context, Result, anyhow, bail};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -14,9 +19,70 @@ pub struct Args {
     /// Output scene file (.ron); the true area goes to NAME.truth.csv beside it.
     #[arg(short, long)]
     output: PathBuf,
+    /// Also write the phantom as an image (MetaImage .mha): each voxel the fraction of it
+    /// inside the lumen less 0.5, a level set positive inside (`reconstruct --inside
+    /// positive`).
+    #[arg(long, value_name = "OUT.mha")]
+    volume: Option<PathBuf>,
+    /// Voxel size, mm [default: 0.5, or with --dims the size that fits the phantom].
+    #[arg(
+        long,
+        value_name = "MM",
+        requires = "volume",
+        allow_hyphen_values = true
+    )]
+    voxel: Option<f64>,
+    /// A fixed grid centred on the phantom instead of its bounds and a 3-voxel margin.
+    #[arg(long, value_name = "NXxNYxNZ", value_parser = parse_dims, requires = "volume")]
+    dims: Option<[usize; 3]>,
+    /// Standard deviation of additive Gaussian noise, in units of the lumen's contrast.
+    #[arg(
+        long,
+        value_name = "SD",
+        default_value_t = 0.0,
+        requires = "volume",
+        allow_hyphen_values = true
+    )]
+    noise: f64,
+    /// Standard deviation of a Gaussian blur (the scanner's point-spread), mm.
+    #[arg(
+        long,
+        value_name = "MM",
+        default_value_t = 0.0,
+        requires = "volume",
+        allow_hyphen_values = true
+    )]
+    blur: f64,
+    /// Seed of the noise.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "volume")]
+    seed: u64,
+}
+
+/// `NXxNYxNZ`, three positive voxel counts.
+fn parse_dims(text: &str) -> Result<[usize; 3], String> {
+    let counts = text
+        .split(['x', 'X'])
+        .map(|n| n.trim().parse::<usize>().ok().filter(|&n| n > 0))
+        .collect::<Option<Vec<usize>>>();
+    match counts.as_deref() {
+        Some(&[nx, ny, nz]) => Ok([nx, ny, nz]),
+        _ => Err(format!(
+            "'{text}' is not NXxNYxNZ (three positive counts, e.g. 512x512x200)"
+        )),
+    }
 }
 
 pub fn run(args: Args) -> Result<()> {
+    if let Some(volume) = &args.volume
+        && !volume
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mha"))
+    {
+        bail!(
+            "{}: the volume is written as MetaImage; name it .mha",
+            volume.display()
+        );
+    }
     let design = design(&args.name).ok_or_else(|| {
         anyhow!(
             "unknown phantom {:?}; known: {}",
@@ -28,6 +94,11 @@ pub fn run(args: Args) -> Result<()> {
     let text = write_scene(&phantom.scene);
     parse_scene(&text, &args.output.display().to_string())
         .context("the generated scene fails its own checks")?;
+    // Imaged before anything is written, so that bad imaging parameters leave no files.
+    let volume = match &args.volume {
+        Some(path) => Some((path, image(&phantom.scene, &args, path)?)),
+        None => None,
+    };
     save_scene(&phantom.scene, &args.output)?;
     let truth = truth_path(&args.output);
     let mut csv = String::from("branch,s,area\n");
@@ -43,7 +114,49 @@ pub fn run(args: Args) -> Result<()> {
         phantom.scene.branches.len(),
         truth.display()
     );
+    if let Some((path, (volume, imaged))) = volume {
+        let started = Instant::now();
+        let spinner = indicatif::ProgressBar::new_spinner().with_message("writing the volume");
+        spinner.enable_steady_tick(Duration::from_millis(100));
+        write_metaimage(&volume, path)?;
+        spinner.finish_and_clear();
+        let [nx, ny, nz] = volume.dims;
+        println!(
+            "wrote {} ({nx}x{ny}x{nz} voxels of {:.4} mm, positive inside; imaged in {:.2} s, \
+             written in {:.2} s)",
+            path.display(),
+            volume.spacing.x,
+            imaged.as_secs_f64(),
+            started.elapsed().as_secs_f64()
+        );
+    }
     Ok(())
+}
+
+/// The phantom `scene` imaged as `args` say (for the volume at `path`), with the time taken.
+fn image(scene: &Scene, args: &Args, path: &Path) -> Result<(Volume, Duration)> {
+    let started = Instant::now();
+    let field = VesselField::new(scene).context("the generated scene has no field")?;
+    let voxel = match (args.voxel, args.dims) {
+        (Some(voxel), _) => voxel,
+        (None, Some(dims)) => voxel_to_fit(&field, dims),
+        (None, None) => Imaging::default().voxel,
+    };
+    let imaging = Imaging {
+        voxel,
+        dims: args.dims,
+        noise: args.noise,
+        blur: args.blur,
+        seed: args.seed,
+    };
+    let bar = super::progress_bar(0, "voxelising");
+    let volume = voxelise(&field, &imaging, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })
+    .with_context(|| format!("{}: cannot image the phantom", path.display()))?;
+    bar.finish_and_clear();
+    Ok((volume, started.elapsed()))
 }
 
 /// `dir/NAME.truth.csv` for the scene `dir/NAME.ron`.

@@ -38,6 +38,23 @@ pub fn signed_area(poly: &[DVec2]) -> f64 {
     0.5 * twice
 }
 
+/// The centroid of the region a simple polygon encloses (area-weighted, by the shoelace
+/// decomposition); `None` when its area is 0.
+pub fn centroid(poly: &[DVec2]) -> Option<DVec2> {
+    let area = signed_area(poly);
+    if area == 0.0 || !area.is_finite() {
+        return None;
+    }
+    let n = poly.len();
+    let sum: DVec2 = (0..n)
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            (a + b) * a.perp_dot(b)
+        })
+        .sum();
+    Some(sum / (6.0 * area))
+}
+
 /// Why a polygon is not simple; indices are vertex indices, and edge `i` starts at vertex `i`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SimplicityDefect {
@@ -241,6 +258,18 @@ mod tests {
                 v(r * a.cos(), r * a.sin())
             })
             .collect()
+    }
+
+    #[test]
+    fn centroid_known_answers() {
+        assert_eq!(centroid(&square()), Some(v(0.5, 0.5)));
+        let mut cw = square();
+        cw.reverse();
+        assert_eq!(centroid(&cw), Some(v(0.5, 0.5)));
+        let c = centroid(&l_shape()).unwrap();
+        assert!(c.distance(v(5.0 / 6.0, 5.0 / 6.0)) < 1e-12, "{c}");
+        assert_eq!(centroid(&bow_tie()), None);
+        assert_eq!(centroid(&[]), None);
     }
 
     #[test]

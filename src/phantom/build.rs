@@ -166,6 +166,7 @@ pub fn build(design: &Design, sampling: &Sampling) -> Result<Phantom, BuildError
             field: PHANTOM_FIELD,
             spacing: d,
             falloff: sampling.falloff,
+            strict: true,
         };
         let sections = fit_sections(&knots, &layout).map_err(|(s, source)| BuildError::Fit {
             branch: b,

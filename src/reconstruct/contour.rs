@@ -5,6 +5,7 @@
 use glam::{DVec2, DVec3};
 
 use crate::geometry::Frame;
+use crate::geometry::polygon::{signed_area, winding_number};
 
 /// The sampling square: its side is `3 r + voxel` (thesis: three local radii and a voxel),
 /// sampled every `voxel / SUBDIVISION`.
@@ -44,7 +45,7 @@ pub fn section_contour(
     let loops = marching_squares(&values, n, &|i, j| at(i, j));
     let best = loops
         .into_iter()
-        .filter(|l| signed_area(l) > 0.0 && encloses(l, DVec2::ZERO))
+        .filter(|l| signed_area(l) > 0.0 && winding_number(l, DVec2::ZERO) != 0)
         .min_by(|a, b| signed_area(a).abs().total_cmp(&signed_area(b).abs()))?;
     let kept: Vec<DVec2> = best.into_iter().filter(|q| q.length() <= half).collect();
     (kept.len() >= 8).then_some(kept)
@@ -131,25 +132,4 @@ fn marching_squares(
         }
     }
     loops
-}
-
-/// The shoelace area: positive counter-clockwise.
-fn signed_area(points: &[DVec2]) -> f64 {
-    let n = points.len();
-    0.5 * (0..n)
-        .map(|i| points[i].perp_dot(points[(i + 1) % n]))
-        .sum::<f64>()
-}
-
-/// Whether the closed polyline `points` encloses `q` (even-odd rule).
-fn encloses(points: &[DVec2], q: DVec2) -> bool {
-    let n = points.len();
-    let mut inside = false;
-    for i in 0..n {
-        let (a, b) = (points[i], points[(i + 1) % n]);
-        if (a.y > q.y) != (b.y > q.y) && q.x < a.x + (q.y - a.y) * (b.x - a.x) / (b.y - a.y) {
-            inside = !inside;
-        }
-    }
-    inside
 }

@@ -77,6 +77,25 @@ pub fn fit_polygon_over(
     weight: f64,
     background: impl Fn(DVec2) -> f64,
 ) -> Result<FittedPolygon, FitError> {
+    let closest = fit_polygon_closest(contour, fit, weight, background)?;
+    if closest.max_error <= fit.tolerance {
+        Ok(closest)
+    } else {
+        Err(FitError::NoConvergence(closest.max_error))
+    }
+}
+
+/// As [`fit_polygon_over`], but where the iteration does not converge the polygon whose
+/// worst target was closest to the level curve, its `max_error` saying how close: for
+/// contours from images, which can have features (a cusp, a notch narrower than the
+/// smoothing, a target the neighbours' terms alone already pass) that no smoothed polygon
+/// meets exactly. Errors only for invalid input.
+pub fn fit_polygon_closest(
+    contour: &[DVec2],
+    fit: &SectionFit,
+    weight: f64,
+    background: impl Fn(DVec2) -> f64,
+) -> Result<FittedPolygon, FitError> {
     let positive = |x: f64| x > 0.0 && x.is_finite();
     let valid = fit.vertices >= 3
         && positive(weight)
@@ -109,9 +128,14 @@ pub fn fit_polygon_over(
     let normals = outward_normals(&targets);
     let rest: Vec<f64> = targets.iter().map(|&q| background(q)).collect();
     let mut polygon = targets.clone();
-    let mut worst = f64::INFINITY;
+    let mut best = FittedPolygon {
+        polygon: polygon.clone(),
+        targets: targets.clone(),
+        max_error: f64::INFINITY,
+        iterations: 0,
+    };
     for iteration in 1..=MAX_ITERATIONS {
-        worst = 0.0;
+        let mut worst: f64 = 0.0;
         let steps: Vec<f64> = targets
             .iter()
             .zip(&rest)
@@ -123,13 +147,13 @@ pub fn fit_polygon_over(
                 step
             })
             .collect();
+        if worst < best.max_error {
+            best.polygon.clone_from(&polygon);
+            best.max_error = worst;
+            best.iterations = iteration;
+        }
         if worst <= fit.tolerance {
-            return Ok(FittedPolygon {
-                polygon,
-                targets,
-                max_error: worst,
-                iterations: iteration,
-            });
+            break;
         }
         for ((v, n), step) in polygon.iter_mut().zip(&normals).zip(steps) {
             *v += *n * step.clamp(-fit.smoothing, fit.smoothing);
@@ -138,7 +162,7 @@ pub fn fit_polygon_over(
             break;
         }
     }
-    Err(FitError::NoConvergence(worst))
+    Ok(best)
 }
 
 /// Signed distance, to first order, from `at` to the level curve of `polygon`:

@@ -6,7 +6,7 @@
 use glam::DVec3;
 
 use super::contour::section_contour;
-use super::probe::{ProbeError, ProbeOptions, probe_skeleton, smooth};
+use super::probe::{ProbeError, ProbeOptions, ProbedBranch, probe_skeleton, smooth};
 use super::sections::{Knot, Layout, fit_sections};
 use super::volume::Volume;
 use crate::field::Kernel;
@@ -19,8 +19,9 @@ pub struct ModelOptions {
     /// The probe's seed, world mm; `None`: the voxel deepest inside.
     pub seed: Option<DVec3>,
     pub probe: ProbeOptions,
-    /// Laplacian smoothing passes over the probe's points.
-    pub smoothing_passes: usize,
+    /// The skeleton's smoothing: Laplacian passes over the probe's points amounting to a
+    /// Gaussian of this fraction of the branch's median radius.
+    pub skeleton_smoothing: f64,
     /// Knots at most this fraction of the branch's radius apart (thesis: half the local
     /// radius), and closer where the centreline bends (at most `bend` radians between
     /// knots).
@@ -44,7 +45,7 @@ impl ModelOptions {
         ModelOptions {
             seed: None,
             probe: ProbeOptions::for_voxel(voxel),
-            smoothing_passes: 3,
+            skeleton_smoothing: 0.5,
             spacing: 0.5,
             bend: 0.1,
             change: 0.5,
@@ -103,7 +104,8 @@ pub fn model(
     let mut reports = Vec::new();
     for (b, probe) in probed.iter().enumerate() {
         progress(b, probed.len());
-        let points = smooth(&probe.points, options.smoothing_passes, voxel.max(0.5));
+        let passes = smoothing_passes(probe, options.skeleton_smoothing);
+        let points = smooth(&probe.points, passes, voxel.max(0.5));
         let centerline = Centerline::new(&points).map_err(|e| ModelError::Centerline {
             branch: b,
             why: e.to_string(),
@@ -112,7 +114,7 @@ pub fn model(
             &d,
             &centerline,
             points,
-            probe.parent,
+            (probe.parent, probe.free_ends),
             b,
             voxel,
             &kernel,
@@ -134,6 +136,27 @@ pub fn model(
     Ok((scene, reports))
 }
 
+/// Laplacian passes (each point halfway to its neighbours' mean, a binomial filter of
+/// variance h^2 / 2 for points h apart) that amount to a Gaussian of standard deviation
+/// `fraction` of the branch's median radius: the probe's points, a voxel apart and each
+/// off the axis by a fraction of a voxel, would otherwise bend the centreline at every
+/// point.
+fn smoothing_passes(probe: &ProbedBranch, fraction: f64) -> usize {
+    let n = probe.points.len();
+    if n < 3 {
+        return 0;
+    }
+    let length: f64 = probe.points.windows(2).map(|w| w[0].distance(w[1])).sum();
+    let h = length / (n - 1) as f64;
+    let mut radii = probe.radii.clone();
+    radii.sort_by(f64::total_cmp);
+    let sigma = fraction * radii[n / 2];
+    if !(h > 0.0 && sigma > 0.0) {
+        return 0;
+    }
+    ((2.0 * (sigma / h).powi(2)).ceil() as usize).min(4 * n)
+}
+
 /// The world position of the voxel deepest inside.
 fn deepest(distance: &Volume) -> Option<DVec3> {
     let (k, _) = distance
@@ -151,13 +174,14 @@ fn deepest(distance: &Volume) -> Option<DVec3> {
     Some(distance.world(index))
 }
 
-/// One branch's sections along `centerline` (through `points`).
+/// One branch's sections along `centerline` (through `points`), of parent `parent` and with
+/// free ends `free_ends` (see [`super::probe::ProbedBranch::free_ends`]).
 #[allow(clippy::too_many_arguments)]
 fn branch(
     d: &dyn Fn(DVec3) -> Option<f64>,
     centerline: &Centerline,
     points: Vec<DVec3>,
-    parent: Option<usize>,
+    (parent, free_ends): (Option<usize>, [bool; 2]),
     index: usize,
     voxel: f64,
     kernel: &Kernel,
@@ -172,6 +196,35 @@ fn branch(
             (s, r, centerline.curvature_vector(s).length())
         })
         .collect();
+    // Near a free end D is the distance to the end's face, not the vessel's radius: the
+    // spacing's statistics, and each knot's radius, come from the interior, a median radius
+    // clear of free ends.
+    let interior = {
+        let mut all: Vec<f64> = samples.iter().map(|x| x.1).collect();
+        all.sort_by(f64::total_cmp);
+        let margin = all[all.len() / 2];
+        let range = (
+            if free_ends[0] { margin } else { 0.0 },
+            if free_ends[1] {
+                length - margin
+            } else {
+                length
+            },
+        );
+        if range.0 < range.1 {
+            range
+        } else {
+            (0.5 * length, 0.5 * length)
+        }
+    };
+    let samples: Vec<(f64, f64, f64)> = {
+        let inner: Vec<_> = samples
+            .iter()
+            .filter(|x| x.0 >= interior.0 && x.0 <= interior.1)
+            .copied()
+            .collect();
+        if inner.len() >= 2 { inner } else { samples }
+    };
     let mut radii: Vec<f64> = samples.iter().map(|x| x.1).collect();
     radii.sort_by(f64::total_cmp);
     // The tenth percentile: a narrowing sets the spacing, a closed tip's last voxels do not.
@@ -195,7 +248,7 @@ fn branch(
             samples[a..=b].iter().map(|x| x.1).sum::<f64>() / (b - a + 1) as f64
         })
         .collect();
-    let ds = length / probes as f64;
+    let ds = samples.get(1).map_or(length, |x| x.0) - samples[0].0;
     let slope = mean
         .windows(2)
         .map(|w| (w[1] - w[0]).abs() / ds)
@@ -204,9 +257,8 @@ fn branch(
         spacing = spacing.min(options.change * options.section_smoothing * small / slope);
     }
     let spacing = spacing.clamp(voxel.min(length), length);
-    let knots = ((length / spacing).ceil() as usize).max(1);
-    let step = length / knots as f64;
-    let s_knots: Vec<f64> = (0..=knots).map(|i| step * i as f64).collect();
+    let (s_knots, step) = knot_places(d, centerline, free_ends, spacing, kernel, options);
+
     let frames =
         rotation_minimising_frames(centerline, &s_knots, any_normal(centerline.tangent(0.0)));
     let mut without_contour = 0;
@@ -214,7 +266,8 @@ fn branch(
         .iter()
         .zip(&s_knots)
         .map(|(frame, &s)| {
-            let r = d(frame.point).unwrap_or(0.0).max(voxel);
+            let inner = centerline.point(s.clamp(interior.0, interior.1));
+            let r = d(inner).unwrap_or(0.0).max(voxel);
             let contour = section_contour(d, frame, r, voxel).unwrap_or_else(|| {
                 without_contour += 1;
                 circle(r)
@@ -231,11 +284,7 @@ fn branch(
             )
         })
         .collect();
-    let layout = Layout {
-        field: options.field,
-        spacing: step,
-        falloff: options.falloff,
-    };
+    let layout = layout(options, step);
     let sections = fit_sections(&knots, &layout).map_err(|(s, e)| ModelError::Fit {
         branch: index,
         s,
@@ -254,6 +303,60 @@ fn branch(
         sections,
     };
     Ok((branch, report))
+}
+
+/// The sections' layout for knots `step` apart.
+fn layout(options: &ModelOptions, step: f64) -> Layout {
+    Layout {
+        field: options.field,
+        spacing: step,
+        falloff: options.falloff,
+        strict: false,
+    }
+}
+
+/// Knots along `centerline` at most `spacing` apart, uniform, and the step between them. A
+/// joined end has a knot on it; a free end's knot sits the cap's reach
+/// ([`Layout::cap_reach`]) before where the lumen ends (D at the centreline's end further
+/// on), so that the model's cap closes where the segmentation does rather than a cap's
+/// length beyond or short of it.
+fn knot_places(
+    d: &dyn Fn(DVec3) -> Option<f64>,
+    centerline: &Centerline,
+    free_ends: [bool; 2],
+    spacing: f64,
+    kernel: &Kernel,
+    options: &ModelOptions,
+) -> (Vec<f64>, f64) {
+    let length = centerline.length();
+    let beyond = |s: f64| d(centerline.point(s)).unwrap_or(0.0).max(0.0);
+    let (before, after) = (beyond(0.0), beyond(length));
+    let reach_per_mm = layout(options, 1.0).cap_reach(kernel);
+    let mut step = spacing;
+    let mut span = (0.0, length);
+    // The reach scales with the step and the step with the span: a few rounds settle both.
+    for _ in 0..4 {
+        let reach = reach_per_mm * step;
+        span = (
+            if free_ends[0] {
+                (reach - before).clamp(0.0, 0.25 * length)
+            } else {
+                0.0
+            },
+            if free_ends[1] {
+                (length + after - reach).clamp(0.75 * length, length)
+            } else {
+                length
+            },
+        );
+        let knots = (((span.1 - span.0) / spacing).ceil() as usize).max(1);
+        step = (span.1 - span.0) / knots as f64;
+    }
+    let knots = ((span.1 - span.0) / step).round().max(1.0) as usize;
+    (
+        (0..=knots).map(|i| span.0 + step * i as f64).collect(),
+        step,
+    )
 }
 
 /// A circle of radius `r`, counter-clockwise: the stand-in contour of a knot whose plane

@@ -15,6 +15,10 @@ use std::f64::consts::PI;
 
 use glam::DVec3;
 
+use super::contour::section_contour;
+use crate::geometry::polygon::centroid;
+use crate::geometry::{Frame, any_normal};
+
 /// How the probe moves and when it divides.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ProbeOptions {
@@ -72,6 +76,10 @@ pub struct ProbedBranch {
     /// D at each point: the inscribed radius, mm.
     pub radii: Vec<f64>,
     pub parent: Option<usize>,
+    /// Whether the branch's start and end are free: the lumen's end or the image's edge,
+    /// where the vessel stops, rather than a junction with its parent, its children or a
+    /// branch it ran into.
+    pub free_ends: [bool; 2],
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -271,13 +279,14 @@ pub fn probe_skeleton(
         points: vec![seed],
         radii: vec![r0],
         parent: None,
+        free_ends: [true, forward.free],
     };
     if let Some(back) = back {
         let backward = trace(distance, seed, r0, back, &directions, options, &branches);
+        // Both traces start at the seed: it is the last of the reversed way back.
         root.points = backward.points.iter().rev().copied().collect();
         root.radii = backward.radii.iter().rev().copied().collect();
-        root.points.push(seed);
-        root.radii.push(r0);
+        root.free_ends[0] = backward.free;
         // The way back may divide too: its children start where it ends, the root's start.
         queue.extend(backward.divides.into_iter().map(|m| Start {
             from: backward.end,
@@ -288,7 +297,7 @@ pub fn probe_skeleton(
     }
     root.points.extend(forward.points.iter().skip(1));
     root.radii.extend(forward.radii.iter().skip(1));
-    branches.push(root);
+    branches.push(centred(distance, root, options));
     queue.extend(forward.divides.into_iter().map(|m| Start {
         from: forward.end,
         from_radius: forward.end_radius,
@@ -312,11 +321,13 @@ pub fn probe_skeleton(
             continue;
         }
         let index = branches.len();
-        branches.push(ProbedBranch {
+        let branch = ProbedBranch {
             points: traced.points,
             radii: traced.radii,
             parent: start.parent,
-        });
+            free_ends: [false, traced.free],
+        };
+        branches.push(centred(distance, branch, options));
         queue.extend(traced.divides.into_iter().map(|m| Start {
             from: traced.end,
             from_radius: traced.end_radius,
@@ -334,6 +345,9 @@ struct Traced {
     end: DVec3,
     end_radius: f64,
     divides: Vec<Maximum>,
+    /// Whether it ended free (see [`ProbedBranch::free_ends`]) rather than dividing or
+    /// meeting a branch.
+    free: bool,
 }
 
 /// Follows the vessel from `from` towards `first` until it ends, divides, leaves the image
@@ -350,6 +364,7 @@ fn trace(
     let mut points = vec![from];
     let mut radii = vec![from_radius];
     let mut next = first;
+    let mut free = true;
     for _ in 0..options.max_steps {
         let (p, r) = centre(
             distance,
@@ -359,6 +374,7 @@ fn trace(
             options.min_step,
         );
         if met(branches, p, from, 2.0 * options.sphere * from_radius) {
+            free = false;
             break;
         }
         let heading = (p - *points.last().unwrap_or(&from))
@@ -380,6 +396,10 @@ fn trace(
             radius *= 0.5;
         }
         let Some(&best) = ahead.first() else {
+            let clear = 2.0 * options.sphere * from_radius;
+            run_out(distance, &mut points, &mut radii, heading, options, |q| {
+                met(branches, q, from, clear)
+            });
             break;
         };
         let wide = maxima(
@@ -403,6 +423,7 @@ fn trace(
                 points,
                 radii,
                 divides,
+                free: false,
             };
         }
         next = best;
@@ -415,6 +436,88 @@ fn trace(
         end,
         end_radius,
         divides: Vec::new(),
+        free,
+    }
+}
+
+/// The last stretch of a branch whose sphere finds no vessel ahead: the sphere, a radius
+/// and a half ahead, stops that far short of a blunt end (or the image's edge), and a
+/// sphere smaller than the vessel lies wholly inside it. Steps of a quarter of the local
+/// radius (at least `min_step`) straight along the heading go on while D stays above
+/// `min_radius`, inside the image and clear of other branches (`blocked`): the branch then
+/// ends within about a voxel of where the lumen does. The steps are not re-centred on D's
+/// maximum, which near a blunt end is the point farthest from the end's face, not the axis;
+/// [`centred`] puts them on the axis.
+fn run_out(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    points: &mut Vec<DVec3>,
+    radii: &mut Vec<f64>,
+    heading: DVec3,
+    options: &ProbeOptions,
+    blocked: impl Fn(DVec3) -> bool,
+) {
+    for _ in 0..options.max_steps {
+        let (Some(&p), Some(&r)) = (points.last(), radii.last()) else {
+            return;
+        };
+        let q = p + heading * (0.25 * r).max(options.min_step);
+        let d = distance(q).unwrap_or(f64::NEG_INFINITY);
+        if d <= options.min_radius || blocked(q) {
+            return;
+        }
+        points.push(q);
+        radii.push(d);
+    }
+}
+
+/// `branch` resampled every `min_step` along the C^2 spline through its points, each point
+/// but the joined ends moved (two rounds) to the centroid of the lumen's cross-section in
+/// its normal plane ([`section_contour`]): the probe's steps are a radius and more long, a
+/// spline through so few points cuts the vessel's bends and its first stretch after a
+/// division, and D's maxima, trilinear between voxel centres, sit on the voxel grid; the
+/// contour is sub-voxel. Joined ends stay put: a child starts exactly where its parent ends.
+fn centred(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    branch: ProbedBranch,
+    options: &ProbeOptions,
+) -> ProbedBranch {
+    let Ok(line) = crate::geometry::Centerline::new(&branch.points) else {
+        return branch;
+    };
+    let n = (line.length() / options.min_step).ceil().max(1.0) as usize;
+    let mut points: Vec<DVec3> = (0..=n)
+        .map(|i| line.point(line.length() * i as f64 / n as f64))
+        .collect();
+    for _ in 0..2 {
+        let before = points.clone();
+        for i in 0..points.len() {
+            if (i == 0 && !branch.free_ends[0]) || (i == n && !branch.free_ends[1]) {
+                continue;
+            }
+            let (a, b) = (before[i.saturating_sub(1)], before[(i + 1).min(n)]);
+            let Some(tangent) = (b - a).try_normalize() else {
+                continue;
+            };
+            let Some(radius) = distance(before[i]).filter(|&d| d > options.min_radius) else {
+                continue;
+            };
+            let frame = Frame {
+                point: before[i],
+                tangent,
+                normal: any_normal(tangent),
+            };
+            let centre = section_contour(distance, &frame, radius, options.min_step)
+                .and_then(|contour| centroid(&contour));
+            if let Some(c) = centre.filter(|c| c.length() < radius) {
+                points[i] = frame.point + frame.normal * c.x + frame.binormal() * c.y;
+            }
+        }
+    }
+    let radii = points.iter().map(|&p| distance(p).unwrap_or(0.0)).collect();
+    ProbedBranch {
+        points,
+        radii,
+        ..branch
     }
 }
 

@@ -7,7 +7,7 @@
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
-use super::fit::{FitError, SectionFit, fit_polygon, fit_polygon_over};
+use super::fit::{FitError, FittedPolygon, SectionFit, fit_polygon_closest};
 use crate::field::{Kernel, VesselField, psp_weight, section_field};
 use crate::geometry::Frame;
 use crate::scene::{Branch, Field, Scene, Section};
@@ -29,6 +29,34 @@ pub struct Layout {
     pub spacing: f64,
     /// Falloff delta_t as a fraction of the spacing.
     pub falloff: f64,
+    /// Whether a fit that does not converge is an error (designed contours: the phantoms)
+    /// or keeps the closest polygon ([`fit_polygon_closest`]: contours from images).
+    pub strict: bool,
+}
+
+impl Layout {
+    /// How far past a branch's end knot its F = 0 crosses the axis where the section field
+    /// is 1: the tip of the cap the PSP weight's falloff closes the vessel with
+    /// (sis-math.md sections 2 and 5: the end section's weight falls to the level h there),
+    /// mm. A free end's last knot sits this far before where the lumen ends.
+    pub fn cap_reach(&self, kernel: &Kernel) -> f64 {
+        let extent = (-0.5 * self.spacing, 0.5 * self.spacing);
+        let falloff = self.falloff * self.spacing;
+        let weight = |t: f64| psp_weight(kernel, extent, falloff, t);
+        let (mut inside, mut outside) = (0.0, 0.5 * self.spacing + falloff);
+        if weight(inside) < self.field.level {
+            return 0.0;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (inside + outside);
+            if weight(mid) >= self.field.level {
+                inside = mid;
+            } else {
+                outside = mid;
+            }
+        }
+        inside
+    }
 }
 
 impl Knot {
@@ -80,6 +108,22 @@ impl Knot {
     }
 }
 
+/// `knot`'s polygon fitted over `background` with `weight` (see [`fit_polygon_closest`]);
+/// under a strict layout a fit that does not converge is an error at the knot's s.
+fn fit(
+    knot: &Knot,
+    layout: &Layout,
+    weight: f64,
+    background: impl Fn(DVec2) -> f64,
+) -> Result<FittedPolygon, (f64, FitError)> {
+    let fitted = fit_polygon_closest(&knot.contour, &knot.fit, weight, background)
+        .map_err(|e| (knot.s, e))?;
+    if layout.strict && fitted.max_error > knot.fit.tolerance {
+        return Err((knot.s, FitError::NoConvergence(fitted.max_error)));
+    }
+    Ok(fitted)
+}
+
 /// Most in-place refitting sweeps over a branch.
 const MAX_SWEEPS: usize = 12;
 /// Sweeps stop once no vertex moved more than this, mm.
@@ -88,12 +132,13 @@ const SWEEP_TOLERANCE: f64 = 1e-4;
 /// The sections of one branch's `knots`: each polygon first fitted alone, then refitted in
 /// place (Jacobi sweeps, at most 12, until no vertex moves 1e-4 mm) with its neighbours'
 /// current terms as the background, so that the blended branch field, not the section
-/// alone, is zero on the contour in the knot's plane. A failed fit gives its knot's s.
+/// alone, is zero on the contour in the knot's plane. A failed fit gives its knot's s (under
+/// a layout that is not strict, only invalid contours fail).
 pub fn fit_sections(knots: &[Knot], layout: &Layout) -> Result<Vec<Section>, (f64, FitError)> {
     let mut sections: Vec<Section> = knots
         .par_iter()
         .map(|k| {
-            let fitted = fit_polygon(&k.contour, &k.fit).map_err(|e| (k.s, e))?;
+            let fitted = fit(k, layout, 1.0, |_| 0.0)?;
             Ok(k.section(fitted.polygon, layout))
         })
         .collect::<Result<_, _>>()?;
@@ -140,8 +185,7 @@ fn sweep(
                 field.branch_value(0, k.at(q)) + level
                     - weight * section_field(kernel, &own, old.smoothing, q)
             };
-            let fitted =
-                fit_polygon_over(&k.contour, &k.fit, weight, background).map_err(|e| (k.s, e))?;
+            let fitted = fit(k, layout, weight, background)?;
             let moved = fitted
                 .polygon
                 .iter()

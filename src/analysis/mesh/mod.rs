@@ -1,9 +1,9 @@
-//! Triangle meshes: the surface F = 0 polygonised for export ([`mod@polygonise`]; Hull,
-//! *Accurate geometry reconstruction of vascular structures using implicit splines*, section 5,
-//! polygonises its implicit models too, and table 5.1 splits the time into field evaluation
-//! and polygonisation), the files such surfaces come in and go out as ([`stl`], [`vtp`],
-//! [`ply`], [`obj`]), and the measures that tell whether a mesh is a closed surface at all
-//! (its edges, Euler characteristic, volume).
+//! Triangle meshes: the surface F = 0 polygonised ([`mod@polygonise`]) and refined onto F = 0
+//! for export and validation ([`surface`]; Hull, *Accurate geometry reconstruction of vascular
+//! structures using implicit splines*, section 5, polygonises its implicit models too, and
+//! table 5.1 splits the time into field evaluation and polygonisation), the files such
+//! surfaces come in and go out as ([`stl`], [`vtp`], [`ply`], [`obj`]), and the measures that
+//! tell whether a mesh is a closed surface at all (its edges, Euler characteristic, volume).
 //!
 //! A [`TriangleMesh`] is plain data: vertices, triangles as vertex indices, optional normals.
 //! Its triangles are counter-clockwise seen from outside, so their normals (right-hand rule)
@@ -15,6 +15,7 @@ pub mod obj;
 pub mod ply;
 pub mod polygonise;
 pub mod stl;
+pub mod surface;
 pub mod vtp;
 
 use std::path::{Path, PathBuf};

@@ -11,10 +11,15 @@
 //! `HeaderSize` -1 takes the data's last bytes; n > 0 skips n bytes of a separate data file
 //! (`LOCAL` data start right after the header). Only 3-D, one-channel, binary images are
 //! read.
+//!
+//! [`write_metaimage`] writes the `.mha` form: `MET_FLOAT`, little-endian, one zlib stream.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use flate2::Compression;
 use flate2::read::ZlibDecoder;
+use flate2::write::ZlibEncoder;
 use glam::{DMat3, DVec3};
 
 use super::{
@@ -414,4 +419,82 @@ fn voxels(path: &Path, bytes: &[u8], h: &Header, separate: bool) -> Result<Vec<f
     };
     let raw = decompress(ZlibDecoder::new(stream), needed).map_err(err)?;
     decode_voxels(&raw, h.dims, h.ty, h.big_endian).map_err(|m| err(format!("decompressed, {m}")))
+}
+
+/// Writes `volume` to `path` as a MetaImage with its data in the same file (`.mha`):
+/// `MET_FLOAT` little-endian voxels compressed as one zlib stream, `TransformMatrix` the
+/// direction's columns in turn, `Offset` the origin, `ElementSpacing` and `DimSize`; numbers
+/// in Rust's shortest round-trip form, so that [`read`] gives the volume back bit for bit
+/// (the direction too wherever normalising its columns again is exact, as for any signed
+/// permutation). Written atomically ([`crate::files::write_atomically`]). Refused, before
+/// anything is written, when the volume is not one a reader would accept: an empty axis,
+/// data of the wrong length, spacing not positive, or geometry not finite.
+pub fn write_metaimage(volume: &Volume, path: &Path) -> Result<(), VolumeError> {
+    let invalid = |m: &str| VolumeError::invalid(path, format!("cannot write: {m}"));
+    if volume.dims.contains(&0) {
+        return Err(invalid(&format!(
+            "the grid {} has an empty axis",
+            grid_name(volume.dims)
+        )));
+    }
+    if volume
+        .dims
+        .iter()
+        .try_fold(1usize, |n, &d| n.checked_mul(d))
+        != Some(volume.data.len())
+    {
+        return Err(invalid(&format!(
+            "{} values for a grid of {}",
+            volume.data.len(),
+            grid_name(volume.dims)
+        )));
+    }
+    if !(volume.spacing.is_finite() && volume.spacing.cmpgt(DVec3::ZERO).all()) {
+        return Err(invalid("the spacing must be positive and finite"));
+    }
+    if !(volume.origin.is_finite() && volume.direction.is_finite()) {
+        return Err(invalid("the origin and direction must be finite"));
+    }
+    let io = |source| VolumeError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut encoder = ZlibEncoder::new(Vec::new(), Compression::fast());
+    let mut buffer = Vec::with_capacity(4 << 16);
+    for chunk in volume.data.chunks(1 << 16) {
+        buffer.clear();
+        buffer.extend(chunk.iter().flat_map(|v| v.to_le_bytes()));
+        encoder.write_all(&buffer).map_err(io)?;
+    }
+    let compressed = encoder.finish().map_err(io)?;
+    let numbers = |values: &[f64]| {
+        values
+            .iter()
+            .map(|v| format!("{v:?}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let [nx, ny, nz] = volume.dims;
+    let header = format!(
+        "ObjectType = Image\n\
+         NDims = 3\n\
+         BinaryData = True\n\
+         BinaryDataByteOrderMSB = False\n\
+         CompressedData = True\n\
+         CompressedDataSize = {}\n\
+         TransformMatrix = {}\n\
+         Offset = {}\n\
+         ElementSpacing = {}\n\
+         DimSize = {nx} {ny} {nz}\n\
+         ElementNumberOfChannels = 1\n\
+         ElementType = MET_FLOAT\n\
+         ElementDataFile = LOCAL\n",
+        compressed.len(),
+        numbers(&volume.direction.to_cols_array()),
+        numbers(&volume.origin.to_array()),
+        numbers(&volume.spacing.to_array()),
+    );
+    let mut bytes = header.into_bytes();
+    bytes.extend_from_slice(&compressed);
+    crate::files::write_atomically(path, &bytes).map_err(io)
 }

@@ -15,6 +15,8 @@ pub mod metaimage;
 pub mod nifti;
 pub mod nrrd;
 
+pub use metaimage::write_metaimage;
+
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 

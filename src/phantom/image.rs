@@ -1,0 +1,484 @@
+//! Phantoms as images: a field voxelised as a scanner would see it, so that reconstruction
+//! can be tested and benchmarked against known truth.
+//!
+//! Each voxel holds the fraction of it inside the lumen (F > 0) less one half: a level set,
+//! positive inside, that `reconstruct` reads with `Segmentation::LevelSet { inside_negative:
+//! false }`. The fraction is counted on 3 x 3 x 3 samples at the voxel's centre and
+//! +-voxel/3 from it along each axis. Only the voxels near the wall are sampled so: the grid
+//! is visited in bricks of 8 x 8 x 8 voxels, halved until [`region_bound`] proves that F keeps
+//! one sign over every sample of a brick (the same proof as the renderer's acceleration grid),
+//! down to the single voxels it cannot decide, which are counted. Bricks no section reaches
+//! cost one look-up in the field's index. The result is the 27-sample count of every voxel,
+//! exactly. Then, optionally, a Gaussian blur (separable, a scanner's point-spread) and
+//! additive Gaussian noise.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use glam::{DMat3, DVec3};
+use rayon::prelude::*;
+
+use crate::field::{Aabb, VesselField, region_bound};
+use crate::reconstruct::Volume;
+
+/// How a phantom is imaged.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Imaging {
+    /// Edge of the (cubic) voxels, mm.
+    pub voxel: f64,
+    /// The grid's size in voxels along x, y, z, centred on the field's bounds (voxel centres
+    /// at `centre + (index - (dims - 1) / 2) voxel`), for CT-sized volumes; `None` for the
+    /// field's bounds and a margin of three voxels on every side, voxel (0, 0, 0) centred
+    /// three voxels below the bounds' minimum corner.
+    pub dims: Option<[usize; 3]>,
+    /// Standard deviation of the additive Gaussian noise, in units of the contrast between
+    /// lumen and background (which is 1: the values run from -0.5 outside to 0.5 inside).
+    pub noise: f64,
+    /// Standard deviation of the Gaussian blur, mm (the scanner's point-spread); 0 for none.
+    pub blur: f64,
+    /// Seed of the noise: the same seed gives the same noise on every machine and run.
+    pub seed: u64,
+}
+
+impl Default for Imaging {
+    /// 0.5 mm voxels over the field's bounds, no blur, no noise.
+    fn default() -> Imaging {
+        Imaging {
+            voxel: 0.5,
+            dims: None,
+            noise: 0.0,
+            blur: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// The most voxels [`voxelise`] makes (2^30, 4 GiB of `f32`).
+pub const MAX_VOXELS: usize = 1 << 30;
+
+/// Why a field could not be imaged.
+#[derive(Debug, thiserror::Error)]
+pub enum ImagingError {
+    #[error(
+        "the voxel size is {0} mm; it must be a positive finite number that leaves the grid's \
+         coordinates finite"
+    )]
+    Voxel(f64),
+    #[error("the grid {}x{}x{} has an empty axis", .dims[0], .dims[1], .dims[2])]
+    EmptyAxis { dims: [usize; 3] },
+    #[error("the grid would have {voxels:.3e} voxels, more than 2^30")]
+    TooLarge { voxels: f64 },
+    #[error("the noise is {0}; it must be a finite number at least 0")]
+    Noise(f64),
+    #[error("the blur is {0} mm; it must be a finite number at least 0")]
+    Blur(f64),
+    #[error("the field has no sections: there is nothing to image")]
+    EmptyField,
+}
+
+/// The voxel size that fits `field`'s bounds into a grid of `dims`: the largest of each
+/// axis's extent over its voxel count. NaN, which [`voxelise`] refuses, for an empty field or
+/// an empty axis.
+pub fn voxel_to_fit(field: &VesselField, dims: [usize; 3]) -> f64 {
+    let bounds = field.bounds();
+    if bounds.is_empty() || dims.contains(&0) {
+        return f64::NAN;
+    }
+    let size = bounds.size();
+    (0..3).map(|k| size[k] / dims[k] as f64).fold(0.0, f64::max)
+}
+
+/// `field` imaged as `imaging` says: the volume's value at each voxel is the fraction of its
+/// 27 samples where F > 0, less 0.5 (see the module's notes), then blurred, then noised. The
+/// grid is axis-aligned (identity direction) with isotropic spacing `imaging.voxel`.
+///
+/// `progress(done, total)` is called from the worker threads as the work advances, in voxel
+/// passes: one for the voxelisation, one per blurred axis and one for the noise; `done`
+/// reaches `total` at the end.
+pub fn voxelise(
+    field: &VesselField,
+    imaging: &Imaging,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Volume, ImagingError> {
+    let voxel = imaging.voxel;
+    if !(voxel > 0.0 && voxel.is_finite()) {
+        return Err(ImagingError::Voxel(voxel));
+    }
+    if !(imaging.noise >= 0.0 && imaging.noise.is_finite()) {
+        return Err(ImagingError::Noise(imaging.noise));
+    }
+    if !(imaging.blur >= 0.0 && imaging.blur.is_finite()) {
+        return Err(ImagingError::Blur(imaging.blur));
+    }
+    let bounds = field.bounds();
+    if bounds.is_empty() || !bounds.size().is_finite() {
+        return Err(ImagingError::EmptyField);
+    }
+    let (dims, origin) = grid(&bounds, voxel, imaging.dims)?;
+    let len = dims[0] * dims[1] * dims[2];
+    let passes = 1 + if imaging.blur > 0.0 { 3 } else { 0 } + usize::from(imaging.noise > 0.0);
+    let meter = Meter {
+        done: AtomicUsize::new(0),
+        total: len * passes,
+        progress,
+    };
+    let mut data = sample(field, dims, origin, voxel, &meter);
+    if imaging.blur > 0.0 {
+        blur(&mut data, dims, imaging.blur / voxel, &meter);
+    }
+    if imaging.noise > 0.0 {
+        add_noise(&mut data, imaging.noise, imaging.seed, &meter);
+    }
+    Ok(Volume {
+        dims,
+        spacing: DVec3::splat(voxel),
+        origin,
+        direction: DMat3::IDENTITY,
+        data,
+    })
+}
+
+/// The grid's dims and the centre of voxel (0, 0, 0), as [`Imaging::dims`] describes.
+fn grid(
+    bounds: &Aabb,
+    voxel: f64,
+    dims: Option<[usize; 3]>,
+) -> Result<([usize; 3], DVec3), ImagingError> {
+    let (dims, origin) = match dims {
+        Some(dims) => {
+            let steps = DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64) - DVec3::ONE;
+            (dims, bounds.center() - steps * (0.5 * voxel))
+        }
+        None => {
+            let origin = bounds.min - DVec3::splat(3.0 * voxel);
+            let size = bounds.max - bounds.min + DVec3::splat(6.0 * voxel);
+            let counts = (size / voxel).ceil() + DVec3::ONE;
+            let voxels = counts.element_product();
+            if voxels.is_nan() || voxels > MAX_VOXELS as f64 {
+                return Err(ImagingError::TooLarge { voxels });
+            }
+            ([0, 1, 2].map(|k| counts[k] as usize), origin)
+        }
+    };
+    if dims.contains(&0) {
+        return Err(ImagingError::EmptyAxis { dims });
+    }
+    let voxels = dims.iter().map(|&d| d as f64).product::<f64>();
+    if voxels > MAX_VOXELS as f64 {
+        return Err(ImagingError::TooLarge { voxels });
+    }
+    let far = origin + DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64) * voxel;
+    if !(origin.is_finite() && far.is_finite()) {
+        return Err(ImagingError::Voxel(voxel));
+    }
+    Ok((dims, origin))
+}
+
+/// Progress shared by the worker threads.
+struct Meter<'a> {
+    done: AtomicUsize,
+    total: usize,
+    progress: &'a (dyn Fn(usize, usize) + Sync),
+}
+
+impl Meter<'_> {
+    fn advance(&self, voxels: usize) {
+        let done = self.done.fetch_add(voxels, Ordering::Relaxed) + voxels;
+        (self.progress)(done.min(self.total), self.total);
+    }
+}
+
+/// Edge of the bricks the grid is visited in, voxels.
+const BRICK: usize = 8;
+/// Slack of the sign proofs, in F: a region is one-signed only when its bound clears zero by
+/// this much, far above F's rounding.
+const SLACK: f64 = 1e-9;
+
+/// The voxel value of `inside` samples of 27 inside the lumen.
+fn level(inside: u32) -> f32 {
+    inside as f32 / 27.0 - 0.5
+}
+
+/// What every brick of the sampling needs.
+struct Sampler<'a> {
+    field: &'a VesselField,
+    origin: DVec3,
+    voxel: f64,
+    /// Reach of the samples from a voxel's centre along each axis (voxel/3), padded for the
+    /// rounding of world coordinates.
+    reach: f64,
+    /// The value of F where no section reaches: -h.
+    background: f64,
+    /// J: the most one branch switching on can make F jump (A0 delta_b / 2).
+    jump: f64,
+}
+
+/// Scratch of one worker.
+#[derive(Default)]
+struct Scratch {
+    candidates: Vec<u32>,
+    per_branch: Vec<f64>,
+}
+
+/// The values of one brick, voxels `lo..lo + size`, x fastest.
+struct Brick {
+    lo: [usize; 3],
+    size: [usize; 3],
+    values: Vec<f32>,
+}
+
+impl Brick {
+    fn set(&mut self, [i, j, k]: [usize; 3], value: f32) {
+        let [i, j, k] = [i - self.lo[0], j - self.lo[1], k - self.lo[2]];
+        self.values[i + self.size[0] * (j + self.size[1] * k)] = value;
+    }
+
+    fn fill(&mut self, lo: [usize; 3], hi: [usize; 3], value: f32) {
+        for k in lo[2]..hi[2] {
+            for j in lo[1]..hi[1] {
+                for i in lo[0]..hi[0] {
+                    self.set([i, j, k], value);
+                }
+            }
+        }
+    }
+}
+
+/// The 27-sample level of every voxel of the grid, in parallel over slabs of [`BRICK`]
+/// slices and the bricks within them.
+fn sample(
+    field: &VesselField,
+    dims: [usize; 3],
+    origin: DVec3,
+    voxel: f64,
+    meter: &Meter,
+) -> Vec<f32> {
+    let far = origin.abs() + DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64) * voxel;
+    let sampler = Sampler {
+        field,
+        origin,
+        voxel,
+        reach: voxel / 3.0 + 1e-9 * (1.0 + far.max_element()),
+        background: -field.level(),
+        jump: field.kernel().smooth_abs_floor() * field.blend() / 2.0,
+    };
+    let [nx, ny, nz] = dims;
+    let (bx, by) = (nx.div_ceil(BRICK), ny.div_ceil(BRICK));
+    let mut data = vec![0.0f32; nx * ny * nz];
+    data.par_chunks_mut(nx * ny * BRICK)
+        .enumerate()
+        .for_each(|(slab, chunk)| {
+            let bricks: Vec<Brick> = (0..bx * by)
+                .into_par_iter()
+                .map_init(Scratch::default, |scratch, b| {
+                    let lo = [BRICK * (b % bx), BRICK * (b / bx), BRICK * slab];
+                    let hi = [0, 1, 2].map(|a| (lo[a] + BRICK).min(dims[a]));
+                    let size = [0, 1, 2].map(|a| hi[a] - lo[a]);
+                    let mut brick = Brick {
+                        lo,
+                        size,
+                        values: vec![0.0; size.iter().product()],
+                    };
+                    sampler.visit(lo, hi, scratch, &mut brick);
+                    meter.advance(brick.values.len());
+                    brick
+                })
+                .collect();
+            for brick in bricks {
+                let [sx, sy, sz] = brick.size;
+                for k in 0..sz {
+                    for j in 0..sy {
+                        let from = sx * (j + sy * k);
+                        let to = brick.lo[0] + nx * (brick.lo[1] + j + ny * k);
+                        chunk[to..to + sx].copy_from_slice(&brick.values[from..from + sx]);
+                    }
+                }
+            }
+        });
+    data
+}
+
+impl Sampler<'_> {
+    fn centre(&self, [i, j, k]: [usize; 3]) -> DVec3 {
+        self.origin + DVec3::new(i as f64, j as f64, k as f64) * self.voxel
+    }
+
+    /// The level of the voxel centred at `p`, from its 27 samples.
+    fn count(&self, p: DVec3) -> f32 {
+        let step = self.voxel / 3.0;
+        let mut inside = 0;
+        for q in 0..27 {
+            let o = DVec3::new((q % 3) as f64, ((q / 3) % 3) as f64, (q / 9) as f64);
+            if self.field.value(p + (o - DVec3::ONE) * step) > 0.0 {
+                inside += 1;
+            }
+        }
+        level(inside)
+    }
+
+    /// Fills the voxels `lo..hi` (exclusive): one value where the bound of F over the box of
+    /// all their samples proves F one-signed there, else the halves along every axis in turn,
+    /// down to single voxels, which are counted.
+    ///
+    /// With c the box's centre and r its half-diagonal, F >= F(c) - L r on the box, or, where
+    /// the region's Hessian bound M2 exists, F(c) - r |grad F(c)| - M2 r^2 / 2 (the renderer's
+    /// acceleration grid's proof, `render::accel`). Inside when that is above 0 (F's jumps
+    /// happen only where F < 0); outside when F(c) < -(L r + J n), J the largest jump one of
+    /// the n branches reaching the box can add.
+    fn visit(&self, lo: [usize; 3], hi: [usize; 3], scratch: &mut Scratch, out: &mut Brick) {
+        let region = Aabb {
+            min: self.centre(lo) - DVec3::splat(self.reach),
+            max: self.centre(hi.map(|n| n - 1)) + DVec3::splat(self.reach),
+        };
+        let field = self.field;
+        let candidates = &mut scratch.candidates;
+        field.index().meeting_into(&region, candidates);
+        candidates.retain(|&id| field.sections()[id as usize].world_box.intersects(&region));
+        if candidates.is_empty() {
+            let inside = if self.background > 0.0 { 27 } else { 0 };
+            out.fill(lo, hi, level(inside));
+            return;
+        }
+        let bound = region_bound(field, &region, candidates, &mut scratch.per_branch);
+        let c = region.center();
+        let r = 0.5 * region.size().length() * (1.0 + 1e-9);
+        let (f, grad) = field.value_grad(c);
+        let (low, lipschitz) = match bound.hessian {
+            Some(m2) => (
+                (f - bound.lipschitz * r).max(f - r * grad.length() - 0.5 * m2 * r * r),
+                bound.lipschitz.min(grad.length() + m2 * r),
+            ),
+            None => (f - bound.lipschitz * r, bound.lipschitz),
+        };
+        let jumps = self.jump * bound.branches as f64;
+        if low > SLACK {
+            out.fill(lo, hi, level(27));
+            return;
+        }
+        if f < -(lipschitz * r + jumps + SLACK) {
+            out.fill(lo, hi, level(0));
+            return;
+        }
+        let sizes = [0, 1, 2].map(|a| hi[a] - lo[a]);
+        if sizes == [1, 1, 1] {
+            out.set(lo, self.count(self.centre(lo)));
+            return;
+        }
+        let mid = [0, 1, 2].map(|a| lo[a] + sizes[a].div_ceil(2));
+        for corner in 0..8 {
+            let pick = |a: usize| (corner >> a) & 1 == 1;
+            let child_lo = [0, 1, 2].map(|a| if pick(a) { mid[a] } else { lo[a] });
+            let child_hi = [0, 1, 2].map(|a| if pick(a) { hi[a] } else { mid[a] });
+            if (0..3).all(|a| child_lo[a] < child_hi[a]) {
+                self.visit(child_lo, child_hi, scratch, out);
+            }
+        }
+    }
+}
+
+/// Blurs `data` (a grid of `dims`, x fastest) by a Gaussian of standard deviation `sigma`
+/// voxels, one axis after another: each kernel is truncated at 4 sigma (and at the grid's
+/// size) and normalised, and indices beyond the grid take the edge's value, so a constant
+/// stays constant and the sum is kept where the values near the border are constant.
+fn blur(data: &mut Vec<f32>, dims: [usize; 3], sigma: f64, meter: &Meter) {
+    let mut other = vec![0.0f32; data.len()];
+    for axis in 0..3 {
+        let radius = ((4.0 * sigma).ceil() as usize).min(dims[axis] - 1);
+        let weights: Vec<f64> = (0..=2 * radius)
+            .map(|t| {
+                let x = t as f64 - radius as f64;
+                (-0.5 * x * x / (sigma * sigma)).exp()
+            })
+            .collect();
+        let total: f64 = weights.iter().sum();
+        let weights: Vec<f64> = weights.iter().map(|w| w / total).collect();
+        blur_axis(data, &mut other, dims, axis, &weights, meter);
+        std::mem::swap(data, &mut other);
+    }
+}
+
+/// `dst` = `src` convolved along `axis` with `weights` (odd length, centred), edge values
+/// extended; in parallel over z slices.
+fn blur_axis(
+    src: &[f32],
+    dst: &mut [f32],
+    dims: [usize; 3],
+    axis: usize,
+    weights: &[f64],
+    meter: &Meter,
+) {
+    let [nx, ny, nz] = dims;
+    let radius = weights.len() / 2;
+    let slice = nx * ny;
+    // The source index of tap t around n along an axis of n_max voxels.
+    let tap = |n: usize, t: usize, n_max: usize| (n + t).saturating_sub(radius).min(n_max - 1);
+    dst.par_chunks_mut(slice).enumerate().for_each(|(k, out)| {
+        let mut acc = vec![0.0f64; nx];
+        for j in 0..ny {
+            acc.fill(0.0);
+            for (t, &w) in weights.iter().enumerate() {
+                match axis {
+                    0 => {
+                        let row = &src[slice * k + nx * j..][..nx];
+                        for (i, a) in acc.iter_mut().enumerate() {
+                            *a += w * f64::from(row[tap(i, t, nx)]);
+                        }
+                    }
+                    _ => {
+                        let (jj, kk) = if axis == 1 {
+                            (tap(j, t, ny), k)
+                        } else {
+                            (j, tap(k, t, nz))
+                        };
+                        let row = &src[slice * kk + nx * jj..][..nx];
+                        for (a, &v) in acc.iter_mut().zip(row) {
+                            *a += w * f64::from(v);
+                        }
+                    }
+                }
+            }
+            for (o, &a) in out[nx * j..nx * (j + 1)].iter_mut().zip(&acc) {
+                *o = a as f32;
+            }
+        }
+        meter.advance(slice);
+    });
+}
+
+/// SplitMix64's output for state `x` (Steele, Lea, Flood 2014).
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The n-th number of SplitMix64's stream from `seed` (the stream of
+/// [`crate::field::probes::Probe`]), uniform in [0, 1).
+fn uniform(seed: u64, n: u64) -> f64 {
+    let state = seed.wrapping_add(n.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    (splitmix64(state) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Voxels per parallel chunk of the noise (even, so that pairs never straddle chunks).
+const NOISE_CHUNK: usize = 1 << 16;
+
+/// Adds Gaussian noise of standard deviation `sd` to every value: voxels 2m and 2m + 1 take
+/// the two normals Box and Muller make of the stream's numbers 2m and 2m + 1, so the noise
+/// depends on the seed and the voxel's index only.
+fn add_noise(data: &mut [f32], sd: f64, seed: u64, meter: &Meter) {
+    data.par_chunks_mut(NOISE_CHUNK)
+        .enumerate()
+        .for_each(|(chunk, values)| {
+            let first = (chunk * NOISE_CHUNK) as u64;
+            for (pair, two) in values.chunks_mut(2).enumerate() {
+                let m = first + 2 * pair as u64;
+                let radius = (-2.0 * (1.0 - uniform(seed, m)).ln()).sqrt();
+                let angle = std::f64::consts::TAU * uniform(seed, m + 1);
+                let normals = [radius * angle.cos(), radius * angle.sin()];
+                for (v, z) in two.iter_mut().zip(normals) {
+                    *v = (f64::from(*v) + sd * z) as f32;
+                }
+            }
+            meter.advance(values.len());
+        });
+}

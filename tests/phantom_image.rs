@@ -1,0 +1,467 @@
+//! Phantoms as images (`angioscope::phantom::voxelise`): the tube's volume, the fast path
+//! against every voxel's 27 samples, blur and noise, bad parameters, and the MetaImage
+//! writer's round trip.
+
+use std::path::{Path, PathBuf};
+
+use angioscope::field::VesselField;
+use angioscope::phantom::{Imaging, ImagingError, voxelise};
+use angioscope::reconstruct::volume::write_metaimage;
+use angioscope::reconstruct::{Volume, read_volume};
+use angioscope::scene::{Scene, load_scene};
+use glam::{DMat3, DQuat, DVec3, EulerRot};
+
+fn scene(name: &str) -> Scene {
+    let path = format!("{}/scenes/{name}.ron", env!("CARGO_MANIFEST_DIR"));
+    load_scene(Path::new(&path)).unwrap().scene
+}
+
+fn field(name: &str) -> VesselField {
+    VesselField::new(&scene(name)).unwrap()
+}
+
+fn image(field: &VesselField, imaging: &Imaging) -> Volume {
+    voxelise(field, imaging, &|_, _| {}).unwrap()
+}
+
+fn at(voxel: f64) -> Imaging {
+    Imaging {
+        voxel,
+        ..Imaging::default()
+    }
+}
+
+/// The lumen's volume the image holds: the sum of the inside fractions, mm^3.
+fn lumen_volume(v: &Volume) -> f64 {
+    let cell = v.spacing.element_product();
+    v.data.iter().map(|&x| f64::from(x) + 0.5).sum::<f64>() * cell
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "angioscope-phantom-image-{}-{name}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn the_voxelised_tube_holds_its_volume() {
+    let tube = scene("tube");
+    let field = VesselField::new(&tube).unwrap();
+    let centreline: Vec<DVec3> = tube.branches[0]
+        .centerline
+        .iter()
+        .map(|&p| DVec3::from(p))
+        .collect();
+    let length = angioscope::geometry::Centerline::new(&centreline)
+        .unwrap()
+        .length();
+    assert_eq!((centreline[0], length), (DVec3::ZERO, 40.0), "along z");
+    let area = 9.0 * std::f64::consts::PI;
+    let v = image(&field, &at(0.5));
+
+    // Away from the ends (5 mm), the slices of voxels whose extent lies within: A = 9 pi.
+    let (mut middle, mut slices) = (0.0, 0);
+    let slice = v.dims[0] * v.dims[1];
+    for k in 0..v.dims[2] {
+        let z = v.world(DVec3::new(0.0, 0.0, k as f64)).z;
+        if z - 0.25 >= 5.0 && z + 0.25 <= length - 5.0 {
+            slices += 1;
+            middle += v.data[k * slice..(k + 1) * slice]
+                .iter()
+                .map(|&x| f64::from(x) + 0.5)
+                .sum::<f64>()
+                * 0.125;
+        }
+    }
+    let truth = area * 0.5 * slices as f64;
+    eprintln!(
+        "tube at 0.5 mm, {slices} middle slices: {middle:.2} mm^3 against 9 pi L = {truth:.2} \
+         ({:+.3}%)",
+        100.0 * (middle / truth - 1.0)
+    );
+    assert!(slices >= 58);
+    assert!((middle / truth - 1.0).abs() < 0.01);
+
+    // The whole lumen, caps included (the phantom's lumen runs on past the centreline's ends,
+    // closing over the last sections' falloff), against F > 0 counted on a 0.125 mm lattice.
+    let whole = lumen_volume(&v);
+    let b = field.bounds();
+    let h = 0.125;
+    let n = (b.size() / h).ceil().as_uvec3();
+    let mut inside = 0usize;
+    for k in 0..n.z {
+        for j in 0..n.y {
+            for i in 0..n.x {
+                let p = b.min + (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * h;
+                inside += usize::from(field.value(p) > 0.0);
+            }
+        }
+    }
+    let fine = inside as f64 * h * h * h;
+    eprintln!(
+        "whole tube: {whole:.2} mm^3; F > 0 on the fine lattice {fine:.2} mm^3; 9 pi L {:.2}",
+        area * length
+    );
+    assert!((whole / fine - 1.0).abs() < 0.01);
+
+    // Level set positive inside: the axis is inside, the corners outside.
+    let centre = v.index_of(DVec3::new(0.0, 0.0, 20.0)).round();
+    let centre = v.get(centre.x as usize, centre.y as usize, centre.z as usize);
+    assert_eq!(centre, Some(0.5));
+    assert_eq!(v.data[0], -0.5);
+    // dims None: the bounds and three voxels each side.
+    assert_eq!(v.origin, b.min - DVec3::splat(1.5));
+    assert!(v.world(DVec3::new(v.dims[0] as f64 - 1.0, 0.0, 0.0)).x >= b.max.x + 1.5);
+}
+
+/// Every voxel's 27 samples counted, as the definition says.
+fn brute_force(field: &VesselField, v: &Volume) -> Vec<f32> {
+    let voxel = v.spacing.x;
+    let mut data = Vec::with_capacity(v.len());
+    for k in 0..v.dims[2] {
+        for j in 0..v.dims[1] {
+            for i in 0..v.dims[0] {
+                let p = v.origin + DVec3::new(i as f64, j as f64, k as f64) * voxel;
+                let mut inside = 0;
+                for q in 0..27 {
+                    let o = DVec3::new((q % 3) as f64, ((q / 3) % 3) as f64, (q / 9) as f64);
+                    if field.value(p + (o - DVec3::ONE) * (voxel / 3.0)) > 0.0 {
+                        inside += 1;
+                    }
+                }
+                data.push(inside as f32 / 27.0 - 0.5);
+            }
+        }
+    }
+    data
+}
+
+#[test]
+fn the_fast_path_equals_27_samples_on_every_voxel() {
+    for (name, imaging) in [
+        ("tube", at(0.5)),
+        ("tree", at(1.5)),
+        ("stenosis", at(0.5)),
+        (
+            "stenosis",
+            Imaging {
+                voxel: 0.35,
+                dims: Some([27, 23, 45]),
+                ..Imaging::default()
+            },
+        ),
+    ] {
+        let field = field(name);
+        let v = image(&field, &imaging);
+        let slow = brute_force(&field, &v);
+        let differing = v.data.iter().zip(&slow).filter(|(a, b)| a != b).count();
+        let partial = slow.iter().filter(|&&x| x.abs() < 0.5).count();
+        eprintln!(
+            "{name}: {} voxels, {partial} partial, {differing} differ",
+            v.len()
+        );
+        assert!(partial > 100, "{name}: the grid crosses the wall");
+        assert_eq!(differing, 0, "{name}");
+    }
+}
+
+#[test]
+fn a_fixed_grid_is_centred_on_the_phantom() {
+    let field = field("tube");
+    let v = image(
+        &field,
+        &Imaging {
+            voxel: 0.4,
+            dims: Some([30, 31, 120]),
+            ..Imaging::default()
+        },
+    );
+    assert_eq!(v.dims, [30, 31, 120]);
+    assert_eq!(v.data.len(), 30 * 31 * 120);
+    let middle = v.world(DVec3::new(14.5, 15.0, 59.5));
+    assert!(middle.distance(field.bounds().center()) < 1e-12);
+    let fit = angioscope::phantom::voxel_to_fit(&field, [512, 512, 200]);
+    assert_eq!(fit, field.bounds().size().z / 200.0);
+}
+
+#[test]
+fn blur_keeps_the_mass() {
+    let field = field("tube");
+    // Margins of at least 4 mm all round: the blur's 2 mm reach stays in the grid.
+    let grid = Imaging {
+        voxel: 0.5,
+        dims: Some([32, 32, 106]),
+        ..Imaging::default()
+    };
+    let sharp = image(&field, &grid);
+    let blurred = image(&field, &Imaging { blur: 0.5, ..grid });
+    let (before, after) = (lumen_volume(&sharp), lumen_volume(&blurred));
+    eprintln!("mass {before:.6} -> {after:.6} mm^3");
+    assert!((after / before - 1.0).abs() < 1e-6);
+    let changed = sharp
+        .data
+        .iter()
+        .zip(&blurred.data)
+        .filter(|(a, b)| (*a - *b).abs() > 0.01)
+        .count();
+    assert!(changed > 1000, "{changed} voxels changed");
+    // The background is constant: it stays so. The lumen's core, 3 mm from the wall, stays
+    // but for the kernel's corners (2.8 mm away, weight 1e-7).
+    assert_eq!(blurred.data[0], -0.5);
+    let core = blurred.index_of(DVec3::new(0.0, 0.0, 20.0)).round();
+    let core = blurred.get(core.x as usize, core.y as usize, core.z as usize);
+    assert!((core.unwrap() - 0.5).abs() < 1e-6, "{core:?}");
+}
+
+#[test]
+fn noise_has_its_standard_deviation_and_its_seed() {
+    let field = field("tube");
+    let clean = image(&field, &at(0.5));
+    let noisy = |sd: f64, seed: u64| {
+        image(
+            &field,
+            &Imaging {
+                noise: sd,
+                seed,
+                ..at(0.5)
+            },
+        )
+    };
+    let a = noisy(0.2, 7);
+    let n = clean.len() as f64;
+    let diff: Vec<f64> = a
+        .data
+        .iter()
+        .zip(&clean.data)
+        .map(|(x, y)| f64::from(*x) - f64::from(*y))
+        .collect();
+    let mean = diff.iter().sum::<f64>() / n;
+    let sd = (diff.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    eprintln!("noise 0.2 over {n} voxels: mean {mean:.5}, sd {sd:.5}");
+    assert!((sd / 0.2 - 1.0).abs() < 0.05, "sd {sd}");
+    assert!(mean.abs() < 0.01, "mean {mean}");
+    assert_eq!(a, noisy(0.2, 7), "the same seed, the same noise");
+    let b = noisy(0.2, 8);
+    let same = a.data.iter().zip(&b.data).filter(|(x, y)| x == y).count();
+    assert!(same < 100, "{same} voxels alike under another seed");
+}
+
+#[test]
+fn progress_reaches_every_pass() {
+    let field = field("tube");
+    let last = std::sync::Mutex::new((0, 0));
+    let v = voxelise(
+        &field,
+        &Imaging {
+            blur: 0.3,
+            noise: 0.1,
+            ..at(0.5)
+        },
+        &|done, total| {
+            let mut l = last.lock().unwrap();
+            assert!(done <= total);
+            *l = (l.0.max(done), total);
+        },
+    )
+    .unwrap();
+    assert_eq!(*last.lock().unwrap(), (5 * v.len(), 5 * v.len()));
+}
+
+#[test]
+fn impossible_parameters_are_errors() {
+    let field = field("tube");
+    let err = |imaging: Imaging| voxelise(&field, &imaging, &|_, _| {}).unwrap_err();
+    for voxel in [0.0, -0.5, f64::NAN, f64::INFINITY] {
+        assert!(matches!(err(at(voxel)), ImagingError::Voxel(_)), "{voxel}");
+    }
+    assert!(matches!(err(at(1e-4)), ImagingError::TooLarge { .. }));
+    let dims = |dims: [usize; 3]| Imaging {
+        dims: Some(dims),
+        ..at(0.5)
+    };
+    assert!(matches!(
+        err(dims([0, 10, 10])),
+        ImagingError::EmptyAxis { .. }
+    ));
+    assert!(matches!(
+        err(dims([2000, 2000, 2000])),
+        ImagingError::TooLarge { .. }
+    ));
+    assert!(matches!(
+        err(dims([usize::MAX, usize::MAX, 2])),
+        ImagingError::TooLarge { .. }
+    ));
+    let vast = Imaging {
+        voxel: 1e308,
+        ..dims([4, 4, 4])
+    };
+    assert!(matches!(err(vast), ImagingError::Voxel(_)));
+    assert!(angioscope::phantom::voxel_to_fit(&field, [0, 4, 4]).is_nan());
+    for bad in [-0.1, f64::NAN, f64::INFINITY] {
+        let noise = err(Imaging {
+            noise: bad,
+            ..at(0.5)
+        });
+        assert!(matches!(noise, ImagingError::Noise(_)), "{bad}");
+        let blur = err(Imaging {
+            blur: bad,
+            ..at(0.5)
+        });
+        assert!(matches!(blur, ImagingError::Blur(_)), "{bad}");
+    }
+    let mut empty = scene("tube");
+    empty.branches.clear();
+    let empty = VesselField::new(&empty).unwrap();
+    let e = voxelise(&empty, &at(0.5), &|_, _| {}).unwrap_err();
+    assert!(matches!(e, ImagingError::EmptyField));
+    assert!(angioscope::phantom::voxel_to_fit(&empty, [4, 4, 4]).is_nan());
+    assert!(e.to_string().contains("nothing to image"));
+}
+
+#[test]
+fn metaimage_round_trip_is_bit_exact() {
+    let dir = scratch("mha");
+    let field = field("tube");
+    let phantom = image(
+        &field,
+        &Imaging {
+            noise: 0.1,
+            blur: 0.3,
+            seed: 3,
+            ..at(0.5)
+        },
+    );
+    let path = dir.join("tube.mha");
+    write_metaimage(&phantom, &path).unwrap();
+    let back = read_volume(&path).unwrap();
+    assert_eq!(back.dims, phantom.dims);
+    assert_eq!(back.spacing, phantom.spacing);
+    assert_eq!(back.origin, phantom.origin);
+    assert_eq!(back.direction, phantom.direction);
+    let bits = |v: &Volume| v.data.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+    assert_eq!(bits(&back), bits(&phantom));
+
+    // An oblique grid: a signed permutation comes back exactly, a general rotation to
+    // rounding (the reader normalises the direction's columns again).
+    let data: Vec<f32> = (0..60).map(|n| n as f32 * 0.37 - 3.1).collect();
+    let grid = |direction: DMat3| Volume {
+        dims: [5, 4, 3],
+        spacing: DVec3::new(0.7, 1.3, 2.1),
+        origin: DVec3::new(10.5, -20.25, 1.0 / 3.0),
+        direction,
+        data: data.clone(),
+    };
+    let permuted = grid(DMat3::from_cols(DVec3::NEG_Y, DVec3::Z, DVec3::NEG_X));
+    write_metaimage(&permuted, &path).unwrap();
+    assert_eq!(read_volume(&path).unwrap(), permuted);
+    let rotated = grid(DMat3::from_quat(DQuat::from_euler(
+        EulerRot::ZYX,
+        0.4,
+        -0.3,
+        0.7,
+    )));
+    write_metaimage(&rotated, &path).unwrap();
+    let back = read_volume(&path).unwrap();
+    assert_eq!((back.dims, back.origin), (rotated.dims, rotated.origin));
+    assert_eq!(bits(&back), bits(&rotated));
+    assert!((back.spacing - rotated.spacing).abs().max_element() < 1e-15);
+    assert!(back.direction.abs_diff_eq(rotated.direction, 1e-15));
+
+    // What no reader would take is refused, and nothing is written.
+    let refused = dir.join("refused.mha");
+    let short = Volume {
+        data: vec![0.0; 59],
+        ..permuted.clone()
+    };
+    let flat = Volume {
+        spacing: DVec3::new(0.7, 0.0, 2.1),
+        ..permuted.clone()
+    };
+    let lost = Volume {
+        origin: DVec3::new(f64::NAN, 0.0, 0.0),
+        ..permuted
+    };
+    for bad in [short, flat, lost] {
+        let e = write_metaimage(&bad, &refused).unwrap_err();
+        assert!(e.to_string().contains("refused.mha: cannot write"), "{e}");
+        assert!(!refused.exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn generate_writes_the_volume_too() {
+    let dir = scratch("cli");
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_angioscope"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let scene_path = dir.join("tube.ron");
+    let volume_path = dir.join("tube.mha");
+    let (scene_arg, volume_arg) = (scene_path.to_str().unwrap(), volume_path.to_str().unwrap());
+    let out = run(&[
+        "generate", "tube", "-o", scene_arg, "--volume", volume_arg, "--blur", "0.3", "--noise",
+        "0.05", "--seed", "9",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("voxels of 0.5000 mm"));
+    let written = read_volume(&volume_path).unwrap();
+    let made = image(
+        &VesselField::new(&load_scene(&scene_path).unwrap().scene).unwrap(),
+        &Imaging {
+            blur: 0.3,
+            noise: 0.05,
+            seed: 9,
+            ..at(0.5)
+        },
+    );
+    assert_eq!(written, made);
+
+    // Bad imaging parameters: exit 1, and neither the scene nor the volume is written.
+    let (bad_scene, bad_volume) = (dir.join("bad.ron"), dir.join("bad.mha"));
+    let (bad_scene_arg, bad_volume_arg) =
+        (bad_scene.to_str().unwrap(), bad_volume.to_str().unwrap());
+    for bad in [["--voxel", "-1"], ["--noise", "-0.1"], ["--blur", "nan"]] {
+        let out = run(&[
+            "generate",
+            "tube",
+            "-o",
+            bad_scene_arg,
+            "--volume",
+            bad_volume_arg,
+            bad[0],
+            bad[1],
+        ]);
+        assert_eq!(out.status.code(), Some(1), "{bad:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("cannot image the phantom"));
+        assert!(!bad_scene.exists() && !bad_volume.exists());
+    }
+    // Imaging options need --volume; the volume must be .mha.
+    assert_eq!(
+        run(&["generate", "tube", "-o", bad_scene_arg, "--noise", "0.1"])
+            .status
+            .code(),
+        Some(2)
+    );
+    let mhd = dir.join("bad.mhd");
+    let out = run(&[
+        "generate",
+        "tube",
+        "-o",
+        bad_scene_arg,
+        "--volume",
+        mhd.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!bad_scene.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
