@@ -32,12 +32,18 @@ pub struct ProbeOptions {
     pub divide_sphere: f64,
     /// A second vessel on the wider sphere at least this fraction as deep as the first (and
     /// as the current point: two shallow remnants where a vessel ends are not a division)
-    /// divides the branch.
+    /// divides the branch; each vessel of a division is also at least two `min_radius`
+    /// deep (two voxels: thinner, a daughter cannot be told from a tapering end's remnants).
     pub branch_ratio: f64,
     /// A step is taken to a maximum at least this fraction as deep as the current point; a
     /// shallower one (a narrowing, or the vessel's end) is retried on a sphere half the size,
     /// down to `min_step`, where the branch ends.
     pub depth_ratio: f64,
+    /// The probe moves this fraction of the way to the maximum it found, so that the wider
+    /// sphere looks for divisions often enough: a step as long as the sphere can carry the
+    /// probe past a division into one daughter, from where the other is beside or behind
+    /// it, not ahead.
+    pub advance: f64,
     /// The boundary: a branch ends where no maximum is deeper than this, mm.
     pub min_radius: f64,
     /// The smallest step, mm (about a voxel).
@@ -58,6 +64,7 @@ impl ProbeOptions {
             divide_sphere: 2.5,
             branch_ratio: 0.35,
             depth_ratio: 0.5,
+            advance: 0.5,
             min_radius: voxel,
             min_step: voxel,
             directions: 4000,
@@ -118,9 +125,11 @@ struct Maximum {
 /// the sampled directions (within `cap` of `ahead`; all when `ahead` is `None`) where D
 /// exceeds `min_radius`, each given by its deepest sample, deepest first. Two vessels
 /// crossing the sphere are two regions, however close in angle, because the wall between
-/// them is outside. A region touching the image's edge (a sample with no value) or the
-/// cap's rim is dropped: its deepest point may be that edge rather than a vessel's axis, and
-/// a vessel leaving sideways at the rim is one behind or beside the probe, not ahead.
+/// them is outside. A region touching the image's edge (a sample with no value) is dropped:
+/// its deepest point may be that edge rather than a vessel's axis; so is a region deepest on
+/// the cap's rim, a vessel leaving sideways, behind or beside the probe rather than ahead. A
+/// region that reaches the rim but is deepest within the cap (a division's merged lumen,
+/// wider than the sphere) is kept.
 fn maxima(
     distance: &dyn Fn(DVec3) -> Option<f64>,
     p: DVec3,
@@ -155,7 +164,6 @@ fn maxima(
             if samples[k].1 > samples[deepest].1 {
                 deepest = k;
             }
-            at_edge |= on_rim(k);
             for (n, (v, d)) in samples.iter().enumerate() {
                 if samples[k].0.dot(*v) < neighbourhood || region[n] != usize::MAX {
                     continue;
@@ -175,7 +183,7 @@ fn maxima(
                 direction: u,
                 depth: d.unwrap_or(0.0),
             },
-            at_edge,
+            at_edge || on_rim(deepest),
         ));
     }
     let mut found: Vec<Maximum> = found
@@ -413,7 +421,7 @@ fn trace(
         let deepest = wide.first().map_or(0.0, |m| m.depth).max(r);
         let divides: Vec<Maximum> = wide
             .iter()
-            .filter(|m| m.depth >= options.branch_ratio * deepest)
+            .filter(|m| m.depth >= (options.branch_ratio * deepest).max(2.0 * options.min_radius))
             .copied()
             .collect();
         if divides.len() > 1 {
@@ -426,7 +434,10 @@ fn trace(
                 free: false,
             };
         }
-        next = best;
+        next = Maximum {
+            point: p + (best.point - p) * options.advance,
+            ..best
+        };
     }
     let end = *points.last().unwrap_or(&from);
     let end_radius = *radii.last().unwrap_or(&from_radius);
