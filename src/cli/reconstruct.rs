@@ -1,11 +1,11 @@
 //! `angioscope reconstruct IN -o OUT.ron [--label N | --inside negative|positive]
 //! [--seed X,Y,Z]`: a SIS scene from a segmented volume.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use angioscope::reconstruct::model::{ModelOptions, model};
-use angioscope::reconstruct::{Segmentation, read_volume, signed_distance};
+use angioscope::reconstruct::{Segmentation, Volume, read_volume, signed_distance};
 use angioscope::scene::save_scene;
 use anyhow::{Context, Result, anyhow};
 use glam::DVec3;
@@ -71,6 +71,32 @@ fn stage(what: &str) -> ProgressBar {
     bar
 }
 
+/// Says on stderr how many of `volume`'s voxels are NaN or infinite, and where the first is,
+/// once the signed distance has accepted them (it refuses those that would place the
+/// boundary: see [`angioscope::reconstruct::distance`]).
+fn warn_non_finite(input: &Path, volume: &Volume) {
+    let [nx, ny, _] = volume.dims;
+    for nan in [true, false] {
+        let is = |v: &f32| if nan { v.is_nan() } else { v.is_infinite() };
+        let (what, taken) = if nan {
+            ("NaN", "none next to the lumen's boundary: taken as outside")
+        } else {
+            ("infinite", "each on the side its sign puts it")
+        };
+        let count = volume.data.iter().filter(|v| is(v)).count();
+        let Some(first) = volume.data.iter().position(is) else {
+            continue;
+        };
+        eprintln!(
+            "warning: {}: {count} {what} voxel{}, the first at voxel {:?} ({}): {taken}",
+            input.display(),
+            if count == 1 { "" } else { "s" },
+            [first % nx, (first / nx) % ny, first / (nx * ny)],
+            volume.data[first],
+        );
+    }
+}
+
 pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let segmentation = segmentation(args.label, args.inside);
@@ -80,6 +106,7 @@ pub fn run(args: Args) -> Result<()> {
     let distance = signed_distance(&volume, &segmentation)
         .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
     bar.finish_and_clear();
+    warn_non_finite(&args.input, &volume);
     let mut options = ModelOptions::for_voxel(volume.spacing.min_element());
     options.seed = args.seed;
     let name = args.input.file_stem().map_or("reconstruction".into(), |s| {

@@ -56,6 +56,12 @@
 //!
 //! Signs: inside voxels are ≥ 0 (a mask's at least min(h) / 2), outside voxels ≤ 0.
 //!
+//! Non-finite values: a NaN is outside in every segmentation (no comparison holds for it), ±∞
+//! on the side its sign puts it. Where that would place the boundary the volume is refused,
+//! the offending voxels counted and the first named: a level set's NaN or ±∞ at a crossing's
+//! end or next to one (the values the crossings and their gradients read), a mask's or label
+//! map's NaN next to an inside voxel. Elsewhere they decide nothing and are left.
+//!
 //! # Algorithm
 //!
 //! Felzenszwalb & Huttenlocher, "Distance transforms of sampled functions" (Theory of
@@ -158,10 +164,43 @@ pub enum DistanceError {
         min: f32,
         max: f32,
     },
-    #[error("the level set is {value} at voxel {voxel:?}, next to its zero crossing")]
-    NonFinite { voxel: [usize; 3], value: f32 },
+    /// Level set values the boundary reads (at a crossing's ends and their 6-neighbours)
+    /// that are NaN or infinite: `count` of them, the first in memory order at `voxel`
+    /// (i, j, k), of `value`; `total` non-finite voxels in the whole volume.
+    #[error(
+        "the level set is not finite at {count} voxel{} next to its boundary, the first at voxel \
+         {voxel:?} ({value}), where its values place the boundary ({total} non-finite voxel{} \
+         in all)",
+        plural(*.count),
+        plural(*.total)
+    )]
+    NonFinite {
+        voxel: [usize; 3],
+        value: f32,
+        count: usize,
+        total: usize,
+    },
+    /// NaN voxels of a mask or label map next to an inside voxel, where they would decide
+    /// where the boundary is: `count` of them, the first in memory order at `voxel` (i, j, k);
+    /// `total` NaN voxels in the whole volume.
+    #[error(
+        "{count} NaN voxel{} next to the lumen, the first at voxel {voxel:?}: a NaN is neither \
+         inside nor outside ({total} NaN voxel{} in all)",
+        plural(*.count),
+        plural(*.total)
+    )]
+    NanVoxels {
+        voxel: [usize; 3],
+        count: usize,
+        total: usize,
+    },
     #[error("the boundary crosses {0} grid edges, more than 2^32 − 1")]
     TooManyCrossings(usize),
+}
+
+/// "s" unless `n` is 1.
+fn plural(n: usize) -> &'static str {
+    if n == 1 { "" } else { "s" }
 }
 
 /// Largest entry of |DᵀD − I| accepted as orthonormal (direction cosines in files are often
@@ -245,17 +284,10 @@ pub fn signed_distance_f64(
         values: &volume.data,
         inside: &inside,
     };
+    grid.check_finite(level_set)?;
     let crossings = grid.crossings(level_set)?;
     if crossings.all.len() >= NONE as usize {
         return Err(DistanceError::TooManyCrossings(crossings.all.len()));
-    }
-    if level_set {
-        // Refuses non-finite values at the crossings' ends and their 6-neighbours.
-        crossings.all.par_iter().try_for_each(|c| {
-            let mut to = c.from;
-            to[c.axis] += 1;
-            grid.derivatives(c.from).and(grid.derivatives(to)).map(drop)
-        })?;
     }
     let nearest = grid.nearest_crossings(&crossings);
     let surface = level_set.then(|| Surface::new(&grid, &nearest.d2));
@@ -381,7 +413,8 @@ impl Grid<'_> {
         i + self.dims[0] * (j + self.dims[1] * k)
     }
 
-    /// The level set at `index`; an error where it is not finite.
+    /// The level set at `index`; an error where it is not finite (which
+    /// [`Grid::check_finite`] has already refused wherever the boundary reads it).
     fn finite(&self, index: [usize; 3]) -> Result<f64, DistanceError> {
         let value = self.values[self.offset(index)];
         if value.is_finite() {
@@ -390,8 +423,80 @@ impl Grid<'_> {
             Err(DistanceError::NonFinite {
                 voxel: index,
                 value,
+                count: 1,
+                total: 1,
             })
         }
+    }
+
+    /// The 6-neighbours of voxel `index` in the grid.
+    fn neighbours(&self, index: [usize; 3]) -> impl Iterator<Item = [usize; 3]> {
+        (0..3).flat_map(move |axis| {
+            let down = index[axis].checked_sub(1);
+            let up = Some(index[axis] + 1).filter(|&x| x < self.dims[axis]);
+            [down, up].into_iter().flatten().map(move |x| {
+                let mut n = index;
+                n[axis] = x;
+                n
+            })
+        })
+    }
+
+    /// Whether voxel `index` is an end of a crossing: a 6-neighbour is on the other side.
+    fn on_boundary(&self, index: [usize; 3]) -> bool {
+        let inside = self.inside[self.offset(index)];
+        self.neighbours(index)
+            .any(|n| self.inside[self.offset(n)] != inside)
+    }
+
+    /// Refuses the non-finite values that would place the boundary. A level set's values are
+    /// read at the crossings' ends and their 6-neighbours (the crossings and the gradients
+    /// there): none of those may be NaN or infinite. A mask or label map reads only which side
+    /// each voxel is on, and a NaN is on neither: none may be next to an inside voxel (±∞
+    /// compare as any value does). Elsewhere a NaN (outside, as it is in every segmentation)
+    /// or an infinity decides nothing and is left; NaN padding beyond a scan's field of view
+    /// is common. The error counts the offending voxels and names the first in memory order.
+    fn check_finite(&self, level_set: bool) -> Result<(), DistanceError> {
+        let bad: Vec<usize> = self
+            .values
+            .par_iter()
+            .enumerate()
+            .filter(|&(_, v)| {
+                if level_set {
+                    !v.is_finite()
+                } else {
+                    v.is_nan()
+                }
+            })
+            .map(|(o, _)| o)
+            .collect();
+        let decides = |&o: &usize| {
+            let index = self.index(o);
+            if level_set {
+                self.on_boundary(index) || self.neighbours(index).any(|n| self.on_boundary(n))
+            } else {
+                self.neighbours(index).any(|n| self.inside[self.offset(n)])
+            }
+        };
+        let deciding: Vec<usize> = bad.par_iter().copied().filter(decides).collect();
+        let Some(&first) = deciding.first() else {
+            return Ok(());
+        };
+        let voxel = self.index(first);
+        Err(if level_set {
+            DistanceError::NonFinite {
+                voxel,
+                value: self.values[first],
+                count: deciding.len(),
+                total: bad.len(),
+            }
+        } else {
+            DistanceError::NanVoxels {
+                voxel,
+                count: deciding.len(),
+                total: bad.len(),
+            }
+        })
     }
 
     /// Every edge between an inside and an outside voxel, with its crossing: the midpoint,

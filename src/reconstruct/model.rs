@@ -67,6 +67,12 @@ pub enum ModelError {
     Probe(#[from] ProbeError),
     #[error("the distance map has no voxel inside the lumen")]
     Empty,
+    #[error(
+        "the seed ({:.2}, {:.2}, {:.2}) is outside the image: its voxel centres lie within x \
+         {:.2} to {:.2}, y {:.2} to {:.2}, z {:.2} to {:.2} mm (give --seed in world mm, LPS)",
+        seed.x, seed.y, seed.z, min.x, max.x, min.y, max.y, min.z, max.z
+    )]
+    SeedOutsideImage { seed: DVec3, min: DVec3, max: DVec3 },
     #[error("branch {branch}: its centreline cannot be built: {why}")]
     Centerline { branch: usize, why: String },
     #[error("branch {branch}, section at s = {s:.2} mm: {why}")]
@@ -95,6 +101,10 @@ pub fn model(
     let voxel = distance.spacing.min_element();
     let d = |p: DVec3| distance.sample(p);
     let seed = match options.seed {
+        Some(seed) if distance.sample(seed).is_none() => {
+            let (min, max) = distance.centre_box();
+            return Err(ModelError::SeedOutsideImage { seed, min, max });
+        }
         Some(seed) => seed,
         None => deepest(distance).ok_or(ModelError::Empty)?,
     };

@@ -23,8 +23,8 @@ use flate2::write::ZlibEncoder;
 use glam::{DMat3, DVec3};
 
 use super::{
-    ScalarType, Volume, VolumeError, axes_geometry, decode_voxels, decompress, grid_name,
-    parse_number, read_file, voxel_count,
+    ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, decode_voxels, decompress,
+    grid_name, parse_number, read_file, voxel_count,
 };
 
 /// One `Key = Value` line of the header.
@@ -417,7 +417,9 @@ fn voxels(path: &Path, bytes: &[u8], h: &Header, separate: bool) -> Result<Vec<f
         })?,
         None => bytes,
     };
-    let raw = decompress(ZlibDecoder::new(stream), needed).map_err(err)?;
+    let mut decoder = ZlibDecoder::new(stream);
+    let raw = decompress(&mut decoder, needed).map_err(err)?;
+    check_stream_end(&mut decoder).map_err(err)?;
     decode_voxels(&raw, h.dims, h.ty, h.big_endian).map_err(|m| err(format!("decompressed, {m}")))
 }
 

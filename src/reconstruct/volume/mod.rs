@@ -63,6 +63,28 @@ impl Volume {
         self.origin + self.direction * (index * self.spacing)
     }
 
+    /// The world box around the voxel centres (the hull [`Volume::sample`] answers within,
+    /// axis-aligned), as (min, max) corners, mm.
+    pub fn centre_box(&self) -> (DVec3, DVec3) {
+        let last = DVec3::new(
+            self.dims[0] as f64 - 1.0,
+            self.dims[1] as f64 - 1.0,
+            self.dims[2] as f64 - 1.0,
+        );
+        (0..8)
+            .map(|c| {
+                let corner = DVec3::new(
+                    f64::from(c & 1),
+                    f64::from((c >> 1) & 1),
+                    f64::from((c >> 2) & 1),
+                );
+                self.world(corner * last)
+            })
+            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p), hi.max(p))
+            })
+    }
+
     /// The continuous index of world point `p` (the inverse of [`Volume::world`]).
     pub fn index_of(&self, p: DVec3) -> DVec3 {
         (self.direction.inverse() * (p - self.origin)) / self.spacing
@@ -312,6 +334,17 @@ fn decompress(mut reader: impl Read, limit: usize) -> Result<Vec<u8>, String> {
         .read_to_end(&mut out)
         .map_err(|e| format!("cannot decompress: {e}"))?;
     Ok(out)
+}
+
+/// Reads `reader` (a zlib or gzip decoder that [`decompress`] has taken all the voxels from)
+/// on past them, so that where the stream ends there its trailer is read and checked: a
+/// stream cut inside its checksum, or whose checksum does not match, is an error, though all
+/// its voxels came out. Data beyond the voxels are left unread, as in uncompressed files.
+fn check_stream_end(mut reader: impl Read) -> Result<(), String> {
+    reader
+        .read(&mut [0; 1])
+        .map(drop)
+        .map_err(|e| format!("cannot decompress: {e}"))
 }
 
 /// A number of a header field: finite, or an error naming the text.

@@ -15,8 +15,8 @@ use flate2::read::MultiGzDecoder;
 use glam::{DMat3, DQuat, DVec3};
 
 use super::{
-    RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, decode_voxels, decompress,
-    read_file, voxel_count,
+    RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, decode_voxels,
+    decompress, read_file, voxel_count,
 };
 
 /// The size of a NIfTI-1 header.
@@ -51,6 +51,7 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
         let header = header(&bytes).map_err(err)?;
         let end = header.vox_offset + header.dims.iter().product::<usize>() * header.ty.size();
         bytes.extend(decompress(&mut decoder, end - HEADER).map_err(err)?);
+        check_stream_end(&mut decoder).map_err(err)?;
         (header, bytes)
     } else {
         (header(&file).map_err(err)?, file)

@@ -18,8 +18,8 @@ use flate2::read::MultiGzDecoder;
 use glam::{DMat3, DVec3};
 
 use super::{
-    RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, decode_voxels, decompress,
-    parse_number, read_file, voxel_count,
+    RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, decode_voxels,
+    decompress, parse_number, read_file, voxel_count,
 };
 
 /// One `field: value` line of the header, its field name in lower case.
@@ -355,7 +355,9 @@ fn voxels(bytes: &[u8], h: &Header) -> Result<Vec<f32>, String> {
     let skip = usize::try_from(h.byte_skip).ok();
     if h.gzip {
         let skip = skip.unwrap_or_default();
-        let raw = decompress(MultiGzDecoder::new(bytes), skip.saturating_add(needed))?;
+        let mut decoder = MultiGzDecoder::new(bytes);
+        let raw = decompress(&mut decoder, skip.saturating_add(needed))?;
+        check_stream_end(&mut decoder)?;
         let raw = raw.get(skip..).unwrap_or_default();
         return decode_voxels(raw, h.dims, h.ty, h.big_endian)
             .map_err(|m| format!("decompressed, {m}"));

@@ -1,0 +1,749 @@
+//! `angioscope reconstruct` on bad input, the real binary: truncated and corrupt files, wrong
+//! dimensions, missing data files, empty and all-inside masks, an absent label, seeds outside
+//! the vessel or the image, and NaN or infinite voxels. Each must exit 1 (not 101, a panic,
+//! nor a signal) with a message that names the file and says what is wrong, and leave no
+//! output: none where there was none, the old one byte for byte where there was one. A valid
+//! tube reconstructs, so that the harness can tell a failure from a success.
+
+mod common;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use angioscope::field::VesselField;
+use angioscope::phantom::{Imaging, voxelise};
+use angioscope::reconstruct::Volume;
+use angioscope::reconstruct::volume::write_metaimage;
+use flate2::Compression;
+use flate2::write::{GzEncoder, ZlibEncoder};
+use glam::DVec3;
+
+/// How long one run of the binary may take before it counts as a hang.
+const TIMEOUT: Duration = Duration::from_secs(60);
+
+/// What a pre-existing output holds; a failed run must leave it so.
+const OLD_OUTPUT: &[u8] = b"// an earlier reconstruction, not to be touched\n";
+
+/// A folder of its own for one test, under one folder per test process; removed when the
+/// test passes, kept (and named) when it fails.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Scratch {
+        let dir = process_dir().join(name);
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+
+    /// `bytes` written to `name` here.
+    fn file(&self, name: &str, bytes: &[u8]) -> PathBuf {
+        let path = self.path(name);
+        std::fs::write(&path, bytes).unwrap();
+        path
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept {} for the failure above", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+            // Succeeds for the last test of the process to finish.
+            let _ = std::fs::remove_dir(process_dir());
+        }
+    }
+}
+
+fn process_dir() -> PathBuf {
+    std::env::temp_dir().join(format!("angioscope-reconstruct-cli-{}", std::process::id()))
+}
+
+/// One run of the binary: its exit code (`None` for a signal) and stderr.
+struct Run {
+    code: Option<i32>,
+    stderr: String,
+}
+
+/// Runs the binary with `args` in `dir`'s folder (stdout and stderr to files there, so that no
+/// pipe can fill), killed and failed after [`TIMEOUT`].
+fn run(dir: &Scratch, args: &[&str]) -> Run {
+    let (out, err) = (dir.path("stdout.txt"), dir.path("stderr.txt"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_angioscope"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(&out).unwrap())
+        .stderr(std::fs::File::create(&err).unwrap())
+        .spawn()
+        .expect("the binary starts");
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > TIMEOUT {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("angioscope {args:?} hung: killed after {TIMEOUT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let stderr = String::from_utf8_lossy(&std::fs::read(&err).unwrap()).into_owned();
+    std::fs::remove_file(out).unwrap();
+    std::fs::remove_file(err).unwrap();
+    Run {
+        code: status.code(),
+        stderr,
+    }
+}
+
+fn text(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// Asserts that `reconstruct INPUT ARGS -o OUT.ron` fails with exit 1, its message naming
+/// `names` (the input unless told otherwise) and saying each of `says`, without a panic; that
+/// OUT.ron is not made; and that a pre-existing OUT.ron is left byte for byte. Returns the
+/// message.
+fn refused(dir: &Scratch, input: &Path, args: &[&str], says: &[&str]) -> String {
+    refused_naming(dir, input, args, input, says)
+}
+
+fn refused_naming(
+    dir: &Scratch,
+    input: &Path,
+    args: &[&str],
+    names: &Path,
+    says: &[&str],
+) -> String {
+    let output = dir.path("out.ron");
+    let mut command = vec!["reconstruct", text(input)];
+    command.extend(args);
+    command.extend(["-o", text(&output)]);
+    let mut message = String::new();
+    for existing in [false, true] {
+        let _ = std::fs::remove_file(&output);
+        if existing {
+            std::fs::write(&output, OLD_OUTPUT).unwrap();
+        }
+        let run = run(dir, &command);
+        let err = &run.stderr;
+        assert_eq!(
+            run.code,
+            Some(1),
+            "angioscope {command:?} should exit 1 (101 is a panic, none a signal): {err}"
+        );
+        assert!(!err.contains("panicked"), "{command:?} panicked: {err}");
+        assert!(
+            err.contains(&format!("error: {}", names.display())),
+            "{command:?}: the message does not start with {}: {err}",
+            names.display()
+        );
+        for part in says {
+            assert!(
+                err.contains(part),
+                "{command:?}: '{err}' does not say '{part}'"
+            );
+        }
+        if existing {
+            assert_eq!(
+                std::fs::read(&output).unwrap(),
+                OLD_OUTPUT,
+                "{command:?} changed the existing output"
+            );
+        } else {
+            assert!(!output.exists(), "{command:?} left an output behind");
+        }
+        let leftovers: Vec<_> = std::fs::read_dir(&dir.0)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|name| name.starts_with(".out.ron"))
+            .collect();
+        assert!(leftovers.is_empty(), "{command:?} left {leftovers:?}");
+        message = err.clone();
+    }
+    let _ = std::fs::remove_file(&output);
+    message
+}
+
+/// `scenes/tube.ron` (radius 3 mm along z from 0 to 40 mm) voxelised at 0.5 mm with partial
+/// volume: a level set, positive inside, 21 x 21 x 96 voxels.
+fn tube() -> &'static Volume {
+    static TUBE: OnceLock<Volume> = OnceLock::new();
+    TUBE.get_or_init(|| {
+        let field = VesselField::new(&common::scene("tube")).unwrap();
+        let imaging = Imaging {
+            voxel: 0.5,
+            ..Imaging::default()
+        };
+        voxelise(&field, &imaging, &|_, _| {}).unwrap()
+    })
+}
+
+/// `volume` with each value replaced by `f` of it.
+fn mapped(volume: &Volume, f: impl Fn(f32) -> f32) -> Volume {
+    Volume {
+        data: volume.data.iter().map(|&v| f(v)).collect(),
+        ..volume.clone()
+    }
+}
+
+/// `volume` written by the library's writer to `name` in `dir`.
+fn mha(dir: &Scratch, name: &str, volume: &Volume) -> PathBuf {
+    let path = dir.path(name);
+    write_metaimage(volume, &path).unwrap();
+    path
+}
+
+/// A MetaImage header for an 8 x 8 x 8 float32 grid, with `changes` replacing (or, when new,
+/// added before `ElementDataFile`) its lines, then `data`.
+fn metaimage(changes: &[(&str, &str)], data: &[u8]) -> Vec<u8> {
+    let mut fields = vec![
+        ("ObjectType", "Image".to_string()),
+        ("NDims", "3".into()),
+        ("BinaryData", "True".into()),
+        ("DimSize", "8 8 8".into()),
+        ("ElementSpacing", "0.5 0.5 0.5".into()),
+        ("ElementType", "MET_FLOAT".into()),
+    ];
+    for (key, value) in changes {
+        match fields.iter_mut().find(|(k, _)| k == key) {
+            Some(field) => field.1 = value.to_string(),
+            None => fields.push((key, value.to_string())),
+        }
+    }
+    if !changes.iter().any(|(k, _)| *k == "ElementDataFile") {
+        fields.push(("ElementDataFile", "LOCAL".into()));
+    }
+    let mut bytes: Vec<u8> = fields
+        .iter()
+        .flat_map(|(k, v)| format!("{k} = {v}\n").into_bytes())
+        .collect();
+    bytes.extend(data);
+    bytes
+}
+
+/// A ball of radius 1.5 mm in the 8 x 8 x 8 grid of 0.5 mm, as float32 mask values.
+fn ball_bytes() -> Vec<u8> {
+    (0..512)
+        .flat_map(|n: usize| {
+            let p = DVec3::new((n % 8) as f64, ((n / 8) % 8) as f64, (n / 64) as f64);
+            let inside = (p - DVec3::splat(3.5)).length() * 0.5 < 1.5;
+            f32::from(u8::from(inside)).to_le_bytes()
+        })
+        .collect()
+}
+
+fn zlib(bytes: &[u8]) -> Vec<u8> {
+    let mut encoder = ZlibEncoder::new(Vec::new(), Compression::default());
+    encoder.write_all(bytes).unwrap();
+    encoder.finish().unwrap()
+}
+
+fn gzip(bytes: &[u8]) -> Vec<u8> {
+    let mut encoder = GzEncoder::new(Vec::new(), Compression::default());
+    encoder.write_all(bytes).unwrap();
+    encoder.finish().unwrap()
+}
+
+/// A single-file NIfTI-1 of the ball, float32, little-endian, placed by pixdim alone.
+fn nifti() -> Vec<u8> {
+    let mut h = vec![0u8; 352];
+    h[0..4].copy_from_slice(&348i32.to_le_bytes());
+    for (c, d) in [3i16, 8, 8, 8, 1, 1, 1, 1].into_iter().enumerate() {
+        h[40 + 2 * c..42 + 2 * c].copy_from_slice(&d.to_le_bytes());
+    }
+    h[70..72].copy_from_slice(&16i16.to_le_bytes());
+    h[72..74].copy_from_slice(&32i16.to_le_bytes());
+    for (c, p) in [1.0f32, 0.5, 0.5, 0.5].into_iter().enumerate() {
+        h[76 + 4 * c..80 + 4 * c].copy_from_slice(&p.to_le_bytes());
+    }
+    h[108..112].copy_from_slice(&352f32.to_le_bytes());
+    h[344..348].copy_from_slice(b"n+1\0");
+    h.extend(ball_bytes());
+    h
+}
+
+/// A NRRD of the ball with `fields` after its type and dimension, then `data`.
+fn nrrd(fields: &str, data: &[u8]) -> Vec<u8> {
+    let mut bytes = format!(
+        "NRRD0004\ntype: float\ndimension: 3\nendian: little\nspacings: 0.5 0.5 0.5\n{fields}\n"
+    )
+    .into_bytes();
+    bytes.extend(data);
+    bytes
+}
+
+#[test]
+fn truncated_and_corrupt_metaimages() {
+    let dir = Scratch::new("mha-data");
+    let ball = ball_bytes();
+
+    let path = dir.file("cut.mha", &metaimage(&[], &ball[..1000]));
+    refused(
+        &dir,
+        &path,
+        &[],
+        &["the data is 1000 bytes but 8x8x8 float32 voxels need 2048"],
+    );
+
+    // The library's own form (CompressedDataSize given), cut short.
+    let whole = std::fs::read(mha(&dir, "whole.mha", tube())).unwrap();
+    let path = dir.file("cut-zlib.mha", &whole[..whole.len() - 100]);
+    refused(
+        &dir,
+        &path,
+        &["--inside", "positive"],
+        &["CompressedDataSize is", "bytes follow"],
+    );
+
+    // A zlib stream cut in half, no CompressedDataSize.
+    let stream = zlib(&ball);
+    let path = dir.file(
+        "half-zlib.mha",
+        &metaimage(&[("CompressedData", "True")], &stream[..stream.len() / 2]),
+    );
+    refused(&dir, &path, &[], &["decompress"]);
+
+    // Garbage where the zlib stream should be.
+    let garbage: Vec<u8> = (0..600u32).map(|n| (n * 7919 % 251) as u8).collect();
+    let path = dir.file(
+        "garbage-zlib.mha",
+        &metaimage(&[("CompressedData", "True")], &garbage),
+    );
+    refused(&dir, &path, &[], &["cannot decompress"]);
+
+    // A good zlib header, its deflate data corrupted.
+    let mut corrupt = stream.clone();
+    for b in &mut corrupt[2..stream.len() - 4] {
+        *b ^= 0x5a;
+    }
+    let path = dir.file(
+        "corrupt-zlib.mha",
+        &metaimage(&[("CompressedData", "True")], &corrupt),
+    );
+    refused(&dir, &path, &[], &["decompress"]);
+
+    // Every voxel there, but the stream cut inside its checksum.
+    let path = dir.file(
+        "no-checksum-zlib.mha",
+        &metaimage(&[("CompressedData", "True")], &stream[..stream.len() - 2]),
+    );
+    refused(&dir, &path, &[], &["cannot decompress"]);
+
+    // Only the checksum wrong: every voxel there, but not to be trusted.
+    let mut checksum = stream.clone();
+    let last = checksum.len() - 1;
+    checksum[last] ^= 1;
+    let path = dir.file(
+        "checksum-zlib.mha",
+        &metaimage(&[("CompressedData", "True")], &checksum),
+    );
+    refused(&dir, &path, &[], &["cannot decompress"]);
+}
+
+#[test]
+fn metaimages_with_wrong_dimensions() {
+    let dir = Scratch::new("mha-dims");
+    let ball = ball_bytes();
+    let path = dir.file("more.mha", &metaimage(&[("DimSize", "8 8 9")], &ball));
+    refused(
+        &dir,
+        &path,
+        &[],
+        &["the data is 2048 bytes but 8x8x9 float32 voxels need 2304"],
+    );
+    let cases = [
+        (
+            "zero.mha",
+            "8 0 8",
+            "DimSize: the grid 8x0x8 has an empty axis",
+        ),
+        (
+            "negative.mha",
+            "8 -8 8",
+            "DimSize: '-8' is not a positive integer",
+        ),
+        (
+            "word.mha",
+            "8 eight 8",
+            "DimSize: 'eight' is not a positive integer",
+        ),
+        ("two.mha", "8 64", "DimSize has 2 numbers but NDims is 3"),
+    ];
+    for (name, dims, says) in cases {
+        let path = dir.file(name, &metaimage(&[("DimSize", dims)], &ball));
+        // DimSize is the header's fourth line.
+        refused(&dir, &path, &[], &[&format!("{name}:4: "), says]);
+    }
+    let path = dir.file("flat.mha", &metaimage(&[("NDims", "2")], &ball));
+    refused(
+        &dir,
+        &path,
+        &[],
+        &["flat.mha:2: ", "NDims is 2; only 3-D images are read"],
+    );
+}
+
+#[test]
+fn a_header_whose_data_file_is_missing_or_short() {
+    let dir = Scratch::new("mhd");
+    let header = metaimage(&[("ElementDataFile", "ball.raw")], &[]);
+    let path = dir.file("ball.mhd", &header);
+    // ElementDataFile is the seventh line.
+    refused(
+        &dir,
+        &path,
+        &[],
+        &["ball.mhd:7: ", "cannot read data file", "ball.raw"],
+    );
+    let raw = dir.file("ball.raw", &ball_bytes()[..2000]);
+    refused_naming(
+        &dir,
+        &path,
+        &[],
+        &raw,
+        &["the data is 2000 bytes but 8x8x8 float32 voxels need 2048"],
+    );
+}
+
+#[test]
+fn truncated_and_corrupt_nifti_and_nrrd() {
+    let dir = Scratch::new("nifti-nrrd");
+    let good = nifti();
+    let path = dir.file("cut.nii", &good[..good.len() - 9]);
+    refused(
+        &dir,
+        &path,
+        &[],
+        &["the data is 2039 bytes but 8x8x8 float32 voxels need 2048"],
+    );
+    let path = dir.file("header.nii", &good[..200]);
+    refused(&dir, &path, &[], &["shorter than a NIfTI-1 header"]);
+    let mut negative = good.clone();
+    negative[44..46].copy_from_slice(&(-8i16).to_le_bytes());
+    let path = dir.file("negative.nii", &negative);
+    refused(&dir, &path, &[], &["sizes must be positive"]);
+
+    let zipped = gzip(&good);
+    let mut corrupt = zipped.clone();
+    for b in &mut corrupt[10..zipped.len() - 8] {
+        *b ^= 0xa5;
+    }
+    let path = dir.file("corrupt.nii.gz", &corrupt);
+    refused(&dir, &path, &[], &["cannot decompress"]);
+    let path = dir.file("cut.nii.gz", &zipped[..zipped.len() / 2]);
+    refused(&dir, &path, &[], &["decompress"]);
+    // Every voxel there, but the gzip trailer's CRC wrong, or the trailer cut off.
+    let mut crc = zipped.clone();
+    let at = zipped.len() - 8;
+    crc[at] ^= 1;
+    let path = dir.file("crc.nii.gz", &crc);
+    refused(&dir, &path, &[], &["cannot decompress", "checksum"]);
+    let path = dir.file("trailer.nii.gz", &zipped[..zipped.len() - 4]);
+    refused(&dir, &path, &[], &["cannot decompress"]);
+    let path = dir.file("plain.nii.gz", &good);
+    refused(&dir, &path, &[], &["cannot decompress"]);
+
+    let ball = ball_bytes();
+    let path = dir.file("zstd.nrrd", &nrrd("sizes: 8 8 8\nencoding: zstd\n", &ball));
+    refused(
+        &dir,
+        &path,
+        &[],
+        &["zstd.nrrd:7: ", "unknown encoding 'zstd'"],
+    );
+    let path = dir.file("sizes.nrrd", &nrrd("sizes: 8 8 9\nencoding: raw\n", &ball));
+    refused(
+        &dir,
+        &path,
+        &[],
+        &["the data is 2048 bytes but 8x8x9 float32 voxels need 2304"],
+    );
+    let path = dir.file("two.nrrd", &nrrd("sizes: 8 64\nencoding: raw\n", &ball));
+    refused(
+        &dir,
+        &path,
+        &[],
+        &["two.nrrd:6: ", "has 2 numbers but dimension is 3"],
+    );
+    let stream = gzip(&ball);
+    let path = dir.file(
+        "gzip.nrrd",
+        &nrrd(
+            "sizes: 8 8 8\nencoding: gzip\n",
+            &stream[..stream.len() / 2],
+        ),
+    );
+    refused(&dir, &path, &[], &["decompress"]);
+    let mut crc = stream.clone();
+    let at = stream.len() - 8;
+    crc[at] ^= 1;
+    let path = dir.file("crc.nrrd", &nrrd("sizes: 8 8 8\nencoding: gzip\n", &crc));
+    refused(&dir, &path, &[], &["cannot decompress", "checksum"]);
+}
+
+#[test]
+fn masks_with_no_boundary_and_an_absent_label() {
+    let dir = Scratch::new("masks");
+    let empty = mha(&dir, "empty.mha", &mapped(tube(), |_| 0.0));
+    refused(
+        &dir,
+        &empty,
+        &[],
+        &["no voxel inside: no value above 0.5", "from 0 to 0"],
+    );
+    let full = mha(&dir, "full.mha", &mapped(tube(), |_| 1.0));
+    refused(
+        &dir,
+        &full,
+        &[],
+        &["every voxel inside (every value is above 0.5), so no boundary"],
+    );
+    let level_set = mha(&dir, "level.mha", &mapped(tube(), |v| v.abs() + 0.1));
+    refused(
+        &dir,
+        &level_set,
+        &["--inside", "positive"],
+        &["every voxel inside (every value is above 0)"],
+    );
+    // Labels 0 (background), 1 (the lumen) and 2 (its wall).
+    let labels = mha(
+        &dir,
+        "labels.mha",
+        &mapped(tube(), |v| {
+            if v > 0.0 {
+                1.0
+            } else if v > -0.5 {
+                2.0
+            } else {
+                0.0
+            }
+        }),
+    );
+    refused(
+        &dir,
+        &labels,
+        &["--label", "5"],
+        &["label 5 not present", "values range from 0 to 2"],
+    );
+}
+
+#[test]
+fn seeds_outside_the_vessel_or_the_image_and_malformed() {
+    let dir = Scratch::new("seeds");
+    let path = mha(&dir, "tube.mha", tube());
+    let positive = ["--inside", "positive"];
+    // Inside the image, 1.6 mm outside the wall.
+    refused(
+        &dir,
+        &path,
+        &[&positive[..], &["--seed", "3.2,3.2,20"]].concat(),
+        &[
+            "the seed (3.20, 3.20, 20.00) is not inside the lumen",
+            "--seed",
+        ],
+    );
+    // Far outside the image (a RAS seed given to an LPS image lands like this).
+    refused(
+        &dir,
+        &path,
+        &[&positive[..], &["--seed", "-1000,0,20"]].concat(),
+        &[
+            "the seed (-1000.00, 0.00, 20.00) is outside the image",
+            "x -4.96 to 5.04",
+        ],
+    );
+    for (seed, says) in [
+        ("1,2", "'1,2' is not a point X,Y,Z"),
+        ("1,2,3,4", "is not a point X,Y,Z"),
+        ("1,2,nan", "is not a point X,Y,Z"),
+        ("1,two,3", "'two'"),
+    ] {
+        let output = dir.path("out.ron");
+        let run = run(
+            &dir,
+            &[
+                "reconstruct",
+                text(&path),
+                "--inside",
+                "positive",
+                "--seed",
+                seed,
+                "-o",
+                text(&output),
+            ],
+        );
+        assert_eq!(
+            run.code,
+            Some(2),
+            "--seed {seed} is a usage error: {}",
+            run.stderr
+        );
+        assert!(run.stderr.contains(says), "--seed {seed}: {}", run.stderr);
+        assert!(!output.exists());
+    }
+}
+
+/// Memory offset `o` of `volume` as the voxel index (i, j, k) the messages print.
+fn voxel(volume: &Volume, o: usize) -> String {
+    let [nx, ny, _] = volume.dims;
+    format!("[{}, {}, {}]", o % nx, (o / nx) % ny, o / (nx * ny))
+}
+
+/// Inside voxels of the tube at the wall (a 6-neighbour outside), in memory order.
+fn at_the_wall(volume: &Volume) -> Vec<usize> {
+    let [nx, ny, _] = volume.dims;
+    (0..volume.len())
+        .filter(|&o| {
+            let (i, j, k) = (o % nx, (o / nx) % ny, o / (nx * ny));
+            volume.data[o] > 0.0
+                && [(1, 0, 0), (0, 1, 0), (0, 0, 1)].iter().any(|&(a, b, c)| {
+                    let up = volume.get(i + a, j + b, k + c);
+                    let down = (i >= a && j >= b && k >= c)
+                        .then(|| volume.get(i - a, j - b, k - c))
+                        .flatten();
+                    [up, down].iter().any(|v| v.is_some_and(|v| v <= 0.0))
+                })
+        })
+        .collect()
+}
+
+#[test]
+fn nan_and_infinite_voxels_where_they_place_the_wall_are_refused() {
+    let dir = Scratch::new("nan");
+    let tube = tube();
+    let wall = at_the_wall(tube);
+    assert!(wall.len() > 1000, "{}", wall.len());
+    // Three NaN voxels at the wall, far apart.
+    let picked = [wall[100], wall[wall.len() / 2], wall[wall.len() - 100]];
+    let mut nan = tube.clone();
+    for &o in &picked {
+        nan.data[o] = f32::NAN;
+    }
+    let path = mha(&dir, "nan.mha", &nan);
+    let positive = ["--inside", "positive"];
+    refused(
+        &dir,
+        &path,
+        &positive,
+        &[
+            "the level set is not finite at 3 voxels next to its boundary",
+            &format!("the first at voxel {} (NaN)", voxel(tube, picked[0])),
+            "3 non-finite voxels in all",
+        ],
+    );
+    // One +inf: inside by its sign, but no place for the wall between it and its neighbour.
+    let mut inf = tube.clone();
+    inf.data[wall[wall.len() / 3]] = f32::INFINITY;
+    let path = mha(&dir, "inf.mha", &inf);
+    refused(
+        &dir,
+        &path,
+        &positive,
+        &[
+            "not finite at 1 voxel next to its boundary",
+            &format!(
+                "the first at voxel {} (inf)",
+                voxel(tube, wall[wall.len() / 3])
+            ),
+        ],
+    );
+    // A mask: a NaN voxel next to the lumen is neither inside nor outside.
+    let mut mask = mapped(tube, |v| f32::from(u8::from(v > 0.0)));
+    mask.data[picked[1]] = f32::NAN;
+    mask.data[0] = f32::NAN;
+    let path = mha(&dir, "nan-mask.mha", &mask);
+    refused(
+        &dir,
+        &path,
+        &[],
+        &[
+            "1 NaN voxel next to the lumen",
+            &format!("the first at voxel {}", voxel(tube, picked[1])),
+            "2 NaN voxels in all",
+        ],
+    );
+}
+
+#[test]
+fn a_valid_tube_reconstructs_and_nan_far_from_the_wall_is_reported() {
+    let dir = Scratch::new("valid");
+    let output = dir.path("tube.ron");
+    std::fs::write(&output, OLD_OUTPUT).unwrap();
+    let path = mha(&dir, "tube.mha", tube());
+    let args = [
+        "reconstruct",
+        text(&path),
+        "--inside",
+        "positive",
+        "-o",
+        text(&output),
+    ];
+    let ok = run(&dir, &args);
+    assert_eq!(ok.code, Some(0), "{}", ok.stderr);
+    assert!(ok.stderr.contains("1 branches"), "{}", ok.stderr);
+    assert!(!ok.stderr.contains("warning"), "{}", ok.stderr);
+    let written = std::fs::read(&output).unwrap();
+    assert_ne!(written, OLD_OUTPUT);
+    let check = run(&dir, &["check", text(&output)]);
+    assert_eq!(check.code, Some(0), "{}", check.stderr);
+    let scene = angioscope::scene::load_scene(&output).unwrap().scene;
+    assert_eq!(scene.branches.len(), 1);
+    let z: Vec<f64> = scene.branches[0].centerline.iter().map(|p| p[2]).collect();
+    let (first, last) = (z[0].min(z[z.len() - 1]), z[0].max(z[z.len() - 1]));
+    assert!(
+        first < 3.0 && last > 37.0,
+        "the tube runs from {first} to {last} mm"
+    );
+
+    // NaN and -inf padding in a corner, far from the lumen: they decide nothing, are taken as
+    // outside, and said.
+    let mut padded = tube().clone();
+    let [nx, ny, _] = padded.dims;
+    for o in [0, 1, nx, nx * ny] {
+        padded.data[o] = f32::NAN;
+    }
+    padded.data[nx - 1] = f32::NEG_INFINITY;
+    let path = mha(&dir, "padded.mha", &padded);
+    let output = dir.path("padded.ron");
+    let run_padded = run(
+        &dir,
+        &[
+            "reconstruct",
+            text(&path),
+            "--inside",
+            "positive",
+            "-o",
+            text(&output),
+        ],
+    );
+    let err = &run_padded.stderr;
+    assert_eq!(run_padded.code, Some(0), "{err}");
+    assert!(
+        err.contains(&format!(
+            "warning: {}: 4 NaN voxels, the first at voxel [0, 0, 0]",
+            path.display()
+        )),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!(
+            "warning: {}: 1 infinite voxel, the first at voxel [{}, 0, 0] (-inf)",
+            path.display(),
+            nx - 1
+        )),
+        "{err}"
+    );
+    let check = run(&dir, &["check", text(&output)]);
+    assert_eq!(check.code, Some(0), "{}", check.stderr);
+}
