@@ -463,3 +463,85 @@ fn vmtk_aorta_has_a_plausible_largest_inscribed_radius() {
         "largest radius {largest} mm"
     );
 }
+
+/// Points spread through the hull of `v`'s centres at least `margin` voxels from its faces,
+/// deterministically (a Weyl sequence in index space).
+fn interior_points(v: &Volume, margin: f64, n: usize) -> Vec<DVec3> {
+    let alpha = [0.754_877_666, 0.569_840_291, 0.362_216_924];
+    (1..=n)
+        .map(|i| {
+            let q: [f64; 3] = std::array::from_fn(|a| {
+                let u = (i as f64 * alpha[a]).fract();
+                margin + u * (v.dims[a] as f64 - 1.0 - 2.0 * margin)
+            });
+            v.world(DVec3::from(q))
+        })
+        .collect()
+}
+
+#[test]
+fn cubic_sampling_reproduces_quadratics_and_keeps_a_ball_round() {
+    // A quadratic of world position is a quadratic of the index (the grid is affine):
+    // Keys' cubic convolution reproduces it wherever its 4 x 4 x 4 taps are on the grid;
+    // trilinear interpolation does not (its error is h^2 / 8 times the second derivative).
+    let quadratic = |p: DVec3| {
+        let q = p - DVec3::new(-12.3, 40.0, 7.5);
+        0.02 * q.x * q.x - 0.015 * q.x * q.y + 0.01 * q.z * q.z + 0.3 * q.y - 1.0
+    };
+    let v = volume([12, 11, 9], SPACING, rotation(), |p| quadratic(p) as f32);
+    let (mut cubic, mut linear) = (0.0f64, 0.0f64);
+    for p in interior_points(&v, 1.0, 500) {
+        cubic = cubic.max((v.sample_cubic(p).unwrap() - quadratic(p)).abs());
+        linear = linear.max((v.sample(p).unwrap() - quadratic(p)).abs());
+    }
+    assert!(cubic < 1e-5, "cubic {cubic}");
+    assert!(linear > 1e-3, "trilinear {linear}");
+    // At the centres both give the stored value, edges included; outside the hull, nothing.
+    for o in [0, 5, v.len() / 2, v.len() - 1] {
+        let p = v.world(index(v.dims, o));
+        assert!((v.sample_cubic(p).unwrap() - f64::from(v.data[o])).abs() < 1e-5);
+    }
+    assert_eq!(v.sample_cubic(v.world(DVec3::new(-0.01, 3.0, 3.0))), None);
+    assert_eq!(v.sample_cubic(v.world(DVec3::new(3.0, 3.0, 8.01))), None);
+    assert_eq!(v.sample_cubic(DVec3::NAN), None);
+    // A grid one voxel thick has a hull that is a plane: sampled there, without a panic.
+    let thin = volume([4, 4, 1], SPACING, DMat3::IDENTITY, |p| p.x as f32);
+    let p = thin.world(DVec3::new(1.5, 2.0, 0.0));
+    assert!((thin.sample_cubic(p).unwrap() - p.x).abs() < 1e-5);
+
+    // The ball's signed distance R - |p - c|, positive inside, is concave: trilinear
+    // interpolation moves its zero inwards; cubic convolution keeps it on the sphere.
+    let (ball, centre, radius) = ball(|d| -d as f32);
+    let zero = |sample: &dyn Fn(DVec3) -> Option<f64>, direction: DVec3| {
+        let (mut a, mut b) = (radius - 1.0, radius + 1.0);
+        for _ in 0..50 {
+            let m = 0.5 * (a + b);
+            if sample(centre + direction * m).unwrap() > 0.0 {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    };
+    let directions: Vec<DVec3> = (0..200)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / 200.0;
+            let a = i as f64 * 2.399_963;
+            let s = (1.0 - z * z).sqrt();
+            DVec3::new(s * a.cos(), s * a.sin(), z)
+        })
+        .collect();
+    let mean_shift = |sample: &dyn Fn(DVec3) -> Option<f64>| {
+        directions
+            .iter()
+            .map(|&d| zero(sample, d) - radius)
+            .sum::<f64>()
+            / 200.0
+    };
+    let linear = mean_shift(&|p| ball.sample(p));
+    let cubic = mean_shift(&|p| ball.sample_cubic(p));
+    eprintln!("ball radius shift: trilinear {linear:.4} mm, cubic {cubic:.4} mm");
+    assert!(linear < -0.02, "trilinear {linear}");
+    assert!(cubic.abs() < 0.2 * linear.abs(), "cubic {cubic}");
+}

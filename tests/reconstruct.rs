@@ -340,11 +340,11 @@ fn a_voxelised_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
 #[test]
 fn a_noisy_blurred_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
     // Noise of a twentieth of the lumen's contrast (a CT angiogram's SNR of about 20) and a
-    // 0.2 mm point-spread. Measured worst area error 3.5%, on the lesion's flanks: the
-    // issue's 3% is not met with noise, so this holds the measured figure (README).
+    // 0.2 mm point-spread. Measured worst area error 2.7%, on the lesion's flanks (3.5%
+    // while sections read the distance map trilinearly).
     let fit = reconstructed_phantom("stenosis", &imaging(0.05, 0.2));
     assert!(fit.stenosis.is_some(), "the lesion is found");
-    assert_reconstructed("stenosis", &fit, 1, 0.04);
+    assert_reconstructed("stenosis", &fit, 1, 0.03);
 }
 
 #[test]
@@ -383,9 +383,20 @@ fn the_committed_vmtk_aorta_is_reconstructed_exactly_with_aorta_and_both_iliacs(
     assert_eq!(scene.branches[1].parent, Some(0));
     assert_eq!(scene.branches[2].parent, Some(0));
     // In the image's LPS frame: the segmented voxels span x -239.1..-205.7, y -181.1..-98.4.
+    // The surface F = 0 (a mesh of it) lies within 2 mm of that box.
     let field = angioscope::field::VesselField::new(&scene).unwrap();
-    let b = field.bounds();
-    assert!(b.min.x > -245.0 && b.max.x < -200.0 && b.min.y > -185.0 && b.max.y < -95.0);
+    let (mesh, _) = angioscope::analysis::validate::surface_mesh(&field, 0.5).unwrap();
+    let (lo, hi) = mesh
+        .vertices
+        .iter()
+        .fold((DVec3::MAX, DVec3::MIN), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+    eprintln!("vmtk aorta: F = 0 within {lo:.2} to {hi:.2}");
+    assert!(
+        lo.x > -241.1 && hi.x < -203.7 && lo.y > -183.1 && hi.y < -96.4,
+        "F = 0 within {lo} to {hi}"
+    );
     let camera = DVec3::from(scene.camera.unwrap().position);
     assert!(
         field.value(camera) > 0.0,

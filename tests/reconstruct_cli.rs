@@ -516,6 +516,24 @@ fn masks_with_no_boundary_and_an_absent_label() {
         &["--inside", "positive"],
         &["every voxel inside (every value is above 0)"],
     );
+    // A lumen one voxel wide (a line of voxels along z): no seed is deep enough to probe from.
+    let [nx, ny, _] = tube().dims;
+    let line = Volume {
+        data: (0..tube().data.len())
+            .map(|o| f32::from(o % (nx * ny) == nx / 2 + nx * (ny / 2)))
+            .collect(),
+        ..tube().clone()
+    };
+    let line = mha(&dir, "line.mha", &line);
+    refused(
+        &dir,
+        &line,
+        &[],
+        &[
+            "the lumen is at most 0.250 mm deep",
+            "no deeper than the probe's smallest radius of 0.500 mm",
+        ],
+    );
     // Labels 0 (background), 1 (the lumen) and 2 (its wall).
     let labels = mha(
         &dir,

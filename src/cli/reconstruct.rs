@@ -116,8 +116,8 @@ pub fn run(args: Args) -> Result<()> {
         "Reconstructed by `angioscope reconstruct` from {} ({}x{}x{} voxels of {:.3} x {:.3} x \
          {:.3} mm, {:?}). Skeleton by a probing sphere ({} local radii, divisions seen at {}, \
          a second vessel at least {} as deep), seed {}; knots at most {} of the branch's radius \
-         apart and {} rad of bend; contours by marching squares on the trilinear signed \
-         distance, sampled every voxel/4 over a square of 3 r + 1 voxel, points beyond its \
+         apart and {} rad of bend, at least a voxel's largest side; contours by marching \
+         squares on the signed distance by cubic convolution, sampled every voxel/4 over a square of 3 r + 1 voxel, points beyond its \
          inscribed circle dropped; polygons fitted in place, smoothing {} of the local radius, \
          falloff {} of the spacing.",
         args.input.display(),

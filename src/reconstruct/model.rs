@@ -24,7 +24,7 @@ pub struct ModelOptions {
     pub skeleton_smoothing: f64,
     /// Knots at most this fraction of the branch's radius apart (thesis: half the local
     /// radius), and closer where the centreline bends (at most `bend` radians between
-    /// knots).
+    /// knots), but never closer than the image's largest voxel side.
     pub spacing: f64,
     pub bend: f64,
     /// ... and where the lumen changes, at most this fraction of the smoothing of wall
@@ -73,6 +73,16 @@ pub enum ModelError {
         seed.x, seed.y, seed.z, min.x, max.x, min.y, max.y, min.z, max.z
     )]
     SeedOutsideImage { seed: DVec3, min: DVec3, max: DVec3 },
+    #[error(
+        "the lumen is at most {depth:.3} mm deep (at {:.2}, {:.2}, {:.2}), no deeper than the \
+         probe's smallest radius of {min_radius:.3} mm (a voxel): no vessel to follow",
+        at.x, at.y, at.z
+    )]
+    TooThin {
+        depth: f64,
+        at: DVec3,
+        min_radius: f64,
+    },
     #[error("branch {branch}: its centreline cannot be built: {why}")]
     Centerline { branch: usize, why: String },
     #[error("branch {branch}, section at s = {s:.2} mm: {why}")]
@@ -100,13 +110,28 @@ pub fn model(
 ) -> Result<(Scene, Vec<BranchReport>), ModelError> {
     let voxel = distance.spacing.min_element();
     let d = |p: DVec3| distance.sample(p);
+    // Sections read D by cubic convolution: trilinear interpolation of a distance map, concave
+    // across a convex lumen, would shrink every contour by about h^2 / 8R (1.4% of the area
+    // of a 3 mm lumen at 0.5 mm voxels). The probe only seeks D's maxima; trilinear serves it.
+    let cubic = |p: DVec3| distance.sample_cubic(p);
     let seed = match options.seed {
         Some(seed) if distance.sample(seed).is_none() => {
             let (min, max) = distance.centre_box();
             return Err(ModelError::SeedOutsideImage { seed, min, max });
         }
         Some(seed) => seed,
-        None => deepest(distance).ok_or(ModelError::Empty)?,
+        None => {
+            let seed = deepest(distance).ok_or(ModelError::Empty)?;
+            let depth = distance.sample(seed).unwrap_or(f64::NEG_INFINITY);
+            if depth <= options.probe.min_radius {
+                return Err(ModelError::TooThin {
+                    depth,
+                    at: seed,
+                    min_radius: options.probe.min_radius,
+                });
+            }
+            seed
+        }
     };
     let probed = probe_skeleton(&d, seed, &options.probe)?;
     let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
@@ -121,12 +146,12 @@ pub fn model(
             why: e.to_string(),
         })?;
         let (branch, report) = branch(
-            &d,
+            &cubic,
             &centerline,
             points,
             (probe.parent, probe.free_ends),
             b,
-            voxel,
+            distance.spacing,
             &kernel,
             options,
         )?;
@@ -185,7 +210,8 @@ fn deepest(distance: &Volume) -> Option<DVec3> {
 }
 
 /// One branch's sections along `centerline` (through `points`), of parent `parent` and with
-/// free ends `free_ends` (see [`super::probe::ProbedBranch::free_ends`]).
+/// free ends `free_ends` (see [`super::probe::ProbedBranch::free_ends`]), from D as `d` reads
+/// it in an image of voxel sides `voxels`.
 #[allow(clippy::too_many_arguments)]
 fn branch(
     d: &dyn Fn(DVec3) -> Option<f64>,
@@ -193,10 +219,11 @@ fn branch(
     points: Vec<DVec3>,
     (parent, free_ends): (Option<usize>, [bool; 2]),
     index: usize,
-    voxel: f64,
+    voxels: DVec3,
     kernel: &Kernel,
     options: &ModelOptions,
 ) -> Result<(Branch, BranchReport), ModelError> {
+    let (voxel, coarsest) = (voxels.min_element(), voxels.max_element());
     let length = centerline.length();
     let probes = (length / voxel).ceil().max(1.0) as usize;
     let samples: Vec<(f64, f64, f64)> = (0..=probes)
@@ -266,7 +293,13 @@ fn branch(
     if slope > 0.0 {
         spacing = spacing.min(options.change * options.section_smoothing * small / slope);
     }
-    let spacing = spacing.clamp(voxel.min(length), length);
+    // Knots no closer than the image's coarsest voxel side: each contour carries the distance
+    // map's own error, independent between knots a voxel apart, and sections fitted exactly
+    // through contours closer than that fit the error. The PSP blend of their alternating
+    // sizes then ribs the wall, with a curvature that grows as the inverse square of the
+    // spacing (the vmtk aorta's iliacs, knots 0.9 mm apart in 1.5 mm slices: AUMC 0.34 1/mm
+    // against the reference's 0.12 near the division).
+    let spacing = spacing.clamp(coarsest.min(length), length);
     let (s_knots, step) = knot_places(d, centerline, free_ends, spacing, kernel, options);
 
     let frames =

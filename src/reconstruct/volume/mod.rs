@@ -90,20 +90,29 @@ impl Volume {
         (self.direction.inverse() * (p - self.origin)) / self.spacing
     }
 
-    /// The value at world point `p`, trilinear between voxel centres; `None` outside the
-    /// grid's hull of centres.
-    pub fn sample(&self, p: DVec3) -> Option<f64> {
+    /// The cell of world point `p` for interpolation: its lowest corner's index and `p`'s
+    /// offset from it in voxels (0 to 1), or `None` outside the grid's hull of centres
+    /// (allowing the rounding of [`Volume::index_of`] at its faces, 1e-9 voxel).
+    fn cell(&self, p: DVec3) -> Option<(DVec3, DVec3)> {
+        const ROUNDING: f64 = 1e-9;
         let q = self.index_of(p);
         let max = DVec3::new(
             self.dims[0] as f64 - 1.0,
             self.dims[1] as f64 - 1.0,
             self.dims[2] as f64 - 1.0,
         );
-        if !(q.cmpge(DVec3::ZERO).all() && q.cmple(max).all()) {
+        if !(q.cmpge(DVec3::splat(-ROUNDING)).all() && q.cmple(max + ROUNDING).all()) {
             return None;
         }
+        let q = q.clamp(DVec3::ZERO, max);
         let base = q.floor().min(max - DVec3::ONE).max(DVec3::ZERO);
-        let t = q - base;
+        Some((base, q - base))
+    }
+
+    /// The value at world point `p`, trilinear between voxel centres; `None` outside the
+    /// grid's hull of centres.
+    pub fn sample(&self, p: DVec3) -> Option<f64> {
+        let (base, t) = self.cell(p)?;
         let (i, j, k) = (base.x as usize, base.y as usize, base.z as usize);
         let v = |di: usize, dj: usize, dk: usize| {
             let at = |n: usize, d: usize, dim: usize| (n + d).min(dim - 1);
@@ -121,6 +130,41 @@ impl Volume {
         let x01 = lerp(v(0, 0, 1), v(1, 0, 1), t.x);
         let x11 = lerp(v(0, 1, 1), v(1, 1, 1), t.x);
         Some(lerp(lerp(x00, x10, t.y), lerp(x01, x11, t.y), t.z))
+    }
+
+    /// The value at world point `p` by Keys' cubic convolution (a = -1/2; Keys 1981, *Cubic
+    /// convolution interpolation for digital image processing*) between voxel centres, the
+    /// grid's edge values repeated beyond it; `None` outside the grid's hull of centres.
+    /// It interpolates the centres' values and reproduces quadratics, so unlike trilinear
+    /// interpolation it does not shrink a convex level set by about h^2 / 8R per curved
+    /// direction.
+    pub fn sample_cubic(&self, p: DVec3) -> Option<f64> {
+        let (base, t) = self.cell(p)?;
+        let weights = |t: f64| {
+            let (t2, t3) = (t * t, t * t * t);
+            [
+                0.5 * (-t3 + 2.0 * t2 - t),
+                0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+                0.5 * (-3.0 * t3 + 4.0 * t2 + t),
+                0.5 * (t3 - t2),
+            ]
+        };
+        let (wx, wy, wz) = (weights(t.x), weights(t.y), weights(t.z));
+        let at = |n: f64, d: usize, dim: usize| {
+            (n as isize + d as isize - 1).clamp(0, dim as isize - 1) as usize
+        };
+        let mut sum = 0.0;
+        for (dk, wk) in wz.iter().enumerate() {
+            let k = at(base.z, dk, self.dims[2]);
+            for (dj, wj) in wy.iter().enumerate() {
+                let j = at(base.y, dj, self.dims[1]);
+                for (di, wi) in wx.iter().enumerate() {
+                    let i = at(base.x, di, self.dims[0]);
+                    sum += wi * wj * wk * f64::from(self.data[self.offset(i, j, k)]);
+                }
+            }
+        }
+        Some(sum)
     }
 }
 
