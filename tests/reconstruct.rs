@@ -383,6 +383,17 @@ fn the_committed_vmtk_aorta_is_reconstructed_exactly_with_aorta_and_both_iliacs(
     assert_eq!(scene.branches[1].parent, Some(0));
     assert_eq!(scene.branches[2].parent, Some(0));
     // In the image's LPS frame: the segmented voxels span x -239.1..-205.7, y -181.1..-98.4.
+    // Neighbouring sections' planes stay nearly parallel, so that the PSP weights sum to 1
+    // across the lumen: at most 5 degrees between tangents (the iliacs' free ends hooked by
+    // up to 22 degrees between knots, and their first knots turned 11, before the ends were
+    // made straight and the skeleton smoothed over a whole radius).
+    for (b, branch) in scene.branches.iter().enumerate() {
+        for w in branch.sections.windows(2) {
+            let (t0, t1) = (DVec3::from(w[0].tangent), DVec3::from(w[1].tangent));
+            let turn = t0.angle_between(t1).to_degrees();
+            assert!(turn <= 5.0, "branch {b} at s = {}: {turn} degrees", w[1].s);
+        }
+    }
     // The surface F = 0 (a mesh of it) lies within 2 mm of that box.
     let field = angioscope::field::VesselField::new(&scene).unwrap();
     let (mesh, _) = angioscope::analysis::validate::surface_mesh(&field, 0.5).unwrap();

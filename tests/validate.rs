@@ -340,8 +340,8 @@ fn cli_json_against_a_surface_and_errors() {
 
 /// Real data: the committed reconstruction of vmtk's aorta against vmtk's own surface,
 /// centerlines and level set (issue 6's targets: mean surface distance <= 0.25 mm, skeleton
-/// within 1.0 mm mean; AUMC no higher than vmtk's surface's, which is not met: held at the
-/// measured 0.140 against 0.119 so that it cannot get worse unseen; Dice as measured).
+/// within 1.0 mm mean; AUMC no higher than vmtk's surface's: measured 0.1181 against
+/// 0.1189 per mm; Dice as measured).
 #[test]
 fn real_data_vmtk_aorta() {
     let data = "tests/data/vmtk-aorta";
@@ -361,7 +361,10 @@ fn real_data_vmtk_aorta() {
     assert!(number(&surface, "mean") <= 0.25, "{surface:?}");
     assert_eq!(number(&surface, "unprojected"), 0.0, "{surface:?}");
     assert!(number(&surface, "p95") <= 0.5, "{surface:?}");
-    assert!(number(&surface, "aumc") <= 0.145, "{surface:?}");
+    assert!(
+        number(&surface, "aumc") <= number(&surface, "aumc_reference"),
+        "{surface:?}"
+    );
     let centerline = against("aorta-centerline.vtp", ["--reference-frame", "ras"]);
     assert!(number(&centerline, "mean") <= 1.0, "{centerline:?}");
     let volume = against("aorta-final-levelset.mha", ["--inside", "negative"]);

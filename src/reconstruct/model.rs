@@ -20,7 +20,13 @@ pub struct ModelOptions {
     pub seed: Option<DVec3>,
     pub probe: ProbeOptions,
     /// The skeleton's smoothing: Laplacian passes over the probe's points amounting to a
-    /// Gaussian of this fraction of the branch's median radius.
+    /// Gaussian of this fraction of the branch's median radius. A whole radius: a child
+    /// leaves its parent's axis at the division point, and a sharper turn there tilts its
+    /// knots' planes against each other by more than their spacing across the merged lumen
+    /// (the vmtk iliacs' first knots turned 9 to 11 degrees in 1.5 mm at 6 mm from the axis),
+    /// which breaks the PSP weights' partition of unity into ridges. Half a radius left the
+    /// vmtk aorta's AUMC at 0.124 per mm, above vmtk's 0.119; one and a half straightened the
+    /// stenosis phantom's eccentric lesion off its lumen.
     pub skeleton_smoothing: f64,
     /// Knots at most this fraction of the branch's radius apart (thesis: half the local
     /// radius), and closer where the centreline bends (at most `bend` radians between
@@ -45,7 +51,7 @@ impl ModelOptions {
         ModelOptions {
             seed: None,
             probe: ProbeOptions::for_voxel(voxel),
-            skeleton_smoothing: 0.5,
+            skeleton_smoothing: 1.0,
             spacing: 0.5,
             bend: 0.1,
             change: 0.5,

@@ -486,7 +486,8 @@ fn run_out(
 /// its normal plane ([`section_contour`]): the probe's steps are a radius and more long, a
 /// spline through so few points cuts the vessel's bends and its first stretch after a
 /// division, and D's maxima, trilinear between voxel centres, sit on the voxel grid; the
-/// contour is sub-voxel. Joined ends stay put: a child starts exactly where its parent ends.
+/// contour is sub-voxel. Joined ends stay put: a child starts exactly where its parent ends;
+/// free ends are made straight ([`straighten_free_ends`]).
 fn centred(
     distance: &dyn Fn(DVec3) -> Option<f64>,
     branch: ProbedBranch,
@@ -524,11 +525,46 @@ fn centred(
             }
         }
     }
+    straighten_free_ends(&mut points, &branch, line.length() / n as f64);
     let radii = points.iter().map(|&p| distance(p).unwrap_or(0.0)).collect();
     ProbedBranch {
         points,
         radii,
         ..branch
+    }
+}
+
+/// The last stretch of each free end of `points` (a median radius of `branch`, `step` mm
+/// between points) made straight, along the line the centred points held a further stretch
+/// before it. Near a free end D is the distance to the end's face and the normal plane cuts
+/// that face: the cross-section's centroid there is the part of the lumen in front of the
+/// face, off the axis, and following it would hook the centreline's end (the vmtk aorta's
+/// iliacs turned 20 to 60 degrees in their last few millimetres, and the sections' planes,
+/// turning with them, broke the PSP weights' partition of unity into rings).
+fn straighten_free_ends(points: &mut [DVec3], branch: &ProbedBranch, step: f64) {
+    let mut radii = branch.radii.clone();
+    radii.sort_by(f64::total_cmp);
+    let Some(&median) = radii.get(radii.len() / 2) else {
+        return;
+    };
+    let n = points.len();
+    let m = (median / step).ceil();
+    if !m.is_finite() || m < 1.0 || n as f64 <= 3.0 * m + 1.0 {
+        return;
+    }
+    let m = m as usize;
+    for end in 0..2 {
+        if !branch.free_ends[end] {
+            continue;
+        }
+        let at = |i: usize| if end == 0 { i } else { n - 1 - i };
+        let (anchor, behind) = (points[at(m)], points[at(2 * m)]);
+        let Some(direction) = (anchor - behind).try_normalize() else {
+            continue;
+        };
+        for i in 0..m {
+            points[at(i)] = anchor + direction * (step * (m - i) as f64);
+        }
     }
 }
 
