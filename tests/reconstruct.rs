@@ -348,6 +348,15 @@ fn a_noisy_blurred_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() 
 }
 
 #[test]
+fn a_voxelised_elliptical_lumen_is_reconstructed_whole() {
+    // Semi-axes 4 and 2 mm: D at the axis is 2 mm, so the thesis's square (side 3 r + 1
+    // voxel, 6.5 mm) cuts the long axis; the square grows until the contour closes inside
+    // it. Measured worst area error 1.95% (16.6% with the thesis's square alone).
+    let fit = reconstructed_phantom("ellipse", &imaging(0.0, 0.0));
+    assert_reconstructed("ellipse", &fit, 1, 0.03);
+}
+
+#[test]
 fn the_committed_vmtk_aorta_is_reconstructed_exactly_with_aorta_and_both_iliacs() {
     let root = env!("CARGO_MANIFEST_DIR");
     let out = std::env::temp_dir().join(format!("angioscope-aorta-{}.ron", std::process::id()));

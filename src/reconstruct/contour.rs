@@ -24,7 +24,50 @@ pub fn section_contour(
     radius: f64,
     voxel: f64,
 ) -> Option<Vec<DVec2>> {
-    let side = 3.0 * radius + voxel;
+    let (contour, _) = contour_in_square(distance, frame, 3.0 * radius + voxel, voxel)?;
+    Some(contour)
+}
+
+/// Most doublings of the square in [`whole_contour`].
+pub const MAX_DOUBLINGS: usize = 3;
+
+/// As [`section_contour`], for a lumen that may reach beyond the thesis's square (an
+/// ellipse's long axis, a crescent's horns: D at the skeleton point is the lumen's smallest
+/// half-width, not its extent): while the contour reaches the square's edge the square is
+/// doubled, at most [`MAX_DOUBLINGS`] times and only while its half-diagonal stays within
+/// `room` mm (how far the nearest other branch's lumen is; near a junction the contour is
+/// the thesis's, clipped where the neighbour's lumen merges).
+pub fn whole_contour(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    frame: &Frame,
+    radius: f64,
+    voxel: f64,
+    room: f64,
+) -> Option<Vec<DVec2>> {
+    let mut side = 3.0 * radius + voxel;
+    let (mut contour, mut clipped) = contour_in_square(distance, frame, side, voxel)?;
+    for _ in 0..MAX_DOUBLINGS {
+        if !clipped || side * std::f64::consts::SQRT_2 > room {
+            break;
+        }
+        side *= 2.0;
+        match contour_in_square(distance, frame, side, voxel) {
+            Some(found) => (contour, clipped) = found,
+            None => break,
+        }
+    }
+    Some(contour)
+}
+
+/// The contour around the skeleton point in the square of `side` (see [`section_contour`]),
+/// its points beyond the inscribed circle dropped, and whether the traced curve reached the
+/// square's edge (the lumen goes on beyond it).
+fn contour_in_square(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    frame: &Frame,
+    side: f64,
+    voxel: f64,
+) -> Option<(Vec<DVec2>, bool)> {
     let step = voxel / SUBDIVISION;
     let n = ((side / step).ceil() as usize).max(4) + 1;
     let half = 0.5 * step * (n - 1) as f64;
@@ -47,8 +90,11 @@ pub fn section_contour(
         .into_iter()
         .filter(|l| signed_area(l) > 0.0 && winding_number(l, DVec2::ZERO) != 0)
         .min_by(|a, b| signed_area(a).abs().total_cmp(&signed_area(b).abs()))?;
+    // A curve that crosses the last cells before the border runs along it: the lumen was cut.
+    let edge = half - 1.5 * step;
+    let clipped = best.iter().any(|q| q.x.abs().max(q.y.abs()) >= edge);
     let kept: Vec<DVec2> = best.into_iter().filter(|q| q.length() <= half).collect();
-    (kept.len() >= 8).then_some(kept)
+    (kept.len() >= 8).then_some((kept, clipped))
 }
 
 /// The closed zero curves of `values` (n x n, row j at i + n j) by marching squares, each

@@ -5,7 +5,7 @@
 
 use glam::DVec3;
 
-use super::contour::section_contour;
+use super::contour::whole_contour;
 use super::probe::{ProbeError, ProbeOptions, ProbedBranch, probe_skeleton, smooth};
 use super::sections::{Knot, Layout, fit_sections};
 use super::volume::Volume;
@@ -143,10 +143,30 @@ pub fn model(
     let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
     let mut branches = Vec::new();
     let mut reports = Vec::new();
+    let skeleton: Vec<Vec<DVec3>> = probed
+        .iter()
+        .map(|probe| {
+            let passes = smoothing_passes(probe, options.skeleton_smoothing);
+            smooth(&probe.points, passes, voxel.max(0.5))
+        })
+        .collect();
+    // Every centreline point with D there: how near each branch's neighbours' lumens come.
+    let axes: Vec<Vec<(DVec3, f64)>> = skeleton
+        .iter()
+        .map(|points| {
+            let depth = |p: DVec3| cubic(p).unwrap_or(0.0).max(0.0);
+            points.iter().map(|&p| (p, depth(p))).collect()
+        })
+        .collect();
     for (b, probe) in probed.iter().enumerate() {
         progress(b, probed.len());
-        let passes = smoothing_passes(probe, options.skeleton_smoothing);
-        let points = smooth(&probe.points, passes, voxel.max(0.5));
+        let points = skeleton[b].clone();
+        let neighbours: Vec<(DVec3, f64)> = axes
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != b)
+            .flat_map(|(_, axis)| axis.iter().copied())
+            .collect();
         let centerline = Centerline::new(&points).map_err(|e| ModelError::Centerline {
             branch: b,
             why: e.to_string(),
@@ -160,6 +180,7 @@ pub fn model(
             distance.spacing,
             &kernel,
             options,
+            &neighbours,
         )?;
         branches.push(branch);
         reports.push(report);
@@ -217,7 +238,9 @@ fn deepest(distance: &Volume) -> Option<DVec3> {
 
 /// One branch's sections along `centerline` (through `points`), of parent `parent` and with
 /// free ends `free_ends` (see [`super::probe::ProbedBranch::free_ends`]), from D as `d` reads
-/// it in an image of voxel sides `voxels`.
+/// it in an image of voxel sides `voxels`; `neighbours` are the other branches' centreline
+/// points with D there, which bound how far a knot's contour may be sought
+/// ([`whole_contour`]).
 #[allow(clippy::too_many_arguments)]
 fn branch(
     d: &dyn Fn(DVec3) -> Option<f64>,
@@ -228,6 +251,7 @@ fn branch(
     voxels: DVec3,
     kernel: &Kernel,
     options: &ModelOptions,
+    neighbours: &[(DVec3, f64)],
 ) -> Result<(Branch, BranchReport), ModelError> {
     let (voxel, coarsest) = (voxels.min_element(), voxels.max_element());
     let length = centerline.length();
@@ -317,7 +341,11 @@ fn branch(
         .map(|(frame, &s)| {
             let inner = centerline.point(s.clamp(interior.0, interior.1));
             let r = d(inner).unwrap_or(0.0).max(voxel);
-            let contour = section_contour(d, frame, r, voxel).unwrap_or_else(|| {
+            let room = neighbours
+                .iter()
+                .map(|&(q, depth)| frame.point.distance(q) - depth)
+                .fold(f64::INFINITY, f64::min);
+            let contour = whole_contour(d, frame, r, voxel, room).unwrap_or_else(|| {
                 without_contour += 1;
                 circle(r)
             });
