@@ -357,6 +357,19 @@ fn a_voxelised_elliptical_lumen_is_reconstructed_whole() {
 }
 
 #[test]
+fn the_carotid_phantom_is_found_whole_from_a_seed_in_its_bulb() {
+    // The deepest voxel is in the internal carotid's bulb: the probe runs down the internal
+    // and common carotids past the external one, which leaves upwards, and the vessel it
+    // passed by is found afterwards (probe::add_missed). Its 88% lesion is measured within
+    // 0.1% of the phantom's. The area's worst error, 5.3%, is on the lesion's flanks, where
+    // the lumen is 2 to 3 voxels across: the 3% is not met there (README).
+    let fit = reconstructed_phantom("carotid", &imaging(0.0, 0.0));
+    assert_eq!(fit.parents, vec![None, Some(0), Some(0)]);
+    assert!(fit.stenosis.is_some(), "the lesion is found");
+    assert_reconstructed("carotid", &fit, 3, 0.06);
+}
+
+#[test]
 fn the_committed_vmtk_aorta_is_reconstructed_exactly_with_aorta_and_both_iliacs() {
     let root = env!("CARGO_MANIFEST_DIR");
     let out = std::env::temp_dir().join(format!("angioscope-aorta-{}.ron", std::process::id()));

@@ -4,9 +4,10 @@
 //! polygon fitted in place through it ([`super::sections`]).
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use super::contour::whole_contour;
-use super::probe::{ProbeError, ProbeOptions, ProbedBranch, probe_skeleton, smooth};
+use super::probe::{ProbeError, ProbeOptions, ProbedBranch, add_missed, probe_skeleton, smooth};
 use super::sections::{Knot, Layout, fit_sections};
 use super::volume::Volume;
 use crate::field::Kernel;
@@ -139,7 +140,18 @@ pub fn model(
             seed
         }
     };
-    let probed = probe_skeleton(&d, seed, &options.probe)?;
+    let mut probed = probe_skeleton(&d, seed, &options.probe)?;
+    // Vessels the probe passed by (a daughter leaving a division backwards), each from the
+    // deepest point of the lumen that no branch's inscribed balls reach, until there is none
+    // or its vessel meets no branch (a vessel of its own, left out).
+    while probed.len() + 2 <= options.probe.max_branches {
+        let Some(seed) = missed_vessel(distance, &probed, 2.0 * options.probe.min_radius) else {
+            break;
+        };
+        if !add_missed(&d, &mut probed, seed, &options.probe) {
+            break;
+        }
+    }
     let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
     let mut branches = Vec::new();
     let mut reports = Vec::new();
@@ -219,6 +231,55 @@ fn smoothing_passes(probe: &ProbedBranch, fraction: f64) -> usize {
     ((2.0 * (sigma / h).powi(2)).ceil() as usize).min(4 * n)
 }
 
+/// The world position of the deepest voxel, at least `depth` mm deep, whose inscribed ball
+/// (radius D there), grown to twice its radius, meets none of the balls of `branches`'
+/// points (radius their D): the middle of a lumen the probe did not trace. A lumen the
+/// branches run through has its balls near theirs (an ellipse's long axis: at 3 mm along
+/// the 4 mm semi-axis D is about 1 mm, 3 mm from the axis's ball of 2 mm); one that leaves a
+/// division is clear of them a few radii on.
+fn missed_vessel(distance: &Volume, branches: &[ProbedBranch], depth: f64) -> Option<DVec3> {
+    use std::collections::HashMap;
+    let balls: Vec<(DVec3, f64)> = branches
+        .iter()
+        .flat_map(|b| b.points.iter().copied().zip(b.radii.iter().copied()))
+        .collect();
+    let largest = balls.iter().map(|b| b.1).fold(0.0, f64::max);
+    let deepest = distance
+        .data
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(f32::MIN, f32::max);
+    // Cells as wide as the longest reach between a voxel and a branch point (2 D + D',
+    // both at most the largest radius), so that only the 27 cells around a voxel matter.
+    let cell = 3.0 * largest.max(f64::from(deepest)).max(1e-3);
+    let key = |p: DVec3| (p / cell).floor().as_ivec3();
+    let mut grid: HashMap<glam::IVec3, Vec<(DVec3, f64)>> = HashMap::new();
+    for &(p, r) in &balls {
+        grid.entry(key(p)).or_default().push((p, r));
+    }
+    let clear = |p: DVec3, r: f64| {
+        let k = key(p);
+        (-1..=1).all(|x| {
+            (-1..=1).all(|y| {
+                (-1..=1).all(|z| {
+                    grid.get(&(k + glam::IVec3::new(x, y, z)))
+                        .is_none_or(|cell| cell.iter().all(|&(q, s)| p.distance(q) > 2.0 * r + s))
+                })
+            })
+        })
+    };
+    distance
+        .data
+        .par_iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite() && f64::from(**v) >= depth)
+        .map(|(o, &v)| (voxel_centre(distance, o), f64::from(v)))
+        .filter(|&(p, r)| clear(p, r))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(p, _)| p)
+}
+
 /// The world position of the voxel deepest inside.
 fn deepest(distance: &Volume) -> Option<DVec3> {
     let (k, _) = distance
@@ -227,13 +288,18 @@ fn deepest(distance: &Volume) -> Option<DVec3> {
         .enumerate()
         .filter(|(_, v)| v.is_finite())
         .max_by(|a, b| a.1.total_cmp(b.1))?;
+    Some(voxel_centre(distance, k))
+}
+
+/// The world position of the centre of the voxel at memory offset `o`.
+fn voxel_centre(distance: &Volume, o: usize) -> DVec3 {
     let [nx, ny, _] = distance.dims;
     let index = DVec3::new(
-        (k % nx) as f64,
-        ((k / nx) % ny) as f64,
-        (k / (nx * ny)) as f64,
+        (o % nx) as f64,
+        ((o / nx) % ny) as f64,
+        (o / (nx * ny)) as f64,
     );
-    Some(distance.world(index))
+    distance.world(index)
 }
 
 /// One branch's sections along `centerline` (through `points`), of parent `parent` and with

@@ -254,32 +254,8 @@ pub fn probe_skeleton(
         return Err(ProbeError::SeedOutside(seed.x, seed.y, seed.z, d0));
     }
     let directions = sphere_directions(options.directions);
-    let (seed, r0) = {
-        let mut best = (seed, d0);
-        for u in &directions[..directions.len().min(200)] {
-            let (c, d) = centre(distance, seed, *u, 0.5 * d0, options.min_step);
-            if d > best.1 {
-                best = (c, d);
-            }
-        }
-        best
-    };
-    let around = maxima(
-        distance,
-        seed,
-        (options.sphere * r0).max(options.min_step),
-        None,
-        &directions,
-        options,
-    );
-    let first = *around.first().ok_or(ProbeError::NoDirection)?;
-    // The way back: the deepest maximum roughly opposite the first.
-    let back = around
-        .iter()
-        .skip(1)
-        .filter(|m| m.direction.dot(first.direction) < 0.0)
-        .copied()
-        .next();
+    let (seed, r0) = deepest_near(distance, seed, d0, &directions, options);
+    let (first, back) = ways(distance, seed, r0, &directions, options)?;
     let mut branches: Vec<ProbedBranch> = Vec::new();
     let mut queue: Vec<Start> = Vec::new();
     let forward = trace(distance, seed, r0, first, &directions, options, &branches);
@@ -344,6 +320,158 @@ pub fn probe_skeleton(
         }));
     }
     Ok(branches)
+}
+
+/// The deepest point near `seed` (D there `d0`): the seed re-centred along 200 directions.
+fn deepest_near(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    seed: DVec3,
+    d0: f64,
+    directions: &[DVec3],
+    options: &ProbeOptions,
+) -> (DVec3, f64) {
+    let mut best = (seed, d0);
+    for u in &directions[..directions.len().min(200)] {
+        let (c, d) = centre(distance, seed, *u, 0.5 * d0, options.min_step);
+        if d > best.1 {
+            best = (c, d);
+        }
+    }
+    best
+}
+
+/// The two ways along the vessel from a seed `seed` of radius `r0`: the deepest maximum on
+/// the whole sphere, and the deepest roughly opposite it (none at a vessel's end).
+fn ways(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    seed: DVec3,
+    r0: f64,
+    directions: &[DVec3],
+    options: &ProbeOptions,
+) -> Result<(Maximum, Option<Maximum>), ProbeError> {
+    let around = maxima(
+        distance,
+        seed,
+        (options.sphere * r0).max(options.min_step),
+        None,
+        directions,
+        options,
+    );
+    let first = *around.first().ok_or(ProbeError::NoDirection)?;
+    let back = around
+        .iter()
+        .skip(1)
+        .filter(|m| m.direction.dot(first.direction) < 0.0)
+        .copied()
+        .next();
+    Ok((first, back))
+}
+
+/// Adds to `branches` the vessel through `seed`, a point of a lumen the probe passed by:
+/// a daughter that leaves a division backwards, seen from the other daughter (the probe
+/// looks within `cap` of its heading; from a seed in the carotid's bulb it runs down the
+/// internal carotid and the common one past the external carotid, which leaves upwards).
+/// The vessel is traced both ways from the seed; the way that runs into a branch joins it,
+/// at that branch's point nearest to where it ran in, and the branch is split there, so
+/// that every child still starts at its parent's end: the first half keeps the branch's
+/// index, start and parent, and the second half and the new vessel are its children. Returns
+/// whether a branch was added: not when the seed is not in a lumen or the vessel meets no
+/// branch (a vessel of its own).
+pub fn add_missed(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    branches: &mut Vec<ProbedBranch>,
+    seed: DVec3,
+    options: &ProbeOptions,
+) -> bool {
+    let d0 = distance(seed).filter(|d| d.is_finite()).unwrap_or(0.0);
+    if d0 <= options.min_radius || branches.is_empty() {
+        return false;
+    }
+    let directions = sphere_directions(options.directions);
+    let (seed, r0) = deepest_near(distance, seed, d0, &directions, options);
+    let Ok((first, back)) = ways(distance, seed, r0, &directions, options) else {
+        return false;
+    };
+    let met = |t: &Traced| !t.free && t.divides.is_empty();
+    let forward = trace(distance, seed, r0, first, &directions, options, branches);
+    let backward = back.map(|b| trace(distance, seed, r0, b, &directions, options, branches));
+    // Points and radii from the end that met a branch to the other end.
+    let (mut points, mut radii, far_free) = match &backward {
+        Some(backward) if met(backward) => {
+            let mut points: Vec<DVec3> = backward.points.iter().rev().copied().collect();
+            let mut radii: Vec<f64> = backward.radii.iter().rev().copied().collect();
+            points.extend(forward.points.iter().skip(1));
+            radii.extend(forward.radii.iter().skip(1));
+            (points, radii, forward.free)
+        }
+        _ if met(&forward) => {
+            let mut points: Vec<DVec3> = forward.points.iter().rev().copied().collect();
+            let mut radii: Vec<f64> = forward.radii.iter().rev().copied().collect();
+            if let Some(backward) = &backward {
+                points.extend(backward.points.iter().skip(1));
+                radii.extend(backward.radii.iter().skip(1));
+            }
+            (points, radii, backward.as_ref().is_none_or(|b| b.free))
+        }
+        _ => return false,
+    };
+    let Some(&meeting) = points.first() else {
+        return false;
+    };
+    let Some((k, j)) = nearest_point(branches, meeting) else {
+        return false;
+    };
+    let parent = &branches[k];
+    let n = parent.points.len();
+    if n < 3 {
+        return false;
+    }
+    let j = j.clamp(1, n - 2);
+    let junction = (parent.points[j], parent.radii[j]);
+    let (first_end, last_end) = (parent.points[0], parent.points[n - 1]);
+    let second = ProbedBranch {
+        points: parent.points[j..].to_vec(),
+        radii: parent.radii[j..].to_vec(),
+        parent: Some(k),
+        free_ends: [false, parent.free_ends[1]],
+    };
+    let second_index = branches.len();
+    for child in branches.iter_mut().filter(|c| c.parent == Some(k)) {
+        let start = child.points[0];
+        if start.distance(last_end) < start.distance(first_end) {
+            child.parent = Some(second_index);
+        }
+    }
+    let first_half = &mut branches[k];
+    first_half.points.truncate(j + 1);
+    first_half.radii.truncate(j + 1);
+    first_half.free_ends[1] = false;
+    branches.push(second);
+    points.insert(0, junction.0);
+    radii.insert(0, junction.1);
+    let vessel = ProbedBranch {
+        points,
+        radii,
+        parent: Some(k),
+        free_ends: [false, far_free],
+    };
+    branches.push(centred(distance, vessel, options));
+    true
+}
+
+/// The branch and point index of `branches`' point nearest to `p`.
+fn nearest_point(branches: &[ProbedBranch], p: DVec3) -> Option<(usize, usize)> {
+    branches
+        .iter()
+        .enumerate()
+        .flat_map(|(k, b)| {
+            b.points
+                .iter()
+                .enumerate()
+                .map(move |(j, q)| (k, j, q.distance(p)))
+        })
+        .min_by(|a, b| a.2.total_cmp(&b.2))
+        .map(|(k, j, _)| (k, j))
 }
 
 /// A traced stretch of vessel: its points from `from` on, and the maxima where it divides.
