@@ -196,6 +196,8 @@ struct PhantomFit {
     compared: usize,
     /// Mean distance from points of the phantom's wall to the model's F = 0, mm.
     mean_distance: f64,
+    /// The model's centrelines' total length, mm.
+    length: f64,
     /// The model's branches, and their parents.
     branches: usize,
     parents: Vec<Option<usize>>,
@@ -234,8 +236,10 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
     let (scene, _) = model(&distance, name, String::new(), &options, &mut |_, _| {}).unwrap();
     let field = VesselField::new(&scene).unwrap();
     let (mut worst_area, mut compared, mut distances) = (0.0f64, 0, Vec::new());
+    let mut length = 0.0;
     for b in 0..scene.branches.len() {
         let line = branch_centerline(&scene, b).unwrap();
+        length += line.length();
         let curve = area_curve(&field, &scene, b, 0.5).unwrap();
         for sample in curve.samples.iter().filter(|x| x.valid && !x.junction) {
             if sample.s < 6.0 || sample.s > line.length() - 6.0 {
@@ -278,6 +282,7 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
         worst_area,
         compared,
         mean_distance: distances.iter().sum::<f64>() / distances.len().max(1) as f64,
+        length,
         branches: scene.branches.len(),
         parents: scene.branches.iter().map(|b| b.parent).collect(),
         stenosis,
@@ -300,11 +305,12 @@ fn imaging(noise: f64, blur: f64) -> angioscope::phantom::Imaging {
 fn assert_reconstructed(name: &str, fit: &PhantomFit, branches: usize, area: f64) {
     eprintln!(
         "{name}: worst area error {:.2}% over {} sections, mean wall distance {:.3} mm, \
-         stenosis {:?}",
+         stenosis {:?}, centrelines {:.1} mm",
         100.0 * fit.worst_area,
         fit.compared,
         fit.mean_distance,
-        fit.stenosis
+        fit.stenosis,
+        fit.length
     );
     assert_eq!(fit.branches, branches, "{name}: branches");
     assert!(
@@ -351,9 +357,38 @@ fn a_noisy_blurred_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() 
 fn a_voxelised_elliptical_lumen_is_reconstructed_whole() {
     // Semi-axes 4 and 2 mm: D at the axis is 2 mm, so the thesis's square (side 3 r + 1
     // voxel, 6.5 mm) cuts the long axis; the square grows until the contour closes inside
-    // it. Measured worst area error 1.95% (16.6% with the thesis's square alone).
+    // it. Measured worst area error 0.7% (16.6% with the thesis's square alone).
     let fit = reconstructed_phantom("ellipse", &imaging(0.0, 0.0));
     assert_reconstructed("ellipse", &fit, 1, 0.03);
+}
+
+/// A straight 40 mm tube whose lumen has a flat ridge of D across it: the centreline is
+/// one run along the tube, not a zig-zag across the ridge nor a turn at an end back down
+/// the tube (before, 82 mm for the crescent; the noisy ellipse's ran 63 mm), and the area
+/// is within `area`.
+fn assert_flat_ridge(name: &str, imaging: &angioscope::phantom::Imaging, area: f64) {
+    let fit = reconstructed_phantom(name, imaging);
+    assert_reconstructed(name, &fit, 1, area);
+    assert!(
+        (37.0..=42.0).contains(&fit.length),
+        "{name}: centreline {:.1} mm along a 40 mm tube",
+        fit.length
+    );
+}
+
+#[test]
+fn a_noisy_elliptical_lumen_is_reconstructed_whole() {
+    // Measured worst area error 1.5% (10% while the probe turned back at the tube's end,
+    // along the long axis, and ran down the tube again).
+    assert_flat_ridge("ellipse", &imaging(0.05, 0.2), 0.03);
+}
+
+#[test]
+fn a_crescent_lumen_is_reconstructed_along_a_straight_centreline() {
+    // The medial surface is the crescent's whole arc. Measured worst area error 2.0% clean
+    // and 2.5% with noise and blur (8.5% and 68% with the probe's zig-zag and turns).
+    assert_flat_ridge("crescent", &imaging(0.0, 0.0), 0.03);
+    assert_flat_ridge("crescent", &imaging(0.05, 0.2), 0.03);
 }
 
 #[test]

@@ -115,7 +115,8 @@ pub fn run(args: Args) -> Result<()> {
     let notes = format!(
         "Reconstructed by `angioscope reconstruct` from {} ({}x{}x{} voxels of {:.3} x {:.3} x \
          {:.3} mm, {:?}). Skeleton by a probing sphere ({} local radii, divisions seen at {}, \
-         a second vessel at least {} as deep), seed {}; knots at most {} of the branch's radius \
+         a second vessel at least {} as deep), seed {}, smoothed over {} median radius (doubled \
+         up to {} times while no point comes {} voxel shallower); knots at most {} of the branch's radius \
          apart and {} rad of bend, at least a voxel's largest side; contours by marching \
          squares on the signed distance by cubic convolution, sampled every voxel/4 over a square of 3 r + 1 voxel, points beyond its \
          inscribed circle dropped; polygons fitted in place, smoothing {} of the local radius, \
@@ -135,6 +136,9 @@ pub fn run(args: Args) -> Result<()> {
             "({:.2}, {:.2}, {:.2})",
             p.x, p.y, p.z
         )),
+        options.skeleton_smoothing,
+        options.straightening,
+        options.depth_loss,
         options.spacing,
         options.bend,
         options.section_smoothing,

@@ -1,5 +1,6 @@
 //! From a signed distance map to a format-1 scene (thesis chapter 4): the skeleton by the
-//! probing sphere ([`super::probe`]), each branch smoothed into a C^2 centreline, knots
+//! probing sphere ([`super::probe`]), each branch smoothed into a C^2 centreline (more
+//! where D's ridge is flat, [`ModelOptions::straightening`]), knots
 //! along it, the lumen's contour in each knot's normal plane ([`super::contour`]) and a
 //! polygon fitted in place through it ([`super::sections`]).
 
@@ -29,6 +30,18 @@ pub struct ModelOptions {
     /// vmtk aorta's AUMC at 0.124 per mm, above vmtk's 0.119; one and a half straightened the
     /// stenosis phantom's eccentric lesion off its lumen.
     pub skeleton_smoothing: f64,
+    /// ... and more where D's ridge is flat ([`straightest`]): the smoothing is doubled, at
+    /// most `straightening` times, while every point of the smoother centreline is at most
+    /// `depth_loss` voxels (the smallest side) shallower than the `skeleton_smoothing` one.
+    /// A crescent's medial surface is a ridge of D as deep all along its arc (to the
+    /// distance map's own error, about a fifth of a voxel), and the probe's maxima zig-zag
+    /// across it from step to step (the crescent phantom's centreline tilted its planes by
+    /// 25 degrees either way, and its area was 8.5% out); a bend or an eccentric lesion is
+    /// deeper on its axis than off it and keeps the lighter smoothing (a fifth of the median
+    /// radius instead of 0.3 voxel let the noisy stenosis phantom's lesion flanks go from
+    /// 2.8% to 3.8%, and the vmtk aorta's AUMC above vmtk's).
+    pub straightening: usize,
+    pub depth_loss: f64,
     /// Knots at most this fraction of the branch's radius apart (thesis: half the local
     /// radius), and closer where the centreline bends (at most `bend` radians between
     /// knots), but never closer than the image's largest voxel side.
@@ -53,6 +66,8 @@ impl ModelOptions {
             seed: None,
             probe: ProbeOptions::for_voxel(voxel),
             skeleton_smoothing: 1.0,
+            straightening: 3,
+            depth_loss: 0.3,
             spacing: 0.5,
             bend: 0.1,
             change: 0.5,
@@ -157,10 +172,7 @@ pub fn model(
     let mut reports = Vec::new();
     let skeleton: Vec<Vec<DVec3>> = probed
         .iter()
-        .map(|probe| {
-            let passes = smoothing_passes(probe, options.skeleton_smoothing);
-            smooth(&probe.points, passes, voxel.max(0.5))
-        })
+        .map(|probe| straightest(&d, probe, options, voxel))
         .collect();
     // Every centreline point with D there: how near each branch's neighbours' lumens come.
     let axes: Vec<Vec<(DVec3, f64)>> = skeleton
@@ -222,13 +234,53 @@ fn smoothing_passes(probe: &ProbedBranch, fraction: f64) -> usize {
     }
     let length: f64 = probe.points.windows(2).map(|w| w[0].distance(w[1])).sum();
     let h = length / (n - 1) as f64;
-    let mut radii = probe.radii.clone();
-    radii.sort_by(f64::total_cmp);
-    let sigma = fraction * radii[n / 2];
+    let sigma = fraction * probe.median_radius().unwrap_or(0.0);
     if !(h > 0.0 && sigma > 0.0) {
         return 0;
     }
     ((2.0 * (sigma / h).powi(2)).ceil() as usize).min(4 * n)
+}
+
+/// The centreline of `probe`, points a voxel (at least 0.5 mm) apart: its points smoothed
+/// by [`ModelOptions::skeleton_smoothing`], or by twice that, four times..., at most
+/// [`ModelOptions::straightening`] doublings, while every point of the smoother line is no
+/// more than [`ModelOptions::depth_loss`] voxels shallower than the nearest point of the
+/// line smoothed by `skeleton_smoothing`.
+fn straightest(
+    d: &dyn Fn(DVec3) -> Option<f64>,
+    probe: &ProbedBranch,
+    options: &ModelOptions,
+    voxel: f64,
+) -> Vec<DVec3> {
+    let smoothed = |fraction: f64| {
+        smooth(
+            &probe.points,
+            smoothing_passes(probe, fraction),
+            voxel.max(0.5),
+        )
+    };
+    let depth = |p: DVec3| d(p).unwrap_or(f64::NEG_INFINITY);
+    let loss = options.depth_loss * voxel;
+    let mut fraction = options.skeleton_smoothing;
+    let base = smoothed(fraction);
+    let as_deep = |line: &[DVec3]| {
+        line.iter().all(|&q| {
+            let nearest = base
+                .iter()
+                .min_by(|a, b| a.distance_squared(q).total_cmp(&b.distance_squared(q)));
+            nearest.is_some_and(|&p| depth(q) >= depth(p) - loss)
+        })
+    };
+    let mut line = base.clone();
+    for _ in 0..options.straightening {
+        fraction *= 2.0;
+        let smoother = smoothed(fraction);
+        if !as_deep(&smoother) {
+            break;
+        }
+        line = smoother;
+    }
+    line
 }
 
 /// The world position of the deepest voxel, at least `depth` mm deep, whose inscribed ball

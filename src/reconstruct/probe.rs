@@ -8,8 +8,9 @@
 //! plane normal to the new direction, is the next point. Where the sphere finds a second
 //! maximum as deep as `branch_ratio` of the first, the vessel divides: the branch ends there
 //! and each maximum starts a child branch. A branch ends at the boundary (no maximum with D
-//! above `min_radius`), where it leaves the volume, or where it runs into a branch already
-//! traced (a loop). The raw points are then smoothed and resampled (see [`smooth`]).
+//! above `min_radius`), where it leaves the volume, where it runs into a branch already
+//! traced (a loop), or where it turns back into itself (at the end of a lumen wider one way
+//! than the other, along a flat ridge of D). The raw points are then smoothed and resampled (see [`smooth`]).
 
 use std::f64::consts::PI;
 
@@ -87,6 +88,15 @@ pub struct ProbedBranch {
     /// where the vessel stops, rather than a junction with its parent, its children or a
     /// branch it ran into.
     pub free_ends: [bool; 2],
+}
+
+impl ProbedBranch {
+    /// The median of the branch's radii, mm (`None` without points).
+    pub fn median_radius(&self) -> Option<f64> {
+        let mut radii = self.radii.clone();
+        radii.sort_by(f64::total_cmp);
+        radii.get(radii.len() / 2).copied()
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -265,8 +275,20 @@ pub fn probe_skeleton(
         parent: None,
         free_ends: [true, forward.free],
     };
-    if let Some(back) = back {
-        let backward = trace(distance, seed, r0, back, &directions, options, &branches);
+    // The way back runs against the forward trace: near a vessel's end, the sphere's second
+    // maximum may lie on the end's face or along a flat ridge of D beside the seed, and a
+    // trace from there turns and runs down the vessel the forward trace went along. Such a
+    // way back runs into the forward trace's tube, and is dropped.
+    let ahead = [ProbedBranch {
+        points: forward.points.clone(),
+        radii: forward.radii.clone(),
+        parent: None,
+        free_ends: [true, forward.free],
+    }];
+    let backward = back
+        .map(|back| trace(distance, seed, r0, back, &directions, options, &ahead))
+        .filter(|backward| backward.free || !backward.divides.is_empty());
+    if let Some(backward) = backward {
         // Both traces start at the seed: it is the last of the reversed way back.
         root.points = backward.points.iter().rev().copied().collect();
         root.radii = backward.radii.iter().rev().copied().collect();
@@ -341,7 +363,10 @@ fn deepest_near(
 }
 
 /// The two ways along the vessel from a seed `seed` of radius `r0`: the deepest maximum on
-/// the whole sphere, and the deepest roughly opposite it (none at a vessel's end).
+/// the whole sphere, and the deepest roughly opposite it (none at a vessel's end). Where the
+/// sphere lies inside the lumen all round but for two sides (an ellipse's short axis), the
+/// lumen on it is one region with one maximum; the way back is then the deepest within the
+/// cap about the opposite direction.
 fn ways(
     distance: &dyn Fn(DVec3) -> Option<f64>,
     seed: DVec3,
@@ -358,12 +383,20 @@ fn ways(
         options,
     );
     let first = *around.first().ok_or(ProbeError::NoDirection)?;
-    let back = around
+    let opposite = |m: &&Maximum| m.direction.dot(first.direction) < 0.0;
+    let back = around.iter().skip(1).find(opposite).copied().or_else(|| {
+        maxima(
+            distance,
+            seed,
+            (options.sphere * r0).max(options.min_step),
+            Some(-first.direction),
+            directions,
+            options,
+        )
         .iter()
-        .skip(1)
-        .filter(|m| m.direction.dot(first.direction) < 0.0)
+        .find(opposite)
         .copied()
-        .next();
+    });
     Ok((first, back))
 }
 
@@ -511,6 +544,24 @@ fn trace(
         );
         if met(branches, p, from, 2.0 * options.sphere * from_radius) {
             free = false;
+            break;
+        }
+        if let Some(k) = turned_back(&points, &radii, p, 2.0 * options.sphere * r) {
+            let Some(course) = (points[(k + 1).min(points.len() - 1)]
+                - points[k.saturating_sub(1)])
+            .try_normalize() else {
+                break;
+            };
+            let ahead = |j: usize| (points[j] - points[k]).dot(course);
+            let apex = (k..points.len())
+                .max_by(|&a, &b| ahead(a).total_cmp(&ahead(b)))
+                .unwrap_or(k);
+            points.truncate(apex + 1);
+            radii.truncate(apex + 1);
+            let clear = 2.0 * options.sphere * from_radius;
+            run_out(distance, &mut points, &mut radii, course, options, |q| {
+                met(branches, q, from, clear)
+            });
             break;
         }
         let heading = (p - *points.last().unwrap_or(&from))
@@ -670,9 +721,7 @@ fn centred(
 /// iliacs turned 20 to 60 degrees in their last few millimetres, and the sections' planes,
 /// turning with them, broke the PSP weights' partition of unity into rings).
 fn straighten_free_ends(points: &mut [DVec3], branch: &ProbedBranch, step: f64) {
-    let mut radii = branch.radii.clone();
-    radii.sort_by(f64::total_cmp);
-    let Some(&median) = radii.get(radii.len() / 2) else {
+    let Some(median) = branch.median_radius() else {
         return;
     };
     let n = points.len();
@@ -694,6 +743,27 @@ fn straighten_free_ends(points: &mut [DVec3], branch: &ProbedBranch, step: f64) 
             points[at(i)] = anchor + direction * (step * (m - i) as f64);
         }
     }
+}
+
+/// The latest point of a trace (`points`, radii `radii`) more than `clear` mm back along
+/// it whose inscribed ball holds `p`: where a trace that turned back runs into itself. At a
+/// vessel's end whose cross-section is longer one way than the other (an ellipse's long
+/// axis, a crescent's arc), D's maximum within the cap lies sideways, along that flat
+/// ridge; a few such steps turn the probe round, and it would run back down the vessel it
+/// came up. A vessel cannot turn back within its own radius, so the trace ends there: at
+/// the turn's apex (its point farthest along the course it had where it ran into itself),
+/// run out along that course.
+fn turned_back(points: &[DVec3], radii: &[f64], p: DVec3, clear: f64) -> Option<usize> {
+    let mut behind = 0.0;
+    let mut last = p;
+    for k in (0..points.len()).rev() {
+        behind += last.distance(points[k]);
+        last = points[k];
+        if behind > clear && p.distance(points[k]) < radii[k] {
+            return Some(k);
+        }
+    }
+    None
 }
 
 /// Whether `p` lies in the tube of a branch already traced (within the radius of one of its
