@@ -192,6 +192,10 @@ fn section_contours_trace_the_lumen_around_the_skeleton_point() {
 struct PhantomFit {
     /// Worst relative area error along each branch, away from its ends and junctions.
     worst_area: f64,
+    /// ... against the image's own boundary rather than the phantom's wall: the area the
+    /// wall encloses moved by D, the signed distance map, read on it (A + perimeter x mean
+    /// D there), which is where a partial-volume, blurred image puts the lumen's edge.
+    worst_against_image: f64,
     /// Sections compared.
     compared: usize,
     /// Mean distance from points of the phantom's wall to the model's F = 0, mm.
@@ -236,6 +240,7 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
     let (scene, _) = model(&distance, name, String::new(), &options, &mut |_, _| {}).unwrap();
     let field = VesselField::new(&scene).unwrap();
     let (mut worst_area, mut compared, mut distances) = (0.0f64, 0, Vec::new());
+    let mut worst_against_image = 0.0f64;
     let mut length = 0.0;
     for b in 0..scene.branches.len() {
         let line = branch_centerline(&scene, b).unwrap();
@@ -258,6 +263,17 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
             }
             let error = ours.area / true_section.area - 1.0;
             worst_area = worst_area.max(error.abs());
+            let wall = &true_section.contour;
+            let on_wall: Vec<f64> = wall
+                .iter()
+                .filter_map(|&q| distance.sample_cubic(plane.world(q)))
+                .collect();
+            let perimeter: f64 = (0..wall.len())
+                .map(|i| wall[i].distance(wall[(i + 1) % wall.len()]))
+                .sum();
+            let shift = on_wall.iter().sum::<f64>() / on_wall.len().max(1) as f64;
+            let image_area = true_section.area + perimeter * shift;
+            worst_against_image = worst_against_image.max((ours.area / image_area - 1.0).abs());
             compared += 1;
             distances.extend(
                 true_section
@@ -280,6 +296,7 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
     let stenosis = worst_lesion(&scene, &field).zip(worst_lesion(&truth, &truth_field));
     PhantomFit {
         worst_area,
+        worst_against_image,
         compared,
         mean_distance: distances.iter().sum::<f64>() / distances.len().max(1) as f64,
         length,
@@ -300,13 +317,14 @@ fn imaging(noise: f64, blur: f64) -> angioscope::phantom::Imaging {
 }
 
 /// The targets of a reconstructed phantom: area within `area` (the issue's target: 3%)
-/// along the branch, wall within 0.1 mm on average, the lesion's % stenosis within 3% of
-/// the phantom's.
+/// along the branch, and within 3% of the image's own boundary, wall within 0.1 mm on
+/// average, the lesion's % stenosis within 3% of the phantom's.
 fn assert_reconstructed(name: &str, fit: &PhantomFit, branches: usize, area: f64) {
     eprintln!(
-        "{name}: worst area error {:.2}% over {} sections, mean wall distance {:.3} mm, \
-         stenosis {:?}, centrelines {:.1} mm",
+        "{name}: worst area error {:.2}% ({:.2}% against the image's boundary) over {} \
+         sections, mean wall distance {:.3} mm, stenosis {:?}, centrelines {:.1} mm",
         100.0 * fit.worst_area,
+        100.0 * fit.worst_against_image,
         fit.compared,
         fit.mean_distance,
         fit.stenosis,
@@ -322,6 +340,12 @@ fn assert_reconstructed(name: &str, fit: &PhantomFit, branches: usize, area: f64
         fit.worst_area < area,
         "{name}: worst area error {:.2}%",
         100.0 * fit.worst_area
+    );
+    // Whatever the image's own error, the model follows the image's boundary to 3%.
+    assert!(
+        fit.worst_against_image < 0.03,
+        "{name}: worst area error {:.2}% against the image's boundary",
+        100.0 * fit.worst_against_image
     );
     assert!(
         fit.mean_distance <= 0.1,
@@ -396,12 +420,14 @@ fn the_carotid_phantom_is_found_whole_from_a_seed_in_its_bulb() {
     // The deepest voxel is in the internal carotid's bulb: the probe runs down the internal
     // and common carotids past the external one, which leaves upwards, and the vessel it
     // passed by is found afterwards (probe::add_missed). Its 88% lesion is measured within
-    // 0.1% of the phantom's. The area's worst error, 5.3%, is on the lesion's flanks, where
-    // the lumen is 2 to 3 voxels across: the issue's 3% is not met there (README).
+    // 0.1% of the phantom's. The area's worst error, 3.7%, is in the lesion's throat, where
+    // the lumen is 2 to 3 voxels across and the image's own boundary (its zero, read where
+    // the phantom's wall is) lies 3.2-3.8% of the area inside the wall: the issue's 3% is
+    // not met there (README). Knots a voxel apart stepped its flanks (5.2%).
     let fit = reconstructed_phantom("carotid", &imaging(0.0, 0.0));
     assert_eq!(fit.parents, vec![None, Some(0), Some(0)]);
     assert!(fit.stenosis.is_some(), "the lesion is found");
-    assert_reconstructed("carotid", &fit, 3, 0.06);
+    assert_reconstructed("carotid", &fit, 3, 0.045);
 }
 
 #[test]
@@ -475,21 +501,15 @@ fn the_committed_vmtk_aorta_is_reconstructed_exactly_with_aorta_and_both_iliacs(
 
 #[test]
 fn a_voxelised_tree_phantom_is_reconstructed_with_its_seven_branches() {
+    // Measured worst area error 3.2%, on the leaves 6 to 8 mm before their tapering tips,
+    // where the lumen is about 2.6 voxels across and the image's own boundary lies 3-4% of
+    // the area inside the wall; against that boundary the model is within 3% everywhere
+    // (asserted by assert_reconstructed), but the issue's 3% against the wall is not met.
     let fit = reconstructed_phantom("tree", &imaging(0.0, 0.0));
-    eprintln!(
-        "tree: worst area error {:.2}% over {} sections, mean wall distance {:.3} mm",
-        100.0 * fit.worst_area,
-        fit.compared,
-        fit.mean_distance
-    );
-    assert_eq!(fit.branches, 7, "root, two branches, four leaves");
+    assert_reconstructed("tree", &fit, 7, 0.04);
     assert_eq!(
         fit.parents,
-        vec![None, Some(0), Some(1), Some(1), Some(0), Some(4), Some(4)]
-    );
-    assert!(
-        fit.mean_distance <= 0.1,
-        "mean wall distance {}",
-        fit.mean_distance
+        vec![None, Some(0), Some(1), Some(1), Some(0), Some(4), Some(4)],
+        "root, two branches, four leaves"
     );
 }

@@ -447,7 +447,17 @@ fn branch(
     // sizes then ribs the wall, with a curvature that grows as the inverse square of the
     // spacing (the vmtk aorta's iliacs, knots 0.9 mm apart in 1.5 mm slices: AUMC 0.34 1/mm
     // against the reference's 0.12 near the division).
-    let spacing = spacing.clamp(coarsest.min(length), length);
+    // The floor gives way to half the coarsest side where, at the floor, the wall would move
+    // by more than the whole smoothing between knots (a lesion's flank steeper than the
+    // smoothing over a voxel): sections that far apart step the flank by more than the map's
+    // error (the carotid phantom's lesion flanks, slope 0.42 at 0.5 mm voxels: area 5.2% out,
+    // 2.9% with knots half a voxel apart; the vmtk iliacs' 0.27 at 1.5 mm moves 0.7 of it).
+    let floor = if slope * coarsest > options.section_smoothing * small {
+        0.5 * coarsest
+    } else {
+        coarsest
+    };
+    let spacing = spacing.clamp(floor.min(length), length);
     let (s_knots, step) = knot_places(d, centerline, free_ends, spacing, kernel, options);
 
     let frames =
