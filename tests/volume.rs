@@ -672,6 +672,15 @@ fn metaimage_errors_say_what_is_wrong() {
     metaimage_with(&path, &[("ElementSpacing", "1 0 1")], &full);
     assert_error(&path, &[":3:", "ElementSpacing must be positive"]);
 
+    // A side of 1e300 mm is finite, but its square overflows: it was once read as a
+    // singular TransformMatrix.
+    let path = dir.join("vast.mha");
+    metaimage_with(&path, &[("ElementSpacing", "1 1e300 1")], &full);
+    assert_error(
+        &path,
+        &[":3:", "ElementSpacing must be positive and at most 1e6 mm"],
+    );
+
     let path = dir.join("singular.mha");
     metaimage_with(&path, &[("TransformMatrix", "1 0 0 0 1 0 1 1 0")], &full);
     assert_error(&path, &["TransformMatrix", "singular"]);
@@ -787,6 +796,14 @@ fn nrrd_errors_say_what_is_wrong() {
             &full,
         ),
         &["zero.nrrd:7:", "space directions: axis 1 has zero length"],
+    );
+    assert_error(
+        &write(
+            "vast.nrrd",
+            &format!("{good}space directions: (1,0,0) (0,1e300,0) (0,0,1)\n"),
+            &full,
+        ),
+        &["vast.nrrd:7:", "axis 1's voxel side is 1e300 mm, more than 1e6 mm"],
     );
     assert_error(
         &write(

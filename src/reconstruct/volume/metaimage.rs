@@ -23,8 +23,8 @@ use flate2::write::ZlibEncoder;
 use glam::{DMat3, DVec3};
 
 use super::{
-    ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, decode_voxels, decompress,
-    grid_name, parse_number, read_file, voxel_count,
+    MAX_SPACING, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, decode_voxels,
+    decompress, grid_name, parse_number, read_file, voxel_count,
 };
 
 /// One `Key = Value` line of the header.
@@ -257,11 +257,14 @@ fn header(path: &Path, fields: &[Field], data_start: usize) -> Result<Header, Vo
     {
         Some(f) => {
             let s = DVec3::from_slice(&numbers(path, f, 3)?);
-            if s.cmple(DVec3::ZERO).any() {
+            if s.cmple(DVec3::ZERO).any() || s.cmpgt(DVec3::splat(MAX_SPACING)).any() {
                 return Err(VolumeError::header(
                     path,
                     f.line,
-                    format!("{} must be positive", f.key),
+                    format!(
+                        "{} must be positive and at most {MAX_SPACING:e} mm: {} {} {}",
+                        f.key, s.x, s.y, s.z
+                    ),
                 ));
             }
             s

@@ -237,6 +237,10 @@ pub fn read_volume(path: &Path) -> Result<Volume, VolumeError> {
 /// The most voxels a volume may have (2^31, 8 GiB of `f32`).
 const MAX_VOXELS: u64 = 1 << 31;
 
+/// The largest voxel side read, mm (a kilometre): a larger one is a broken header, and the
+/// distance map's squared distances would overflow.
+pub const MAX_SPACING: f64 = 1e6;
+
 /// The stored type of a voxel value.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum ScalarType {
@@ -407,13 +411,29 @@ fn axes_geometry(axes: DMat3) -> Result<(DVec3, DMat3), String> {
     if !axes.is_finite() {
         return Err("the direction or spacing is not finite".into());
     }
+    // Each column's length scaled by its largest entry first: a side of 1e300 mm would
+    // overflow the sum of squares and read as an infinite spacing.
+    let length = |v: DVec3| {
+        let scale = v.abs().max_element();
+        if scale > 0.0 {
+            scale * (v / scale).length()
+        } else {
+            0.0
+        }
+    };
     let spacing = DVec3::new(
-        axes.x_axis.length(),
-        axes.y_axis.length(),
-        axes.z_axis.length(),
+        length(axes.x_axis),
+        length(axes.y_axis),
+        length(axes.z_axis),
     );
     if let Some(axis) = (0..3).find(|&a| spacing[a] <= 0.0) {
         return Err(format!("axis {axis} has zero length (spacing 0)"));
+    }
+    if let Some(axis) = (0..3).find(|&a| spacing[a] > MAX_SPACING) {
+        return Err(format!(
+            "axis {axis}'s voxel side is {:e} mm, more than {MAX_SPACING:e} mm",
+            spacing[axis]
+        ));
     }
     let direction = DMat3::from_cols(
         axes.x_axis / spacing.x,
