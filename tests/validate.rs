@@ -247,14 +247,20 @@ fn write_lines_vtp(path: &Path, lines: &[Vec<DVec3>]) {
     std::fs::write(path, text).unwrap();
 }
 
-fn validate_json(args: &[&str]) -> serde_json::Map<String, serde_json::Value> {
-    let out = Command::new(env!("CARGO_BIN_EXE_angioscope"))
+/// `angioscope validate ARGS`, run in the project's root.
+fn validate(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_angioscope"))
         .arg("validate")
         .args(args)
-        .arg("--json")
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+fn validate_json(args: &[&str]) -> serde_json::Map<String, serde_json::Value> {
+    let mut args = args.to_vec();
+    args.push("--json");
+    let out = validate(&args);
     assert!(
         out.status.success(),
         "{}",
@@ -322,20 +328,89 @@ fn cli_json_against_a_surface_and_errors() {
         "{json:?}"
     );
 
-    let run = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_angioscope"))
-            .arg("validate")
-            .args(args)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .unwrap()
-    };
-    let missing = run(&["scenes/tube.ron", "--against", "no-such-surface.stl"]);
+    let missing = validate(&["scenes/tube.ron", "--against", "no-such-surface.stl"]);
     assert_eq!(missing.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("no-such-surface.stl"));
-    let unknown = run(&["scenes/tube.ron", "--against", "scenes/tube.truth.csv"]);
+    let unknown = validate(&["scenes/tube.ron", "--against", "scenes/tube.truth.csv"]);
     assert_eq!(unknown.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("unknown reference format"));
+}
+
+/// `--curvature-map`: our surface and the reference, side by side (the tube against its own
+/// exported mesh).
+#[test]
+fn validate_writes_both_surfaces_coloured_by_curvature_side_by_side() {
+    let map = scratch("map.png");
+    let dir = map.parent().unwrap().to_path_buf();
+    let stl = dir.join("tube.stl");
+    let exported = Command::new(env!("CARGO_BIN_EXE_angioscope"))
+        .args([
+            "export-mesh",
+            "scenes/tube.ron",
+            "--cpu",
+            "--voxel",
+            "0.5",
+            "-o",
+        ])
+        .arg(&stl)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        exported.status.success(),
+        "{}",
+        String::from_utf8_lossy(&exported.stderr)
+    );
+    let out = validate(&[
+        "scenes/tube.ron",
+        "--against",
+        stl.to_str().unwrap(),
+        "--voxel",
+        "0.5",
+        "--curvature-map",
+        map.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&map).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut rgba = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut rgba).unwrap();
+    assert_eq!((info.width, info.height), (1280, 980));
+    // Both panels hold the tube: coloured pixels along each panel's middle column.
+    for panel in 0..2 {
+        let x = 320 + 640 * panel;
+        let coloured = (44..904)
+            .filter(|&y| {
+                let o = (y * 1280 + x) * 4;
+                rgba[o..o + 3] != [255, 255, 255]
+            })
+            .count();
+        assert!(coloured > 200, "panel {panel}: {coloured} pixels drawn");
+    }
+
+    let svg = validate(&[
+        "scenes/tube.ron",
+        "--against",
+        stl.to_str().unwrap(),
+        "--curvature-map",
+        dir.join("map.svg").to_str().unwrap(),
+    ]);
+    assert_eq!(svg.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&svg.stderr).contains("must end in .png"));
+    let volume = validate(&[
+        "scenes/tube.ron",
+        "--against",
+        "tests/data/vmtk-aorta/aorta-final-levelset.mha",
+        "--curvature-map",
+        map.to_str().unwrap(),
+    ]);
+    assert_eq!(volume.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&volume.stderr).contains("needs a surface reference"));
+    assert!(!dir.join("map.svg").exists());
 }
 
 /// Real data: the committed reconstruction of vmtk's aorta against vmtk's own surface,

@@ -803,7 +803,10 @@ fn nrrd_errors_say_what_is_wrong() {
             &format!("{good}space directions: (1,0,0) (0,1e300,0) (0,0,1)\n"),
             &full,
         ),
-        &["vast.nrrd:7:", "axis 1's voxel side is 1e300 mm, more than 1e6 mm"],
+        &[
+            "vast.nrrd:7:",
+            "axis 1's voxel side is 1e300 mm, more than 1e6 mm",
+        ],
     );
     assert_error(
         &write(

@@ -1,7 +1,9 @@
 //! Measurements on the field: cross-section area along branch skeletons
-//! (`docs/sis-math.md` section 8), automatic lesion detection on the area curves, and plots.
+//! (`docs/sis-math.md` section 8), automatic lesion detection on the area curves, and plots
+//! (area curves; curvature maps of surfaces).
 
 pub mod area;
+pub mod curvature_map;
 pub mod lesions;
 pub mod mesh;
 pub mod plot;

@@ -55,7 +55,7 @@ pub fn plot_area(curves: &[PlotCurve<'_>], path: &Path) -> Result<()> {
 }
 
 /// Registers the embedded font as plotters' sans-serif, once per process.
-fn register_fonts() -> Result<()> {
+pub(crate) fn register_fonts() -> Result<()> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = *REGISTERED.get_or_init(|| {
         register_font(

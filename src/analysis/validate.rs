@@ -304,13 +304,24 @@ fn weighted_mean_abs(pairs: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
 /// (a mesh of that surface), weighted by [`vertex_areas`], 1/mm. `None` for a mesh without
 /// area or curvature.
 pub fn implicit_aumc(gradient: impl Fn(DVec3) -> DVec3 + Sync, mesh: &TriangleMesh) -> Option<f64> {
-    let areas = vertex_areas(mesh);
-    let kappas: Vec<f64> = mesh
-        .vertices
+    implicit_aumc_of(mesh, &implicit_curvatures(gradient, mesh))
+}
+
+/// [`implicit_mean_curvature`] at each vertex of `mesh`, NaN where it is undefined.
+pub fn implicit_curvatures(
+    gradient: impl Fn(DVec3) -> DVec3 + Sync,
+    mesh: &TriangleMesh,
+) -> Vec<f64> {
+    mesh.vertices
         .par_iter()
         .map(|&p| implicit_mean_curvature(&gradient, p).unwrap_or(f64::NAN))
-        .collect();
-    weighted_mean_abs(kappas.into_iter().zip(areas))
+        .collect()
+}
+
+/// The AUMC of `mesh` from curvatures at its vertices ([`implicit_curvatures`]), weighted
+/// by [`vertex_areas`], 1/mm.
+pub fn implicit_aumc_of(mesh: &TriangleMesh, curvatures: &[f64]) -> Option<f64> {
+    weighted_mean_abs(curvatures.iter().copied().zip(vertex_areas(mesh)))
 }
 
 /// Per vertex, Meyer et al.'s |H| = |K| / 2 and mixed area A_mixed (mm^2), or `None` for a
@@ -372,7 +383,12 @@ pub fn discrete_mean_curvature(mesh: &TriangleMesh) -> Vec<Option<(f64, f64)>> {
 
 /// The AUMC of `mesh` by [`discrete_mean_curvature`], weighted by A_mixed, 1/mm.
 pub fn discrete_aumc(mesh: &TriangleMesh) -> Option<f64> {
-    weighted_mean_abs(discrete_mean_curvature(mesh).into_iter().flatten())
+    discrete_aumc_of(&discrete_mean_curvature(mesh))
+}
+
+/// [`discrete_aumc`] from the curvatures [`discrete_mean_curvature`] gave.
+pub fn discrete_aumc_of(curvature: &[Option<(f64, f64)>]) -> Option<f64> {
+    weighted_mean_abs(curvature.iter().flatten().copied())
 }
 
 /// A mesh of F = 0 for validation: [`surface::refined_surface`] of F evaluated on the CPU on

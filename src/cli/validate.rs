@@ -1,5 +1,6 @@
 //! `angioscope validate SCENE.ron --against REF [--reference-frame lps|ras]
-//! [--label N | --inside negative|positive] [--voxel MM] [--json]`: the scene's F = 0 against
+//! [--label N | --inside negative|positive] [--voxel MM] [--json] [--curvature-map OUT.png]`:
+//! the scene's F = 0 against
 //! a reference, the figures of Hull's table 4.1 (section 4.3.5.2), by the reference's kind:
 //!
 //! - a surface (`.stl`, or `.vtp` with polygons): the distance from each reference vertex to
@@ -13,6 +14,9 @@
 //!   each reference point to the scene's branch centrelines and back; "mean" and "max" are
 //!   the symmetric figures.
 //!
+//! With a surface, `--curvature-map OUT.png` also draws both surfaces coloured by |H|
+//! ([`angioscope::analysis::curvature_map`]).
+//!
 //! `--reference-frame ras` converts a surface or centreline from RAS to LPS (x and y negated);
 //! volumes are LPS as read. The methods are [`angioscope::analysis::validate`]'s. `--json`
 //! prints one object: mean, median, p95, max (mm), aumc, aumc_reference (1/mm), dice, where
@@ -21,10 +25,12 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use angioscope::analysis::curvature_map::{CurvaturePanel, plot_curvature_map};
 use angioscope::analysis::mesh::{TriangleMesh, read_vtp, stl::read_stl};
 use angioscope::analysis::validate::{
-    ReferenceFrame, SKELETON_STEP, VALIDATION_VOXEL, dice, discrete_aumc, implicit_aumc,
-    scene_skeleton, skeleton_distance, summarise, surface_distances, surface_mesh,
+    ReferenceFrame, SKELETON_STEP, VALIDATION_VOXEL, dice, discrete_aumc_of,
+    discrete_mean_curvature, implicit_aumc_of, implicit_curvatures, scene_skeleton,
+    skeleton_distance, summarise, surface_distances, surface_mesh,
 };
 use angioscope::field::VesselField;
 use angioscope::reconstruct::read_volume;
@@ -66,6 +72,10 @@ pub struct Args {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
+    /// With a surface reference: also write both surfaces coloured by |H|, side by side in
+    /// one view and on one colour scale (PNG), to see where either is rough.
+    #[arg(long, value_name = "OUT.png")]
+    curvature_map: Option<PathBuf>,
 }
 
 /// What the reference is, read and in LPS.
@@ -100,14 +110,31 @@ pub fn run(args: Args) -> Result<()> {
         FrameArg::Lps => ReferenceFrame::Lps,
         FrameArg::Ras => ReferenceFrame::Ras,
     };
+    if let Some(map) = &args.curvature_map
+        && map
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            != Some("png".into())
+    {
+        bail!("--curvature-map {} must end in .png", map.display());
+    }
     let reference = read_reference(&args.against, frame)?;
+    if args.curvature_map.is_some() && !matches!(reference, Reference::Surface(_)) {
+        bail!(
+            "--curvature-map needs a surface reference (.stl, or .vtp with polygons); {} is not one",
+            args.against.display()
+        );
+    }
     let (scene, field) = super::open(Some(&args.scene))?;
     let name = super::scene_name(Some(&args.scene));
     if field.bounds().is_empty() {
         bail!("{name}: the scene has no sections, so no surface");
     }
     let figures = match reference {
-        Reference::Surface(mesh) => surface_figures(&field, &mesh, args.voxel)?,
+        Reference::Surface(mesh) => {
+            surface_figures(&field, &mesh, args.voxel, args.curvature_map.as_deref())?
+        }
         Reference::Centerline(lines) => {
             let t = Instant::now();
             let ours = scene_skeleton(&scene, SKELETON_STEP).context(name.clone())?;
@@ -175,7 +202,7 @@ pub fn run(args: Args) -> Result<()> {
                 figure("voxels_ours", "voxels with F > 0", overlap.ours as f64, ""),
                 figure("voxels_both", "voxels in both", overlap.both as f64, ""),
             ];
-            figures.extend(our_aumc(&field, args.voxel)?);
+            figures.extend(our_aumc(&field, args.voxel)?.0);
             figures
         }
     };
@@ -257,8 +284,14 @@ fn check_surface(path: &Path, mesh: TriangleMesh) -> Result<Reference> {
     Ok(Reference::Surface(mesh))
 }
 
-/// Distances from the reference's vertices and both AUMCs.
-fn surface_figures(field: &VesselField, mesh: &TriangleMesh, voxel: f64) -> Result<Vec<Figure>> {
+/// Distances from the reference's vertices and both AUMCs, and the curvature map when
+/// `map` names its file.
+fn surface_figures(
+    field: &VesselField,
+    mesh: &TriangleMesh,
+    voxel: f64,
+    map: Option<&Path>,
+) -> Result<Vec<Figure>> {
     let t = Instant::now();
     let progress = super::progress_bar(mesh.vertices.len(), "distances");
     let distances = surface_distances(field, &mesh.vertices, || progress.inc(1));
@@ -271,7 +304,8 @@ fn surface_figures(field: &VesselField, mesh: &TriangleMesh, voxel: f64) -> Resu
         mesh.vertices.len()
     );
     let t = Instant::now();
-    let reference_aumc = discrete_aumc(mesh)
+    let reference_curvature = discrete_mean_curvature(mesh);
+    let reference_aumc = discrete_aumc_of(&reference_curvature)
         .ok_or_else(|| anyhow!("the reference surface has no interior vertex with area"))?;
     eprintln!(
         "reference AUMC (cotangent Laplacian): {:.2} s",
@@ -300,7 +334,33 @@ fn surface_figures(field: &VesselField, mesh: &TriangleMesh, voxel: f64) -> Resu
             "",
         ),
     ];
-    figures.extend(our_aumc(field, voxel)?);
+    let (ours, our_mesh, our_curvature) = our_aumc(field, voxel)?;
+    if let Some(path) = map {
+        let t = Instant::now();
+        let reference_curvature: Vec<f64> = reference_curvature
+            .iter()
+            .map(|k| k.map_or(f64::NAN, |(k, _)| k))
+            .collect();
+        let panels = [
+            CurvaturePanel {
+                title: format!("ours, F = 0: AUMC {:.4} 1/mm", ours[0].value),
+                mesh: &our_mesh,
+                curvature: &our_curvature,
+            },
+            CurvaturePanel {
+                title: format!("reference: AUMC {reference_aumc:.4} 1/mm"),
+                mesh,
+                curvature: &reference_curvature,
+            },
+        ];
+        plot_curvature_map(&panels, path)?;
+        eprintln!(
+            "curvature map: {:.2} s, {}",
+            t.elapsed().as_secs_f64(),
+            path.display()
+        );
+    }
+    figures.extend(ours);
     figures.push(figure(
         "aumc_reference",
         "AUMC, reference (cotangent Laplacian)",
@@ -310,13 +370,15 @@ fn surface_figures(field: &VesselField, mesh: &TriangleMesh, voxel: f64) -> Resu
     Ok(figures)
 }
 
-/// Our AUMC, on a mesh of F = 0 at `voxel`.
-fn our_aumc(field: &VesselField, voxel: f64) -> Result<Vec<Figure>> {
+/// Our AUMC, on a mesh of F = 0 at `voxel`, with that mesh and the curvature at its
+/// vertices.
+fn our_aumc(field: &VesselField, voxel: f64) -> Result<(Vec<Figure>, TriangleMesh, Vec<f64>)> {
     let t = Instant::now();
     let spinner = ProgressBar::new_spinner().with_message("mesh of F = 0 and its curvature");
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
     let (mesh, used) = surface_mesh(field, voxel)?;
-    let aumc = implicit_aumc(|p| field.value_grad(p).1, &mesh);
+    let curvature = implicit_curvatures(|p| field.value_grad(p).1, &mesh);
+    let aumc = implicit_aumc_of(&mesh, &curvature);
     spinner.finish_and_clear();
     eprintln!(
         "our AUMC: {:.2} s (mesh voxel {used:.3} mm, {} vertices)",
@@ -324,10 +386,11 @@ fn our_aumc(field: &VesselField, voxel: f64) -> Result<Vec<Figure>> {
         mesh.vertices.len()
     );
     let aumc = aumc.ok_or_else(|| anyhow!("the surface F = 0 has no area"))?;
-    Ok(vec![figure(
+    let figures = vec![figure(
         "aumc",
         "AUMC, ours (implicit, Goldman 2005)",
         aumc,
         "1/mm",
-    )])
+    )];
+    Ok((figures, mesh, curvature))
 }

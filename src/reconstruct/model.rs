@@ -30,7 +30,7 @@ pub struct ModelOptions {
     /// vmtk aorta's AUMC at 0.124 per mm, above vmtk's 0.119; one and a half straightened the
     /// stenosis phantom's eccentric lesion off its lumen.
     pub skeleton_smoothing: f64,
-    /// ... and more where D's ridge is flat ([`straightest`]): the smoothing is doubled, at
+    /// ... and more where D's ridge is flat (`straightest`): the smoothing is doubled, at
     /// most `straightening` times, while every point of the smoother centreline is at most
     /// `depth_loss` voxels (the smallest side) shallower than the `skeleton_smoothing` one.
     /// A crescent's medial surface is a ridge of D as deep all along its arc (to the
