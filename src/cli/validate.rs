@@ -1,7 +1,7 @@
 //! `angioscope validate SCENE.ron --against REF [--reference-frame lps|ras]
 //! [--label N | --inside negative|positive] [--voxel MM] [--json] [--curvature-map OUT.png]`:
-//! the scene's F = 0 against
-//! a reference, the figures of Hull's table 4.1 (section 4.3.5.2), by the reference's kind:
+//! the scene's F = 0 against a reference, the figures of Hull's table 4.1 (section
+//! 4.3.5.2), by the reference's kind:
 //!
 //! - a surface (`.stl`, or `.vtp` with polygons): the distance from each reference vertex to
 //!   F = 0 (mean, median, 95th percentile, max, mm; unprojected vertices counted), and the
