@@ -416,6 +416,68 @@ fn a_crescent_lumen_is_reconstructed_along_a_straight_centreline() {
 }
 
 #[test]
+fn a_vessel_of_its_own_does_not_stop_the_search_for_passed_by_ones() {
+    // The carotid phantom beside a separate straight tube of radius 2.6 mm: deeper than the
+    // external carotid (2.0 mm), shallower than the bulb (3.2 mm), where the probe starts.
+    // The tube is the deepest lumen the probe did not trace, and it meets no branch; the
+    // search goes on past it (it stopped there, and the external carotid was lost).
+    use angioscope::field::VesselField;
+    use angioscope::reconstruct::model::{ModelOptions, model};
+    use angioscope::reconstruct::{Segmentation, Volume, signed_distance};
+    let path = format!("{}/scenes/carotid.ron", env!("CARGO_MANIFEST_DIR"));
+    let truth = angioscope::scene::load_scene(std::path::Path::new(&path))
+        .unwrap()
+        .scene;
+    let field = VesselField::new(&truth).unwrap();
+    let carotid = angioscope::phantom::voxelise(&field, &imaging(0.0, 0.0), &|_, _| {}).unwrap();
+    let extra = 30;
+    let mut volume = Volume {
+        dims: [carotid.dims[0] + extra, carotid.dims[1], carotid.dims[2]],
+        data: Vec::new(),
+        ..carotid.clone()
+    };
+    let (axis, radius) = (10.0, 2.6);
+    volume.data = (0..volume.len())
+        .map(|o| {
+            let [nx, ny] = [volume.dims[0], volume.dims[1]];
+            let (i, j, k) = (o % nx, (o / nx) % ny, o / (nx * ny));
+            let p = volume.world(DVec3::new(i as f64, j as f64, k as f64));
+            let tube = ((radius - DVec3::new(p.x - axis, p.y, 0.0).length()) / 0.5).clamp(-0.5, 0.5)
+                as f32;
+            carotid.get(i, j, k).unwrap_or(-0.5).max(tube)
+        })
+        .collect();
+    let distance = signed_distance(
+        &volume,
+        &Segmentation::LevelSet {
+            inside_negative: false,
+        },
+    )
+    .unwrap();
+    let options = ModelOptions::for_voxel(0.5);
+    let (scene, _) = model(
+        &distance,
+        "carotid",
+        String::new(),
+        &options,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let parents: Vec<Option<usize>> = scene.branches.iter().map(|b| b.parent).collect();
+    assert_eq!(
+        parents,
+        vec![None, Some(0), Some(0)],
+        "the carotid's three branches"
+    );
+    for branch in &scene.branches {
+        assert!(
+            branch.centerline.iter().all(|p| p[0] < 6.0),
+            "the tube is left out"
+        );
+    }
+}
+
+#[test]
 fn the_carotid_phantom_is_found_whole_from_a_seed_in_its_bulb() {
     // The deepest voxel is in the internal carotid's bulb: the probe runs down the internal
     // and common carotids past the external one, which leaves upwards, and the vessel it

@@ -8,7 +8,9 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::contour::whole_contour;
-use super::probe::{ProbeError, ProbeOptions, ProbedBranch, add_missed, probe_skeleton, smooth};
+use super::probe::{
+    Missed, ProbeError, ProbeOptions, ProbedBranch, add_missed, probe_skeleton, smooth,
+};
 use super::sections::{Knot, Layout, fit_sections};
 use super::volume::Volume;
 use crate::field::Kernel;
@@ -157,14 +159,24 @@ pub fn model(
     };
     let mut probed = probe_skeleton(&d, seed, &options.probe)?;
     // Vessels the probe passed by (a daughter leaving a division backwards), each from the
-    // deepest point of the lumen that no branch's inscribed balls reach, until there is none
-    // or its vessel meets no branch (a vessel of its own, left out).
-    while probed.len() + 2 <= options.probe.max_branches {
-        let Some(seed) = missed_vessel(distance, &probed, 2.0 * options.probe.min_radius) else {
+    // deepest point of the lumen that no branch's inscribed balls reach, until there is
+    // none. A vessel that meets no branch (one of its own: another vessel of the
+    // segmentation, or a blob of noise) is left out, and so is its lumen from the search.
+    let mut apart: Vec<(DVec3, f64)> = Vec::new();
+    for _ in 0..2 * options.probe.max_branches {
+        if probed.len() + 2 > options.probe.max_branches {
+            break;
+        }
+        let balls: Vec<(DVec3, f64)> = probed
+            .iter()
+            .flat_map(|b| b.points.iter().copied().zip(b.radii.iter().copied()))
+            .chain(apart.iter().copied())
+            .collect();
+        let Some(seed) = missed_vessel(distance, &balls, 2.0 * options.probe.min_radius) else {
             break;
         };
-        if !add_missed(&d, &mut probed, seed, &options.probe) {
-            break;
+        if let Missed::Apart(traced) = add_missed(&d, &mut probed, seed, &options.probe) {
+            apart.extend(traced);
         }
     }
     let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
@@ -284,17 +296,13 @@ fn straightest(
 }
 
 /// The world position of the deepest voxel, at least `depth` mm deep, whose inscribed ball
-/// (radius D there), grown to twice its radius, meets none of the balls of `branches`'
-/// points (radius their D): the middle of a lumen the probe did not trace. A lumen the
+/// (radius D there), grown to twice its radius, meets none of `balls` (centres and radii:
+/// the branches' points and their D): the middle of a lumen the probe did not trace. A lumen the
 /// branches run through has its balls near theirs (an ellipse's long axis: at 3 mm along
 /// the 4 mm semi-axis D is about 1 mm, 3 mm from the axis's ball of 2 mm); one that leaves a
 /// division is clear of them a few radii on.
-fn missed_vessel(distance: &Volume, branches: &[ProbedBranch], depth: f64) -> Option<DVec3> {
+fn missed_vessel(distance: &Volume, balls: &[(DVec3, f64)], depth: f64) -> Option<DVec3> {
     use std::collections::HashMap;
-    let balls: Vec<(DVec3, f64)> = branches
-        .iter()
-        .flat_map(|b| b.points.iter().copied().zip(b.radii.iter().copied()))
-        .collect();
     let largest = balls.iter().map(|b| b.1).fold(0.0, f64::max);
     let deepest = distance
         .data
@@ -307,7 +315,7 @@ fn missed_vessel(distance: &Volume, branches: &[ProbedBranch], depth: f64) -> Op
     let cell = 3.0 * largest.max(f64::from(deepest)).max(1e-3);
     let key = |p: DVec3| (p / cell).floor().as_ivec3();
     let mut grid: HashMap<glam::IVec3, Vec<(DVec3, f64)>> = HashMap::new();
-    for &(p, r) in &balls {
+    for &(p, r) in balls {
         grid.entry(key(p)).or_default().push((p, r));
     }
     let clear = |p: DVec3, r: f64| {

@@ -407,27 +407,34 @@ fn ways(
 /// The vessel is traced both ways from the seed; the way that runs into a branch joins it,
 /// at that branch's point nearest to where it ran in, and the branch is split there, so
 /// that every child still starts at its parent's end: the first half keeps the branch's
-/// index, start and parent, and the second half and the new vessel are its children. Returns
-/// whether a branch was added: not when the seed is not in a lumen or the vessel meets no
-/// branch (a vessel of its own).
+/// index, start and parent, and the second half and the new vessel are its children.
 pub fn add_missed(
     distance: &dyn Fn(DVec3) -> Option<f64>,
     branches: &mut Vec<ProbedBranch>,
     seed: DVec3,
     options: &ProbeOptions,
-) -> bool {
+) -> Missed {
     let d0 = distance(seed).filter(|d| d.is_finite()).unwrap_or(0.0);
+    let alone = |p: DVec3, r: f64| Missed::Apart(vec![(p, r.max(options.min_radius))]);
     if d0 <= options.min_radius || branches.is_empty() {
-        return false;
+        return alone(seed, d0);
     }
     let directions = sphere_directions(options.directions);
     let (seed, r0) = deepest_near(distance, seed, d0, &directions, options);
     let Ok((first, back)) = ways(distance, seed, r0, &directions, options) else {
-        return false;
+        return alone(seed, r0);
     };
     let met = |t: &Traced| !t.free && t.divides.is_empty();
     let forward = trace(distance, seed, r0, first, &directions, options, branches);
     let backward = back.map(|b| trace(distance, seed, r0, b, &directions, options, branches));
+    let apart = || {
+        let traced = std::iter::once(&forward).chain(&backward);
+        Missed::Apart(
+            traced
+                .flat_map(|t| t.points.iter().copied().zip(t.radii.iter().copied()))
+                .collect(),
+        )
+    };
     // Points and radii from the end that met a branch to the other end.
     let (mut points, mut radii, far_free) = match &backward {
         Some(backward) if met(backward) => {
@@ -446,18 +453,18 @@ pub fn add_missed(
             }
             (points, radii, backward.as_ref().is_none_or(|b| b.free))
         }
-        _ => return false,
+        _ => return apart(),
     };
     let Some(&meeting) = points.first() else {
-        return false;
+        return apart();
     };
     let Some((k, j)) = nearest_point(branches, meeting) else {
-        return false;
+        return apart();
     };
     let parent = &branches[k];
     let n = parent.points.len();
     if n < 3 {
-        return false;
+        return apart();
     }
     let j = j.clamp(1, n - 2);
     let junction = (parent.points[j], parent.radii[j]);
@@ -489,7 +496,18 @@ pub fn add_missed(
         free_ends: [false, far_free],
     };
     branches.push(centred(distance, vessel, options));
-    true
+    Missed::Joined
+}
+
+/// What [`add_missed`] made of its seed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Missed {
+    /// The vessel through it joined a branch and was added.
+    Joined,
+    /// It is in a lumen that meets no branch (a vessel of its own), or in none that leads
+    /// anywhere: the inscribed balls (centre, radius) of what was traced from it, at least
+    /// its own, which the search for passed-by vessels then leaves out.
+    Apart(Vec<(DVec3, f64)>),
 }
 
 /// The branch and point index of `branches`' point nearest to `p`.
