@@ -43,7 +43,8 @@
 //! tangent plane by the tangential part of v − c, scaled by 1 / (1 + κν) (κ the curvature of
 //! S along the previous step, ν v's height over the plane), and projects back onto S along
 //! the interpolated central-difference gradient. |s(v)| is the least of d_C and the
-//! distances to the points of S they visit. Hence always dist(v, S) ≤ |s(v)| ≤ d_C ≤ dist(v, S) + g (to 1e-5 mm). Measured:
+//! distances to the points of S they visit. Hence always
+//! dist(v, S) ≤ |s(v)| ≤ d_C ≤ dist(v, S) + g (to 1e-5 mm). Measured:
 //! - a planar level set is exact (up to the rounding of f32 values) wherever v's closest
 //!   point is in the hull of the voxel centres, the region the search keeps to;
 //! - a ball of radius 8 mm at 0.88 × 0.88 × 1.5 mm, given as its signed distance:

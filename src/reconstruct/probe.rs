@@ -10,7 +10,8 @@
 //! and each maximum starts a child branch. A branch ends at the boundary (no maximum with D
 //! above `min_radius`), where it leaves the volume, where it runs into a branch already
 //! traced (a loop), or where it turns back into itself (at the end of a lumen wider one way
-//! than the other, along a flat ridge of D). The raw points are then smoothed and resampled (see [`smooth`]).
+//! than the other, along a flat ridge of D). The raw points are then smoothed and resampled
+//! (see [`smooth`]).
 
 use std::f64::consts::PI;
 
@@ -275,10 +276,10 @@ pub fn probe_skeleton(
         parent: None,
         free_ends: [true, forward.free],
     };
-    // The way back runs against the forward trace: near a vessel's end, the sphere's second
-    // maximum may lie on the end's face or along a flat ridge of D beside the seed, and a
-    // trace from there turns and runs down the vessel the forward trace went along. Such a
-    // way back runs into the forward trace's tube, and is dropped.
+    // The way back is traced against the forward trace: near a vessel's end, the sphere's
+    // second maximum may lie on the end's face or along a flat ridge of D beside the seed,
+    // and a trace from there turns and runs down the vessel the forward trace went along.
+    // Such a way back runs into the forward trace's tube, and is dropped.
     let ahead = [ProbedBranch {
         points: forward.points.clone(),
         radii: forward.radii.clone(),
@@ -408,6 +409,7 @@ fn ways(
 /// at that branch's point nearest to where it ran in, and the branch is split there, so
 /// that every child still starts at its parent's end: the first half keeps the branch's
 /// index, start and parent, and the second half and the new vessel are its children.
+/// Returns [`Missed::Joined`] when it did, else what was traced ([`Missed::Apart`]).
 pub fn add_missed(
     distance: &dyn Fn(DVec3) -> Option<f64>,
     branches: &mut Vec<ProbedBranch>,
