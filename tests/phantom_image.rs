@@ -34,7 +34,7 @@ fn at(voxel: f64) -> Imaging {
 /// The lumen's volume the image holds: the sum of the inside fractions, mm^3.
 fn lumen_volume(v: &Volume) -> f64 {
     let cell = v.spacing.element_product();
-    v.data.iter().map(|&x| f64::from(x) + 0.5).sum::<f64>() * cell
+    v.data.iter().map(|&x| f64::from(x)).sum::<f64>() * cell
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -71,7 +71,7 @@ fn the_voxelised_tube_holds_its_volume() {
             slices += 1;
             middle += v.data[k * slice..(k + 1) * slice]
                 .iter()
-                .map(|&x| f64::from(x) + 0.5)
+                .map(|&x| f64::from(x))
                 .sum::<f64>()
                 * 0.125;
         }
@@ -107,11 +107,11 @@ fn the_voxelised_tube_holds_its_volume() {
     );
     assert!((whole / fine - 1.0).abs() < 0.01);
 
-    // Level set positive inside: the axis is inside, the corners outside.
+    // Fractions: the axis is wholly inside, the corners wholly outside.
     let centre = v.index_of(DVec3::new(0.0, 0.0, 20.0)).round();
     let centre = v.get(centre.x as usize, centre.y as usize, centre.z as usize);
-    assert_eq!(centre, Some(0.5));
-    assert_eq!(v.data[0], -0.5);
+    assert_eq!(centre, Some(1.0));
+    assert_eq!(v.data[0], 0.0);
     // dims None: the bounds and three voxels each side.
     assert_eq!(v.origin, b.min - DVec3::splat(1.5));
     assert!(v.world(DVec3::new(v.dims[0] as f64 - 1.0, 0.0, 0.0)).x >= b.max.x + 1.5);
@@ -132,7 +132,7 @@ fn brute_force(field: &VesselField, v: &Volume) -> Vec<f32> {
                         inside += 1;
                     }
                 }
-                data.push(inside as f32 / 27.0 - 0.5);
+                data.push(inside as f32 / 27.0);
             }
         }
     }
@@ -158,7 +158,7 @@ fn the_fast_path_equals_27_samples_on_every_voxel() {
         let v = image(&field, &imaging);
         let slow = brute_force(&field, &v);
         let differing = v.data.iter().zip(&slow).filter(|(a, b)| a != b).count();
-        let partial = slow.iter().filter(|&&x| x.abs() < 0.5).count();
+        let partial = slow.iter().filter(|&&x| x > 0.0 && x < 1.0).count();
         eprintln!(
             "{name}: {} voxels, {partial} partial, {differing} differ",
             v.len()
@@ -210,10 +210,10 @@ fn blur_keeps_the_mass() {
     assert!(changed > 1000, "{changed} voxels changed");
     // The background is constant: it stays so. The lumen's core, 3 mm from the wall, stays
     // but for the kernel's corners (2.8 mm away, weight 1e-7).
-    assert_eq!(blurred.data[0], -0.5);
+    assert_eq!(blurred.data[0], 0.0);
     let core = blurred.index_of(DVec3::new(0.0, 0.0, 20.0)).round();
     let core = blurred.get(core.x as usize, core.y as usize, core.z as usize);
-    assert!((core.unwrap() - 0.5).abs() < 1e-6, "{core:?}");
+    assert!((core.unwrap() - 1.0).abs() < 1e-6, "{core:?}");
 }
 
 #[test]

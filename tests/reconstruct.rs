@@ -229,13 +229,7 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
         .scene;
     let truth_field = VesselField::new(&truth).unwrap();
     let image = angioscope::phantom::voxelise(&truth_field, imaging, &|_, _| {}).unwrap();
-    let distance = signed_distance(
-        &image,
-        &Segmentation::LevelSet {
-            inside_negative: false,
-        },
-    )
-    .unwrap();
+    let distance = signed_distance(&image, &Segmentation::Fraction).unwrap();
     let options = ModelOptions::for_voxel(imaging.voxel);
     let (scene, _) = model(&distance, name, String::new(), &options, &mut |_, _| {}).unwrap();
     let field = VesselField::new(&scene).unwrap();
@@ -442,18 +436,12 @@ fn a_vessel_of_its_own_does_not_stop_the_search_for_passed_by_ones() {
             let [nx, ny] = [volume.dims[0], volume.dims[1]];
             let (i, j, k) = (o % nx, (o / nx) % ny, o / (nx * ny));
             let p = volume.world(DVec3::new(i as f64, j as f64, k as f64));
-            let tube = ((radius - DVec3::new(p.x - axis, p.y, 0.0).length()) / 0.5).clamp(-0.5, 0.5)
-                as f32;
-            carotid.get(i, j, k).unwrap_or(-0.5).max(tube)
+            let tube = (0.5 + (radius - DVec3::new(p.x - axis, p.y, 0.0).length()) / 0.5)
+                .clamp(0.0, 1.0) as f32;
+            carotid.get(i, j, k).unwrap_or(0.0).max(tube)
         })
         .collect();
-    let distance = signed_distance(
-        &volume,
-        &Segmentation::LevelSet {
-            inside_negative: false,
-        },
-    )
-    .unwrap();
+    let distance = signed_distance(&volume, &Segmentation::Fraction).unwrap();
     let options = ModelOptions::for_voxel(0.5);
     let (scene, _) = model(
         &distance,

@@ -176,8 +176,8 @@ fn refused_naming(
 }
 
 /// `scenes/tube.ron` (radius 3 mm along z from 0 to 40 mm) voxelised at 0.5 mm with partial
-/// volume: a level set, positive inside, 21 x 21 x 96 voxels.
-fn tube() -> &'static Volume {
+/// volume: each voxel's lumen fraction, 21 x 21 x 96 voxels.
+fn tube_fractions() -> &'static Volume {
     static TUBE: OnceLock<Volume> = OnceLock::new();
     TUBE.get_or_init(|| {
         let field = VesselField::new(&common::scene("tube")).unwrap();
@@ -187,6 +187,12 @@ fn tube() -> &'static Volume {
         };
         voxelise(&field, &imaging, &|_, _| {}).unwrap()
     })
+}
+
+/// [`tube_fractions`] less 0.5: a level set, positive inside.
+fn tube() -> &'static Volume {
+    static TUBE: OnceLock<Volume> = OnceLock::new();
+    TUBE.get_or_init(|| mapped(tube_fractions(), |v| v - 0.5))
 }
 
 /// `volume` with each value replaced by `f` of it.
@@ -764,4 +770,70 @@ fn a_valid_tube_reconstructs_and_nan_far_from_the_wall_is_reported() {
     );
     let check = run(&dir, &["check", text(&output)]);
     assert_eq!(check.code, Some(0), "{}", check.stderr);
+}
+
+#[test]
+fn fractions_reconstruct_as_their_level_set_at_one_half() {
+    let dir = Scratch::new("fraction");
+    let reconstructed = |name: &str, volume: &Volume, segmentation: &[&str]| {
+        let (path, output) = (
+            dir.path(&format!("{name}.mha")),
+            dir.path(&format!("{name}.ron")),
+        );
+        write_metaimage(volume, &path).unwrap();
+        let mut args = vec!["reconstruct", text(&path)];
+        args.extend(segmentation);
+        args.extend(["-o", text(&output)]);
+        let ok = run(&dir, &args);
+        assert_eq!(ok.code, Some(0), "{}", ok.stderr);
+        angioscope::scene::load_scene(&output).unwrap().scene
+    };
+    let fractions = reconstructed("fractions", tube_fractions(), &["--fraction"]);
+    let level_set = reconstructed("level", tube(), &["--inside", "positive"]);
+    assert_eq!(fractions.branches.len(), 1);
+    let vertices = |scene: &angioscope::scene::Scene| -> Vec<DVec3> {
+        scene.branches[0]
+            .sections
+            .iter()
+            .flat_map(|s| s.polygon.iter().map(|v| DVec3::new(s.s, v[0], v[1])))
+            .collect()
+    };
+    let (a, b) = (vertices(&fractions), vertices(&level_set));
+    assert_eq!(a.len(), b.len());
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-4,
+        "fractions and their level set differ by {worst} mm"
+    );
+
+    // Only fractions above one half are inside, and the flags exclude each other.
+    let faint = mha(&dir, "faint.mha", &mapped(tube_fractions(), |v| 0.5 * v));
+    refused(
+        &dir,
+        &faint,
+        &["--fraction"],
+        &["no voxel inside: no fraction above 0.5"],
+    );
+    let both = run(
+        &dir,
+        &[
+            "reconstruct",
+            text(&faint),
+            "--fraction",
+            "--inside",
+            "positive",
+            "-o",
+            "x.ron",
+        ],
+    );
+    assert_eq!(both.code, Some(2), "{}", both.stderr);
+    assert!(
+        both.stderr.contains("cannot be used with"),
+        "{}",
+        both.stderr
+    );
 }

@@ -20,8 +20,7 @@ pub struct Args {
     #[arg(short, long)]
     output: PathBuf,
     /// Also write the phantom as an image (MetaImage .mha): each voxel the fraction of it
-    /// inside the lumen less 0.5, a level set positive inside (`reconstruct --inside
-    /// positive`).
+    /// inside the lumen, 0 to 1 (`reconstruct --fraction`).
     #[arg(long, value_name = "OUT.mha")]
     volume: Option<PathBuf>,
     /// Voxel size, mm [default: 0.5, or with --dims the size that fits the phantom].
@@ -122,7 +121,7 @@ pub fn run(args: Args) -> Result<()> {
         spinner.finish_and_clear();
         let [nx, ny, nz] = volume.dims;
         println!(
-            "wrote {} ({nx}x{ny}x{nz} voxels of {:.4} mm, positive inside; imaged in {:.2} s, \
+            "wrote {} ({nx}x{ny}x{nz} voxels of {:.4} mm, lumen fractions; imaged in {:.2} s, \
              written in {:.2} s)",
             path.display(),
             volume.spacing.x,

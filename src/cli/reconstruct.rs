@@ -1,4 +1,4 @@
-//! `angioscope reconstruct IN -o OUT.ron [--label N | --inside negative|positive]
+//! `angioscope reconstruct IN -o OUT.ron [--label N | --inside negative|positive | --fraction]
 //! [--seed X,Y,Z]`: a SIS scene from a segmented volume.
 
 use std::path::{Path, PathBuf};
@@ -19,17 +19,47 @@ pub enum Inside {
     Positive,
 }
 
+/// How a volume's values segment the lumen; shared by `reconstruct` and `validate`.
+#[derive(clap::Args)]
+pub struct SegmentationArgs {
+    /// A label map: the lumen is label N.
+    #[arg(long, value_name = "N", conflicts_with_all = ["inside", "fraction"])]
+    label: Option<i64>,
+    /// A level set: which sign is inside.
+    #[arg(long, value_enum, conflicts_with = "fraction")]
+    inside: Option<Inside>,
+    /// A fractional segmentation: each voxel the fraction of it inside the lumen, 0 to 1
+    /// (3D Slicer's fractional labelmap scaled to 1, `generate --volume`'s phantoms): the
+    /// level set of the fraction less 0.5.
+    #[arg(long)]
+    fraction: bool,
+}
+
+impl SegmentationArgs {
+    /// The segmentation these describe: a label map, a level set, a fractional
+    /// segmentation, else a binary mask.
+    pub fn segmentation(&self) -> Segmentation {
+        match (self.label, self.inside) {
+            (Some(label), _) => Segmentation::Label(label),
+            (None, Some(Inside::Negative)) => Segmentation::LevelSet {
+                inside_negative: true,
+            },
+            (None, Some(Inside::Positive)) => Segmentation::LevelSet {
+                inside_negative: false,
+            },
+            (None, None) if self.fraction => Segmentation::Fraction,
+            (None, None) => Segmentation::Mask,
+        }
+    }
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// The segmentation: MetaImage (.mha, .mhd), NIfTI-1 (.nii, .nii.gz) or NRRD (.nrrd,
-    /// .nhdr). Without --label or --inside, a binary mask (inside above 0.5).
+    /// .nhdr). Without --label, --inside or --fraction, a binary mask (inside above 0.5).
     input: PathBuf,
-    /// A label map: the lumen is label N.
-    #[arg(long, value_name = "N", conflicts_with = "inside")]
-    label: Option<i64>,
-    /// A level set: which sign is inside.
-    #[arg(long, value_enum)]
-    inside: Option<Inside>,
+    #[command(flatten)]
+    segmentation: SegmentationArgs,
     /// Where the probing sphere starts, world mm (LPS); default: the point deepest inside.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_point)]
     seed: Option<DVec3>,
@@ -46,21 +76,6 @@ fn parse_point(text: &str) -> Result<DVec3, String> {
     match v[..] {
         [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(DVec3::new(x, y, z)),
         _ => Err(format!("'{text}' is not a point X,Y,Z")),
-    }
-}
-
-/// The segmentation `--label` and `--inside` describe: a label map, a level set, else a
-/// binary mask.
-pub fn segmentation(label: Option<i64>, inside: Option<Inside>) -> Segmentation {
-    match (label, inside) {
-        (Some(label), _) => Segmentation::Label(label),
-        (None, Some(Inside::Negative)) => Segmentation::LevelSet {
-            inside_negative: true,
-        },
-        (None, Some(Inside::Positive)) => Segmentation::LevelSet {
-            inside_negative: false,
-        },
-        (None, None) => Segmentation::Mask,
     }
 }
 
@@ -99,7 +114,7 @@ fn warn_non_finite(input: &Path, volume: &Volume) {
 
 pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
-    let segmentation = segmentation(args.label, args.inside);
+    let segmentation = args.segmentation.segmentation();
     let bar = stage("reading the volume");
     let volume = read_volume(&args.input)?;
     bar.set_message("signed distance");

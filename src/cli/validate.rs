@@ -38,7 +38,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use glam::DVec3;
 use indicatif::ProgressBar;
 
-use super::reconstruct::{Inside, segmentation};
+use super::reconstruct::SegmentationArgs;
 
 /// The reference's frame, as given on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -60,12 +60,9 @@ pub struct Args {
     /// The frame of a surface or centreline reference.
     #[arg(long, value_enum, default_value = "lps")]
     reference_frame: FrameArg,
-    /// A label-map volume: the lumen is label N.
-    #[arg(long, value_name = "N", conflicts_with = "inside")]
-    label: Option<i64>,
-    /// A level-set volume: which sign is inside.
-    #[arg(long, value_enum)]
-    inside: Option<Inside>,
+    /// How a volume reference segments the lumen (without these, a binary mask).
+    #[command(flatten)]
+    segmentation: SegmentationArgs,
     /// Voxel of the mesh of F = 0 on which our AUMC is evaluated, mm.
     #[arg(long, value_name = "MM", default_value_t = VALIDATION_VOXEL)]
     voxel: f64,
@@ -177,7 +174,7 @@ pub fn run(args: Args) -> Result<()> {
             ]
         }
         Reference::Volume(path) => {
-            let segmentation = segmentation(args.label, args.inside);
+            let segmentation = args.segmentation.segmentation();
             let volume = read_volume(&path)?;
             let t = Instant::now();
             let spinner = ProgressBar::new_spinner().with_message("Dice over the voxels");

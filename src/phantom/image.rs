@@ -1,9 +1,9 @@
 //! Phantoms as images: a field voxelised as a scanner would see it, so that reconstruction
 //! can be tested and benchmarked against known truth.
 //!
-//! Each voxel holds the fraction of it inside the lumen (F > 0) less one half: a level set,
-//! positive inside, that `reconstruct` reads with `Segmentation::LevelSet { inside_negative:
-//! false }`. The fraction is counted on 3 x 3 x 3 samples at the voxel's centre and
+//! Each voxel holds the fraction of it inside the lumen (F > 0), from 0 outside to 1 inside:
+//! a fractional segmentation, which `reconstruct` reads with `Segmentation::Fraction`
+//! (`--fraction`). The fraction is counted on 3 x 3 x 3 samples at the voxel's centre and
 //! +-voxel/3 from it along each axis. Only the voxels near the wall are sampled so: the grid
 //! is visited in bricks of 8 x 8 x 8 voxels, halved until [`region_bound`] proves that F keeps
 //! one sign over every sample of a brick (the same proof as the renderer's acceleration grid),
@@ -31,7 +31,7 @@ pub struct Imaging {
     /// three voxels below the bounds' minimum corner.
     pub dims: Option<[usize; 3]>,
     /// Standard deviation of the additive Gaussian noise, in units of the contrast between
-    /// lumen and background (which is 1: the values run from -0.5 outside to 0.5 inside).
+    /// lumen and background (which is 1: the values run from 0 outside to 1 inside).
     pub noise: f64,
     /// Standard deviation of the Gaussian blur, mm (the scanner's point-spread); 0 for none.
     pub blur: f64,
@@ -88,7 +88,7 @@ pub fn voxel_to_fit(field: &VesselField, dims: [usize; 3]) -> f64 {
 }
 
 /// `field` imaged as `imaging` says: the volume's value at each voxel is the fraction of its
-/// 27 samples where F > 0, less 0.5 (see the module's notes), then blurred, then noised. The
+/// 27 samples where F > 0 (see the module's notes), then blurred, then noised. The
 /// grid is axis-aligned (identity direction) with isotropic spacing `imaging.voxel`.
 ///
 /// `progress(done, total)` is called from the worker threads as the work advances, in voxel
@@ -194,8 +194,8 @@ const BRICK: usize = 8;
 const SLACK: f64 = 1e-9;
 
 /// The voxel value of `inside` samples of 27 inside the lumen.
-fn level(inside: u32) -> f32 {
-    inside as f32 / 27.0 - 0.5
+fn fraction(inside: u32) -> f32 {
+    inside as f32 / 27.0
 }
 
 /// What every brick of the sampling needs.
@@ -312,7 +312,7 @@ impl Sampler<'_> {
                 inside += 1;
             }
         }
-        level(inside)
+        fraction(inside)
     }
 
     /// Fills the voxels `lo..hi` (exclusive): one value where the bound of F over the box of
@@ -335,7 +335,7 @@ impl Sampler<'_> {
         candidates.retain(|&id| field.sections()[id as usize].world_box.intersects(&region));
         if candidates.is_empty() {
             let inside = if self.background > 0.0 { 27 } else { 0 };
-            out.fill(lo, hi, level(inside));
+            out.fill(lo, hi, fraction(inside));
             return;
         }
         let bound = region_bound(field, &region, candidates, &mut scratch.per_branch);
@@ -351,11 +351,11 @@ impl Sampler<'_> {
         };
         let jumps = self.jump * bound.branches as f64;
         if low > SLACK {
-            out.fill(lo, hi, level(27));
+            out.fill(lo, hi, fraction(27));
             return;
         }
         if f < -(lipschitz * r + jumps + SLACK) {
-            out.fill(lo, hi, level(0));
+            out.fill(lo, hi, fraction(0));
             return;
         }
         let sizes = [0, 1, 2].map(|a| hi[a] - lo[a]);

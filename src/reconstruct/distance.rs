@@ -12,11 +12,12 @@
 //!
 //! - mask and label map: the edge's midpoint, so that a flat boundary between two layers of
 //!   voxels lies halfway between their centres;
-//! - level set: the zero of the linear interpolation of its two values, t = φa / (φa − φb)
-//!   from a, which is where φh, the trilinear interpolation of the level set, vanishes on
-//!   that edge. Only the level set's sign, its values at the ends of crossing edges and, for
-//!   the closest points below, its values within 2 voxels of them are read, so values far
-//!   from zero (vmtk clamps its level set to ±3.52) never enter a distance.
+//! - level set (a fractional segmentation as the level set of its value less 0.5): the zero
+//!   of the linear interpolation of its two values, t = φa / (φa − φb) from a, which is
+//!   where φh, the trilinear interpolation of the level set, vanishes on that edge. Only the
+//!   level set's sign, its values at the ends of crossing edges and, for the closest points
+//!   below, its values within 2 voxels of them are read, so values far from zero (vmtk
+//!   clamps its level set to ±3.52) never enter a distance.
 //!
 //! Let C be the set of crossings and d_C(v) = min over c in C of |v − c|, the exact Euclidean
 //! distance with the grid's spacing h = (hx, hy, hz). The direction matrix is a rotation and
@@ -90,6 +91,10 @@ pub enum Segmentation {
     /// A level set: inside where the value is below 0 (`inside_negative`, vmtk's convention)
     /// or above 0.
     LevelSet { inside_negative: bool },
+    /// A fractional segmentation: each voxel the fraction of it inside the lumen, 0 to 1
+    /// (3D Slicer's fractional labelmap scaled to 1; the phantoms' images), perhaps
+    /// blurred and noised: the level set `value - 0.5`, positive inside.
+    Fraction,
 }
 
 impl Segmentation {
@@ -104,6 +109,7 @@ impl Segmentation {
             Segmentation::LevelSet {
                 inside_negative: false,
             } => value > 0.0,
+            Segmentation::Fraction => value > 0.5,
         }
     }
 
@@ -118,6 +124,7 @@ impl Segmentation {
             Segmentation::LevelSet {
                 inside_negative: false,
             } => "no value above 0".into(),
+            Segmentation::Fraction => "no fraction above 0.5".into(),
         }
     }
 
@@ -132,6 +139,17 @@ impl Segmentation {
             Segmentation::LevelSet {
                 inside_negative: false,
             } => "every value is above 0".into(),
+            Segmentation::Fraction => "every fraction is above 0.5".into(),
+        }
+    }
+
+    /// The value a level set's boundary is at (`Fraction`'s 0.5), `None` for a mask or a
+    /// label map, whose boundary lies midway between voxel centres.
+    fn zero(self) -> Option<f64> {
+        match self {
+            Segmentation::Mask | Segmentation::Label(_) => None,
+            Segmentation::LevelSet { .. } => Some(0.0),
+            Segmentation::Fraction => Some(0.5),
         }
     }
 }
@@ -278,11 +296,12 @@ pub fn signed_distance_f64(
             }
         });
     }
-    let level_set = matches!(segmentation, Segmentation::LevelSet { .. });
+    let level_set = segmentation.zero().is_some();
     let grid = Grid {
         dims,
         h,
         values: &volume.data,
+        zero: segmentation.zero().unwrap_or(0.0),
         inside: &inside,
     };
     grid.check_finite(level_set)?;
@@ -400,6 +419,8 @@ struct Grid<'a> {
     dims: [usize; 3],
     h: [f64; 3],
     values: &'a [f32],
+    /// The level set's boundary value, subtracted from every value read as a level set.
+    zero: f64,
     inside: &'a [bool],
 }
 
@@ -414,12 +435,12 @@ impl Grid<'_> {
         i + self.dims[0] * (j + self.dims[1] * k)
     }
 
-    /// The level set at `index`; an error where it is not finite (which
-    /// [`Grid::check_finite`] has already refused wherever the boundary reads it).
+    /// The level set at `index`, less its boundary value; an error where it is not finite
+    /// (which [`Grid::check_finite`] has already refused wherever the boundary reads it).
     fn finite(&self, index: [usize; 3]) -> Result<f64, DistanceError> {
         let value = self.values[self.offset(index)];
         if value.is_finite() {
-            Ok(f64::from(value))
+            Ok(f64::from(value) - self.zero)
         } else {
             Err(DistanceError::NonFinite {
                 voxel: index,
