@@ -190,12 +190,12 @@ fn section_contours_trace_the_lumen_around_the_skeleton_point() {
 
 /// How a reconstruction of a phantom imaged by `imaging` compares with the phantom.
 struct PhantomFit {
-    /// Worst relative area error along each branch, away from its ends and junctions.
+    /// Worst relative area error along each branch, away from its ends and junctions, and
+    /// where it is (branch, s).
     worst_area: f64,
-    /// ... against the image's own boundary rather than the phantom's wall: the area the
-    /// wall encloses moved by D, the signed distance map, read on it (A + perimeter x mean
-    /// D there), which is where a partial-volume, blurred image puts the lumen's edge.
-    worst_against_image: f64,
+    worst_at: (usize, f64),
+    /// How the contours were moved onto the wall the fractions show.
+    edge: Option<angioscope::reconstruct::model::PartialVolume>,
     /// Sections compared.
     compared: usize,
     /// Mean distance from points of the phantom's wall to the model's F = 0, mm.
@@ -231,10 +231,19 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
     let image = angioscope::phantom::voxelise(&truth_field, imaging, &|_, _| {}).unwrap();
     let distance = signed_distance(&image, &Segmentation::Fraction).unwrap();
     let options = ModelOptions::for_voxel(imaging.voxel);
-    let (scene, _) = model(&distance, name, String::new(), &options, &mut |_, _| {}).unwrap();
+    let built = model(
+        &distance,
+        Some(&image),
+        name,
+        String::new(),
+        &options,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let scene = built.scene;
     let field = VesselField::new(&scene).unwrap();
     let (mut worst_area, mut compared, mut distances) = (0.0f64, 0, Vec::new());
-    let mut worst_against_image = 0.0f64;
+    let mut worst_at = (0, 0.0);
     let mut length = 0.0;
     for b in 0..scene.branches.len() {
         let line = branch_centerline(&scene, b).unwrap();
@@ -256,18 +265,9 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
                 continue;
             }
             let error = ours.area / true_section.area - 1.0;
-            worst_area = worst_area.max(error.abs());
-            let wall = &true_section.contour;
-            let on_wall: Vec<f64> = wall
-                .iter()
-                .filter_map(|&q| distance.sample_cubic(plane.world(q)))
-                .collect();
-            let perimeter: f64 = (0..wall.len())
-                .map(|i| wall[i].distance(wall[(i + 1) % wall.len()]))
-                .sum();
-            let shift = on_wall.iter().sum::<f64>() / on_wall.len().max(1) as f64;
-            let image_area = true_section.area + perimeter * shift;
-            worst_against_image = worst_against_image.max((ours.area / image_area - 1.0).abs());
+            if error.abs() > worst_area {
+                (worst_area, worst_at) = (error.abs(), (b, sample.s));
+            }
             compared += 1;
             distances.extend(
                 true_section
@@ -290,7 +290,8 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
     let stenosis = worst_lesion(&scene, &field).zip(worst_lesion(&truth, &truth_field));
     PhantomFit {
         worst_area,
-        worst_against_image,
+        worst_at,
+        edge: built.partial_volume,
         compared,
         mean_distance: distances.iter().sum::<f64>() / distances.len().max(1) as f64,
         length,
@@ -310,20 +311,23 @@ fn imaging(noise: f64, blur: f64) -> angioscope::phantom::Imaging {
     }
 }
 
-/// The targets of a reconstructed phantom: area within `area` (the issue's target: 3%)
-/// along the branch, and within 3% of the image's own boundary, wall within 0.1 mm on
-/// average, the lesion's % stenosis within 3% of the phantom's.
+/// The targets of a reconstructed phantom: its contours moved onto the wall the fractions
+/// show, area within `area` (the issue's target: 3%) along the branch, wall within 0.1 mm
+/// on average, the lesion's % stenosis within 3% of the phantom's.
 fn assert_reconstructed(name: &str, fit: &PhantomFit, branches: usize, area: f64) {
     eprintln!(
-        "{name}: worst area error {:.2}% ({:.2}% against the image's boundary) over {} \
-         sections, mean wall distance {:.3} mm, stenosis {:?}, centrelines {:.1} mm",
+        "{name}: worst area error {:.2}% (branch {} at s = {:.1} mm) over {} sections, mean \
+         wall distance {:.3} mm, stenosis {:?}, centrelines {:.1} mm, edge {:?}",
         100.0 * fit.worst_area,
-        100.0 * fit.worst_against_image,
+        fit.worst_at.0,
+        fit.worst_at.1,
         fit.compared,
         fit.mean_distance,
         fit.stenosis,
-        fit.length
+        fit.length,
+        fit.edge
     );
+    assert!(fit.edge.is_some(), "{name}: the contours' edges are fitted");
     assert_eq!(fit.branches, branches, "{name}: branches");
     assert!(
         fit.compared > 20,
@@ -334,12 +338,6 @@ fn assert_reconstructed(name: &str, fit: &PhantomFit, branches: usize, area: f64
         fit.worst_area < area,
         "{name}: worst area error {:.2}%",
         100.0 * fit.worst_area
-    );
-    // Whatever the image's own error, the model follows the image's boundary to 3%.
-    assert!(
-        fit.worst_against_image < 0.03,
-        "{name}: worst area error {:.2}% against the image's boundary",
-        100.0 * fit.worst_against_image
     );
     assert!(
         fit.mean_distance <= 0.1,
@@ -364,8 +362,8 @@ fn a_voxelised_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
 #[test]
 fn a_noisy_blurred_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
     // Noise of a twentieth of the lumen's contrast (a CT angiogram's SNR of about 20) and a
-    // 0.2 mm point-spread. Measured worst area error 2.7%, on the lesion's flanks (3.5%
-    // while sections read the distance map trilinearly).
+    // 0.2 mm point-spread. Measured worst area error 2.1% (2.8% before the contours' edges
+    // were fitted, 3.5% while sections read the distance map trilinearly).
     let fit = reconstructed_phantom("stenosis", &imaging(0.05, 0.2));
     assert!(fit.stenosis.is_some(), "the lesion is found");
     assert_reconstructed("stenosis", &fit, 1, 0.03);
@@ -396,15 +394,15 @@ fn assert_flat_ridge(name: &str, imaging: &angioscope::phantom::Imaging, area: f
 
 #[test]
 fn a_noisy_elliptical_lumen_is_reconstructed_whole() {
-    // Measured worst area error 1.5% (10% while the probe turned back at the tube's end,
+    // Measured worst area error 1.4% (10% while the probe turned back at the tube's end,
     // along the long axis, and ran down the tube again).
     assert_flat_ridge("ellipse", &imaging(0.05, 0.2), 0.03);
 }
 
 #[test]
 fn a_crescent_lumen_is_reconstructed_along_a_straight_centreline() {
-    // The medial surface is the crescent's whole arc. Measured worst area error 2.0% clean
-    // and 2.5% with noise and blur (8.5% and 68% with the probe's zig-zag and turns).
+    // The medial surface is the crescent's whole arc. Measured worst area error 0.9% clean
+    // and 1.4% with noise and blur (8.5% and 68% with the probe's zig-zag and turns).
     assert_flat_ridge("crescent", &imaging(0.0, 0.0), 0.03);
     assert_flat_ridge("crescent", &imaging(0.05, 0.2), 0.03);
 }
@@ -443,14 +441,16 @@ fn a_vessel_of_its_own_does_not_stop_the_search_for_passed_by_ones() {
         .collect();
     let distance = signed_distance(&volume, &Segmentation::Fraction).unwrap();
     let options = ModelOptions::for_voxel(0.5);
-    let (scene, _) = model(
+    let scene = model(
         &distance,
+        Some(&volume),
         "carotid",
         String::new(),
         &options,
         &mut |_, _| {},
     )
-    .unwrap();
+    .unwrap()
+    .scene;
     let parents: Vec<Option<usize>> = scene.branches.iter().map(|b| b.parent).collect();
     assert_eq!(
         parents,
@@ -470,10 +470,12 @@ fn the_carotid_phantom_is_found_whole_from_a_seed_in_its_bulb() {
     // The deepest voxel is in the internal carotid's bulb: the probe runs down the internal
     // and common carotids past the external one, which leaves upwards, and the vessel it
     // passed by is found afterwards (probe::add_missed). Its 88% lesion is measured within
-    // 0.1% of the phantom's. The area's worst error, 3.7%, is in the lesion's throat, where
-    // the lumen is 2 to 3 voxels across and the image's own boundary (its zero, read where
-    // the phantom's wall is) lies 3.2-3.8% of the area inside the wall: the issue's 3% is
-    // not met there (README). Knots a voxel apart stepped its flanks (5.2%).
+    // 0.5% of the phantom's. The area's worst error, +3.8%, is in the lesion's throat, 1.75
+    // voxels in radius: fitted to the phantom's own wall there, the edge model
+    // (reconstruct::partial_volume) puts it 0.011 mm further out (2.5% of the area), where
+    // on straight tubes as thin it is within 0.006 mm. The issue's 3% is not met there
+    // (README); before the edge fit the throat was 3.7% small, the image's boundary.
+    // Knots a voxel apart stepped its flanks (5.2%).
     let fit = reconstructed_phantom("carotid", &imaging(0.0, 0.0));
     assert_eq!(fit.parents, vec![None, Some(0), Some(0)]);
     assert!(fit.stenosis.is_some(), "the lesion is found");
@@ -551,15 +553,22 @@ fn the_committed_vmtk_aorta_is_reconstructed_exactly_with_aorta_and_both_iliacs(
 
 #[test]
 fn a_voxelised_tree_phantom_is_reconstructed_with_its_seven_branches() {
-    // Measured worst area error 3.2%, on the leaves 6 to 8 mm before their tapering tips,
-    // where the lumen is about 2.6 voxels across and the image's own boundary lies 3-4% of
-    // the area inside the wall; against that boundary the model is within 3% everywhere
-    // (asserted by assert_reconstructed), but the issue's 3% against the wall is not met.
+    // Measured worst area error 1.2%. Before the contours' edges were fitted it was 3.2%, on
+    // the leaves 6 to 8 mm before their tapering tips, where the lumen is about 2.6 voxels
+    // across and the image's 0.5 level lies 3-4% of the area inside the wall.
     let fit = reconstructed_phantom("tree", &imaging(0.0, 0.0));
-    assert_reconstructed("tree", &fit, 7, 0.04);
+    assert_reconstructed("tree", &fit, 7, 0.03);
     assert_eq!(
         fit.parents,
         vec![None, Some(0), Some(1), Some(1), Some(0), Some(4), Some(4)],
         "root, two branches, four leaves"
     );
+}
+
+#[test]
+fn a_noisy_blurred_tree_phantom_keeps_its_thin_leaves_areas() {
+    // Measured worst area error 2.0% (4.7% before the contours' edges were fitted: the 0.2 mm
+    // blur moves the image's 0.5 level further inside a thin lumen).
+    let fit = reconstructed_phantom("tree", &imaging(0.05, 0.2));
+    assert_reconstructed("tree", &fit, 7, 0.03);
 }

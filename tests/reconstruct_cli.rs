@@ -773,7 +773,7 @@ fn a_valid_tube_reconstructs_and_nan_far_from_the_wall_is_reported() {
 }
 
 #[test]
-fn fractions_reconstruct_as_their_level_set_at_one_half() {
+fn fractions_reconstruct_as_their_level_set_at_one_half_with_edges_fitted() {
     let dir = Scratch::new("fraction");
     let reconstructed = |name: &str, volume: &Volume, segmentation: &[&str]| {
         let (path, output) = (
@@ -786,29 +786,42 @@ fn fractions_reconstruct_as_their_level_set_at_one_half() {
         args.extend(["-o", text(&output)]);
         let ok = run(&dir, &args);
         assert_eq!(ok.code, Some(0), "{}", ok.stderr);
-        angioscope::scene::load_scene(&output).unwrap().scene
+        (
+            angioscope::scene::load_scene(&output).unwrap().scene,
+            ok.stderr,
+        )
     };
-    let fractions = reconstructed("fractions", tube_fractions(), &["--fraction"]);
-    let level_set = reconstructed("level", tube(), &["--inside", "positive"]);
-    assert_eq!(fractions.branches.len(), 1);
-    let vertices = |scene: &angioscope::scene::Scene| -> Vec<DVec3> {
-        scene.branches[0]
-            .sections
-            .iter()
-            .flat_map(|s| s.polygon.iter().map(|v| DVec3::new(s.s, v[0], v[1])))
-            .collect()
-    };
-    let (a, b) = (vertices(&fractions), vertices(&level_set));
-    assert_eq!(a.len(), b.len());
-    let worst = a
-        .iter()
-        .zip(&b)
-        .map(|(p, q)| p.distance(*q))
-        .fold(0.0, f64::max);
+    let (fractions, said) = reconstructed("fractions", tube_fractions(), &["--fraction"]);
+    let (level_set, _) = reconstructed("level", tube(), &["--inside", "positive"]);
+    assert!(said.contains("edge fit: spread"), "{said}");
+    let notes = fractions.notes.clone().unwrap_or_default();
     assert!(
-        worst < 1e-4,
-        "fractions and their level set differ by {worst} mm"
+        notes.contains("Contours refined against the fractions"),
+        "{notes}"
     );
+    // The same skeleton and knots (the same boundary), each section a little larger: the
+    // tube's 3 mm wall is 0.01 mm outside the fractions' 0.5 level.
+    let sections = |scene: &angioscope::scene::Scene| scene.branches[0].sections.clone();
+    let (a, b) = (sections(&fractions), sections(&level_set));
+    assert_eq!(a.len(), b.len());
+    let area = |s: &angioscope::scene::Section| {
+        let polygon: Vec<glam::DVec2> = s.polygon.iter().map(|&v| v.into()).collect();
+        angioscope::geometry::polygon::signed_area(&polygon)
+    };
+    for (x, y) in a.iter().zip(&b) {
+        let moved = DVec3::from(x.center).distance(DVec3::from(y.center));
+        assert!(
+            (x.s - y.s).abs() < 1e-4 && moved < 1e-4,
+            "knots moved {moved} mm"
+        );
+        let grown = area(x) / area(y) - 1.0;
+        assert!(
+            (0.002..0.015).contains(&grown),
+            "section at s = {:.2}: {:.2}% larger",
+            x.s,
+            100.0 * grown
+        );
+    }
 
     // Only fractions above one half are inside, and the flags exclude each other.
     let faint = mha(&dir, "faint.mha", &mapped(tube_fractions(), |v| 0.5 * v));

@@ -30,7 +30,8 @@ pub struct SegmentationArgs {
     inside: Option<Inside>,
     /// A fractional segmentation: each voxel the fraction of it inside the lumen, 0 to 1
     /// (3D Slicer's fractional labelmap scaled to 1, `generate --volume`'s phantoms): the
-    /// level set of the fraction less 0.5.
+    /// level set of the fraction less 0.5; `reconstruct` then moves each contour onto the
+    /// wall the fractions' blurred edge shows.
     #[arg(long)]
     fraction: bool,
 }
@@ -160,11 +161,20 @@ pub fn run(args: Args) -> Result<()> {
         options.falloff,
     );
     let bar = ProgressBar::new(1).with_message("skeleton and sections");
-    let (scene, reports) = model(&distance, &name, notes, &options, &mut |done, total| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-    })
+    let fractions = (segmentation == Segmentation::Fraction).then_some(&volume);
+    let built = model(
+        &distance,
+        fractions,
+        &name,
+        notes,
+        &options,
+        &mut |done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    )
     .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
+    let (scene, reports) = (built.scene, built.branches);
     bar.finish_and_clear();
     save_scene(&scene, &args.output)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
@@ -175,6 +185,13 @@ pub fn run(args: Args) -> Result<()> {
         scene.section_count(),
         started.elapsed().as_secs_f64()
     );
+    if let Some(pv) = built.partial_volume {
+        eprintln!(
+            "  edge fit: spread {:.3} mm over {} knots; contours moved out by {:.3} mm (median), \
+             at most {:.3} mm",
+            pv.spread, pv.knots, pv.median_offset, pv.largest_offset
+        );
+    }
     for (b, (branch, r)) in scene.branches.iter().zip(&reports).enumerate() {
         eprintln!(
             "  {b} {}: parent {:?}, {:.1} mm, radius {:.2}-{:.2} mm, {} knots{}",

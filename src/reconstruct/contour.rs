@@ -36,14 +36,15 @@ pub const MAX_DOUBLINGS: usize = 3;
 /// half-width, not its extent): while the contour reaches the square's edge the square is
 /// doubled, at most [`MAX_DOUBLINGS`] times and only while its half-diagonal stays within
 /// `room` mm (how far the nearest other branch's lumen is; near a junction the contour is
-/// the thesis's, clipped where the neighbour's lumen merges).
+/// the thesis's, clipped where the neighbour's lumen merges). Also says whether the contour
+/// still reaches the last square's edge.
 pub fn whole_contour(
     distance: &dyn Fn(DVec3) -> Option<f64>,
     frame: &Frame,
     radius: f64,
     voxel: f64,
     room: f64,
-) -> Option<Vec<DVec2>> {
+) -> Option<(Vec<DVec2>, bool)> {
     let mut side = 3.0 * radius + voxel;
     let (mut contour, mut clipped) = contour_in_square(distance, frame, side, voxel)?;
     for _ in 0..MAX_DOUBLINGS {
@@ -56,7 +57,7 @@ pub fn whole_contour(
             None => break,
         }
     }
-    Some(contour)
+    Some((contour, clipped))
 }
 
 /// The contour around the skeleton point in the square of `side` (see [`section_contour`]),

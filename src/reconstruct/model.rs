@@ -8,12 +8,14 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::contour::whole_contour;
+use super::partial_volume::{EdgeSamples, axial_shapes, edge_offset, edge_spread, moved};
 use super::probe::{
     Missed, ProbeError, ProbeOptions, ProbedBranch, add_missed, probe_skeleton, smooth,
 };
 use super::sections::{Knot, Layout, fit_sections};
 use super::volume::Volume;
 use crate::field::Kernel;
+use crate::geometry::polygon::signed_area;
 use crate::geometry::{Centerline, any_normal, rotation_minimising_frames};
 use crate::scene::{Branch, CameraStart, Field, Scene};
 
@@ -123,15 +125,48 @@ pub struct BranchReport {
     pub without_contour: usize,
 }
 
+/// A reconstruction: the scene, per branch what was found, and the partial-volume
+/// correction where the segmentation was fractional.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub scene: Scene,
+    pub branches: Vec<BranchReport>,
+    pub partial_volume: Option<PartialVolume>,
+}
+
+/// The refinement of a fractional segmentation's contours ([`super::partial_volume`]): the
+/// edge's spread σ, mm, the knots it was fitted on, and the median and largest offsets of
+/// the contours, mm (positive outward).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PartialVolume {
+    pub spread: f64,
+    pub knots: usize,
+    pub median_offset: f64,
+    pub largest_offset: f64,
+}
+
+/// Width of the band either side of a contour whose voxels its edge is fitted to, in voxels
+/// (the largest side): a blur of up to a voxel fades within it.
+const EDGE_BAND: f64 = 2.0;
+
+/// Knots whose offsets set a knot's: those within this many voxels (the largest side) along
+/// the branch, the median of their fits; their noise is independent, the lumen's lag
+/// changes more slowly.
+const EDGE_WINDOW: f64 = 3.0;
+
 /// The scene of the vessel tree in `distance` (signed distance, mm, positive inside), named
-/// `name`, its notes `notes`. `progress(done, total)` counts branches.
+/// `name`, its notes `notes`. `fractions`, the fractional segmentation `distance` was made
+/// from (same grid), if it was: the contours are refined by fitting its edge
+/// ([`super::partial_volume`]) and the notes say by how much. `progress(done, total)` counts
+/// branches.
 pub fn model(
     distance: &Volume,
+    fractions: Option<&Volume>,
     name: &str,
     notes: String,
     options: &ModelOptions,
     progress: &mut dyn FnMut(usize, usize),
-) -> Result<(Scene, Vec<BranchReport>), ModelError> {
+) -> Result<Model, ModelError> {
     let voxel = distance.spacing.min_element();
     let d = |p: DVec3| distance.sample(p);
     // Sections read D by cubic convolution: trilinear interpolation of a distance map, concave
@@ -180,8 +215,6 @@ pub fn model(
         }
     }
     let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
-    let mut branches = Vec::new();
-    let mut reports = Vec::new();
     let skeleton: Vec<Vec<DVec3>> = probed
         .iter()
         .map(|probe| straightest(&d, probe, options, voxel))
@@ -194,34 +227,41 @@ pub fn model(
             points.iter().map(|&p| (p, depth(p))).collect()
         })
         .collect();
+    let mut planned = Vec::new();
     for (b, probe) in probed.iter().enumerate() {
         progress(b, probed.len());
-        let points = skeleton[b].clone();
         let neighbours: Vec<(DVec3, f64)> = axes
             .iter()
             .enumerate()
             .filter(|(j, _)| *j != b)
             .flat_map(|(_, axis)| axis.iter().copied())
             .collect();
-        let centerline = Centerline::new(&points).map_err(|e| ModelError::Centerline {
-            branch: b,
-            why: e.to_string(),
-        })?;
-        let (branch, report) = branch(
+        planned.push(branch_knots(
             &cubic,
-            &centerline,
-            points,
+            &skeleton[b],
             (probe.parent, probe.free_ends),
             b,
             distance.spacing,
             &kernel,
             options,
             &neighbours,
-        )?;
-        branches.push(branch);
-        reports.push(report);
+        )?);
     }
+    let mut notes = notes;
+    let partial_volume = fractions.and_then(|fractions| refine_edges(fractions, &mut planned));
+    if let Some(pv) = partial_volume {
+        notes = format!(
+            "{notes} Contours refined against the fractions: each moved out by the offset that \
+             fits the voxels within {EDGE_BAND} voxels of it to a blurred edge \
+             (Phi((d + offset - sigma^2 / 2r) / sigma)), the median over knots within \
+             {EDGE_WINDOW} voxels; sigma = {:.4} mm fitted over {} knots; median offset \
+             {:.4} mm, largest {:.4} mm.",
+            pv.spread, pv.knots, pv.median_offset, pv.largest_offset
+        );
+    }
+    let branches = fit_branches(&planned, &skeleton)?;
     progress(probed.len(), probed.len());
+    let reports: Vec<BranchReport> = planned.into_iter().map(|plan| plan.report).collect();
     let camera = camera(&branches, &reports);
     let scene = Scene {
         format: 1,
@@ -231,7 +271,102 @@ pub fn model(
         camera,
         notes: Some(notes),
     };
-    Ok((scene, reports))
+    Ok(Model {
+        scene,
+        branches: reports,
+        partial_volume,
+    })
+}
+
+/// Moves every knot's contour in `planned` onto the wall `fractions` shows
+/// ([`super::partial_volume`]): the edge's spread fitted over the knots whose lumen stands
+/// clear, each of those knots' offset fitted, and every knot moved by the median offset of
+/// the clear knots within [`EDGE_WINDOW`] along its branch (the nearest one's where none
+/// is). `None`, and nothing moved, where no knot's edge can be fitted.
+fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolume> {
+    let coarsest = fractions.spacing.max_element();
+    let (band, most) = (EDGE_BAND * coarsest, coarsest);
+    let samples: Vec<Vec<Option<EdgeSamples>>> = planned
+        .iter()
+        .map(|plan| {
+            let s: Vec<f64> = plan.knots.iter().map(|k| k.s).collect();
+            let areas: Vec<f64> = plan.knots.iter().map(|k| signed_area(&k.contour)).collect();
+            let axial = axial_shapes(&s, &areas, EDGE_WINDOW * coarsest);
+            plan.knots
+                .par_iter()
+                .zip(&plan.clear)
+                .zip(axial)
+                .map(|((k, clear), axial)| {
+                    clear.then(|| EdgeSamples::new(fractions, &k.frame, &k.contour, band, axial))
+                })
+                .collect()
+        })
+        .collect();
+    let clear: Vec<EdgeSamples> = samples.iter().flatten().flatten().cloned().collect();
+    let voxel = fractions.spacing.min_element();
+    let spread = edge_spread(&clear, (0.1 * voxel, 2.0 * voxel), most)?;
+    let mut offsets = Vec::new();
+    for (plan, samples) in planned.iter_mut().zip(&samples) {
+        let fitted: Vec<(f64, f64)> = plan
+            .knots
+            .iter()
+            .zip(samples)
+            .filter_map(|(k, x)| Some((k.s, edge_offset(x.as_ref()?, spread, most)?.0)))
+            .collect();
+        if fitted.is_empty() {
+            continue;
+        }
+        offsets.extend(fitted.iter().map(|f| f.1));
+        for k in &mut plan.knots {
+            let mut near: Vec<f64> = fitted
+                .iter()
+                .filter(|f| (f.0 - k.s).abs() <= EDGE_WINDOW * coarsest)
+                .map(|f| f.1)
+                .collect();
+            if near.is_empty() {
+                let nearest = fitted
+                    .iter()
+                    .min_by(|a, b| (a.0 - k.s).abs().total_cmp(&(b.0 - k.s).abs()));
+                near.extend(nearest.map(|f| f.1));
+            }
+            near.sort_by(f64::total_cmp);
+            let offset = 0.5 * (near[(near.len() - 1) / 2] + near[near.len() / 2]);
+            k.contour = moved(&k.contour, offset);
+        }
+    }
+    if offsets.is_empty() {
+        return None;
+    }
+    offsets.sort_by(f64::total_cmp);
+    Some(PartialVolume {
+        spread,
+        knots: offsets.len(),
+        median_offset: offsets[offsets.len() / 2],
+        largest_offset: offsets.iter().fold(0.0, |m: f64, x| m.max(x.abs())),
+    })
+}
+
+/// Every branch of `planned` fitted ([`fit_sections`]), its centreline `skeleton`'s.
+fn fit_branches(planned: &[Plan], skeleton: &[Vec<DVec3>]) -> Result<Vec<Branch>, ModelError> {
+    planned
+        .iter()
+        .zip(skeleton)
+        .enumerate()
+        .map(|(index, (plan, points))| {
+            let sections =
+                fit_sections(&plan.knots, &plan.layout).map_err(|(s, e)| ModelError::Fit {
+                    branch: index,
+                    s,
+                    why: e.to_string(),
+                })?;
+            Ok(Branch {
+                name: format!("branch {index}"),
+                parent: plan.parent,
+                centerline: points.iter().map(|&p| p.into()).collect(),
+                sections,
+            })
+        })
+        .collect()
 }
 
 /// Laplacian passes (each point halfway to its neighbours' mean, a binomial filter of
@@ -362,23 +497,38 @@ fn voxel_centre(distance: &Volume, o: usize) -> DVec3 {
     distance.world(index)
 }
 
-/// One branch's sections along `centerline` (through `points`), of parent `parent` and with
+/// One branch's knots, before their polygons are fitted: its parent, its knots with their
+/// contours and whether each lumen stands clear of every other and of the branch's free ends
+/// (a whole contour, no other branch's lumen and no cap within [`EDGE_BAND`] of it),
+/// their layout, and the report.
+struct Plan {
+    parent: Option<usize>,
+    knots: Vec<Knot>,
+    clear: Vec<bool>,
+    layout: Layout,
+    report: BranchReport,
+}
+
+/// The knots of the branch along `points` (its centreline), of parent `parent` and with
 /// free ends `free_ends` (see [`super::probe::ProbedBranch::free_ends`]), from D as `d` reads
 /// it in an image of voxel sides `voxels`; `neighbours` are the other branches' centreline
 /// points with D there, which bound how far a knot's contour may be sought
 /// ([`whole_contour`]).
 #[allow(clippy::too_many_arguments)]
-fn branch(
+fn branch_knots(
     d: &dyn Fn(DVec3) -> Option<f64>,
-    centerline: &Centerline,
-    points: Vec<DVec3>,
+    points: &[DVec3],
     (parent, free_ends): (Option<usize>, [bool; 2]),
     index: usize,
     voxels: DVec3,
     kernel: &Kernel,
     options: &ModelOptions,
     neighbours: &[(DVec3, f64)],
-) -> Result<(Branch, BranchReport), ModelError> {
+) -> Result<Plan, ModelError> {
+    let centerline = &Centerline::new(points).map_err(|e| ModelError::Centerline {
+        branch: index,
+        why: e.to_string(),
+    })?;
     let (voxel, coarsest) = (voxels.min_element(), voxels.max_element());
     let length = centerline.length();
     let probes = (length / voxel).ceil().max(1.0) as usize;
@@ -471,7 +621,8 @@ fn branch(
     let frames =
         rotation_minimising_frames(centerline, &s_knots, any_normal(centerline.tangent(0.0)));
     let mut without_contour = 0;
-    let knots: Vec<Knot> = frames
+    let band = EDGE_BAND * coarsest;
+    let (knots, clear): (Vec<Knot>, Vec<bool>) = frames
         .iter()
         .zip(&s_knots)
         .map(|(frame, &s)| {
@@ -481,12 +632,22 @@ fn branch(
                 .iter()
                 .map(|&(q, depth)| frame.point.distance(q) - depth)
                 .fold(f64::INFINITY, f64::min);
-            let contour = whole_contour(d, frame, r, voxel, room).unwrap_or_else(|| {
-                without_contour += 1;
-                circle(r)
-            });
+            let (contour, clear) = match whole_contour(d, frame, r, voxel, room) {
+                Some((contour, clipped)) => {
+                    let reach = contour.iter().map(|q| q.length()).fold(0.0, f64::max);
+                    let clear = !clipped
+                        && room > reach + 2.0 * band
+                        && (!free_ends[0] || s > interior.0 + reach + band)
+                        && (!free_ends[1] || s < interior.1 - reach - band);
+                    (contour, clear)
+                }
+                None => {
+                    without_contour += 1;
+                    (circle(r), false)
+                }
+            };
             let smoothing = options.section_smoothing * r;
-            Knot::new(
+            let knot = Knot::new(
                 *frame,
                 s,
                 contour,
@@ -494,28 +655,23 @@ fn branch(
                 options.edge,
                 kernel,
                 options.field.level,
-            )
+            );
+            (knot, clear)
         })
-        .collect();
-    let layout = layout(options, step);
-    let sections = fit_sections(&knots, &layout).map_err(|(s, e)| ModelError::Fit {
-        branch: index,
-        s,
-        why: e.to_string(),
-    })?;
+        .unzip();
     let report = BranchReport {
         length,
         radius: (radii[0], radii[radii.len() - 1]),
         knots: knots.len(),
         without_contour,
     };
-    let branch = Branch {
-        name: format!("branch {index}"),
+    Ok(Plan {
         parent,
-        centerline: points.into_iter().map(Into::into).collect(),
-        sections,
-    };
-    Ok((branch, report))
+        knots,
+        clear,
+        layout: layout(options, step),
+        report,
+    })
 }
 
 /// The sections' layout for knots `step` apart.

@@ -1,0 +1,297 @@
+//! Where the wall is in a fractional segmentation: its contours moved onto the wall by
+//! fitting the image's blurred edge, so that small lumens are not shrunk by the threshold.
+//!
+//! A fraction image is the lumen's indicator blurred, by the voxel's box and the scanner's
+//! point-spread. Its 0.5 level lies inside a convex wall: the blurred indicator's level is
+//! (k1 + k2) σ² / 2 inside, k1 and k2 the wall's principal curvatures and σ² the blur's
+//! variance along each axis (Verbeek & van Vliet, "On the location error of curved edges in
+//! low-pass filtered 2-D and 3-D images", IEEE PAMI 16(7), 1994), and reading that level
+//! between voxel centres by interpolation of a ramp clamped at 0 and 1 adds as much again.
+//! At 0.5 mm voxels the tree phantom's 1 mm leaves came out 3% small from the distance
+//! map's contours, 4.7% with a 0.2 mm blur.
+//!
+//! The voxels themselves say where the wall is. Near a contour, a voxel at signed distance d
+//! from it (positive inside) holds about Φ((d + δ − k σ² / 2) / σ): Φ the normal
+//! distribution function, σ the edge's spread (box and point-spread together), k the wall's
+//! mean curvature k1 + k2 (the contour's 2 pi / perimeter and the wall's along the
+//! skeleton, from the lumen's radius there, [`axial_shapes`]) and δ how far the contour
+//! lies inside the wall. [`edge_offset`] fits δ to one knot's voxels ([`EdgeSamples`]) by
+//! Gauss-Newton; [`edge_spread`] finds the σ that explains the voxels of all knots best. No
+//! point-spread needs to be known, and the fit reads voxel values, not an interpolation of
+//! them. A mask or a level set (vmtk's), whose values are not fractions, is not refined.
+//!
+//! Measured (tests/partial_volume.rs, tests/reconstruct.rs): a contour 0.04 mm inside a 1 mm
+//! oblique cylinder's wall is fitted back to 0.004 mm on average, 0.015 mm at worst per
+//! plane; at a stenosis's throat 1.75 voxels in radius, fitted to the phantom's own wall,
+//! the model puts it 0.011 mm out (the carotid phantom's throat, +3.8% in area).
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use super::volume::Volume;
+use crate::geometry::Frame;
+use crate::geometry::polygon::winding_number;
+
+/// The voxels near one knot's contour: their signed distances to it in the knot's plane
+/// (positive inside), their fractions, and the wall's mean curvature k1 + k2 there, 1/mm.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EdgeSamples {
+    pub distances: Vec<f64>,
+    pub fractions: Vec<f64>,
+    pub curvature: f64,
+}
+
+impl EdgeSamples {
+    /// The voxels of `fractions` whose centres lie within half the coarsest voxel side of
+    /// `frame`'s plane and, projected onto it, within `band` mm of `contour` ((u, v) in the
+    /// frame, closed, counter-clockwise); non-finite values are left out. `axial` is the
+    /// wall's shape along the skeleton there ([`AxialShape`]): a voxel a mm along the
+    /// tangent from the plane is compared with the wall at a ([`AxialShape::moved`]), and
+    /// the curvature is the contour's mean, 2 pi / perimeter, plus the axial one.
+    pub fn new(
+        fractions: &Volume,
+        frame: &Frame,
+        contour: &[DVec2],
+        band: f64,
+        axial: AxialShape,
+    ) -> EdgeSamples {
+        let n = contour.len();
+        let perimeter: f64 = (0..n)
+            .map(|i| contour[i].distance(contour[(i + 1) % n]))
+            .sum();
+        let mut samples = EdgeSamples {
+            curvature: if perimeter > 0.0 {
+                std::f64::consts::TAU / perimeter + axial.curvature
+            } else {
+                0.0
+            },
+            ..EdgeSamples::default()
+        };
+        if n < 3 {
+            return samples;
+        }
+        let slab = 0.5 * fractions.spacing.max_element();
+        let reach = contour.iter().map(|q| q.length()).fold(0.0, f64::max) + band;
+        let binormal = frame.binormal();
+        // The index box of the disc of `reach` in the plane, `slab` thick.
+        let extent = DVec3::new(
+            reach * (1.0 - frame.tangent.x * frame.tangent.x).max(0.0).sqrt(),
+            reach * (1.0 - frame.tangent.y * frame.tangent.y).max(0.0).sqrt(),
+            reach * (1.0 - frame.tangent.z * frame.tangent.z).max(0.0).sqrt(),
+        ) + frame.tangent.abs() * slab;
+        let corners = (0..8).map(|c| {
+            let pick = |a: usize| if (c >> a) & 1 == 1 { 1.0 } else { -1.0 };
+            fractions.index_of(frame.point + extent * DVec3::new(pick(0), pick(1), pick(2)))
+        });
+        let (lo, hi) = corners.fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), c| (lo.min(c), hi.max(c)),
+        );
+        let last = DVec3::new(
+            fractions.dims[0] as f64,
+            fractions.dims[1] as f64,
+            fractions.dims[2] as f64,
+        ) - DVec3::ONE;
+        let (lo, hi) = (lo.ceil().max(DVec3::ZERO), hi.floor().min(last));
+        if !(lo.is_finite() && hi.is_finite()) || lo.cmpgt(hi).any() {
+            return samples;
+        }
+        let range = |a: usize| (lo[a] as usize)..=(hi[a] as usize);
+        for k in range(2) {
+            for j in range(1) {
+                for i in range(0) {
+                    let x = fractions.world(DVec3::new(i as f64, j as f64, k as f64));
+                    let r = x - frame.point;
+                    let along = r.dot(frame.tangent);
+                    if along.abs() > slab {
+                        continue;
+                    }
+                    let q = DVec2::new(r.dot(frame.normal), r.dot(binormal));
+                    let distance = polygon_distance(contour, q);
+                    let value = fractions.get(i, j, k).map(f64::from);
+                    let (Some(value), true) = (value, distance <= band) else {
+                        continue;
+                    };
+                    if !value.is_finite() {
+                        continue;
+                    }
+                    let inside = winding_number(contour, q) != 0;
+                    let distance = if inside { distance } else { -distance };
+                    samples.distances.push(distance + axial.moved(along));
+                    samples.fractions.push(value);
+                }
+            }
+        }
+        samples
+    }
+}
+
+/// Distance from `q` to the closed polygon `contour`.
+fn polygon_distance(contour: &[DVec2], q: DVec2) -> f64 {
+    let n = contour.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (contour[i], contour[(i + 1) % n]);
+            let ab = b - a;
+            let t = if ab.length_squared() > 0.0 {
+                ((q - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            q.distance(a + ab * t)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Φ, the standard normal distribution function.
+fn normal_cdf(z: f64) -> f64 {
+    0.5 * libm::erfc(-z / std::f64::consts::SQRT_2)
+}
+
+/// Gauss-Newton iterations of [`edge_offset`], and the step below which it has converged.
+const OFFSET_ITERATIONS: usize = 30;
+const OFFSET_CONVERGED: f64 = 1e-7;
+
+/// How far `samples`' contour lies inside the wall, δ mm, for an edge of spread `sigma` mm,
+/// and the sum of squared residuals there: the least-squares fit of the module's edge model.
+/// `None` with fewer than 8 samples, without samples on both sides of the edge, or where the
+/// fit does not settle within `most` mm of the contour.
+pub fn edge_offset(samples: &EdgeSamples, sigma: f64, most: f64) -> Option<(f64, f64)> {
+    let n = samples.distances.len();
+    let inside = samples.distances.iter().filter(|&&d| d > 0.0).count();
+    if n < 8 || inside == 0 || inside == n || !(sigma > 0.0 && sigma.is_finite()) {
+        return None;
+    }
+    let lag = 0.5 * samples.curvature * sigma * sigma;
+    let density = 1.0 / (sigma * std::f64::consts::TAU.sqrt());
+    let residual = |delta: f64| {
+        samples
+            .distances
+            .iter()
+            .zip(&samples.fractions)
+            .map(|(&d, &v)| (v - normal_cdf((d + delta - lag) / sigma)).powi(2))
+            .sum::<f64>()
+    };
+    let mut delta = 0.0;
+    for _ in 0..OFFSET_ITERATIONS {
+        let (mut gradient, mut curvature) = (0.0, 0.0);
+        for (&d, &v) in samples.distances.iter().zip(&samples.fractions) {
+            let z = (d + delta - lag) / sigma;
+            let slope = density * (-0.5 * z * z).exp();
+            gradient += (v - normal_cdf(z)) * slope;
+            curvature += slope * slope;
+        }
+        if !(curvature > 0.0 && curvature.is_finite()) {
+            return None;
+        }
+        let step = gradient / curvature;
+        delta += step;
+        if !(delta.is_finite() && delta.abs() <= most) {
+            return None;
+        }
+        if step.abs() < OFFSET_CONVERGED {
+            break;
+        }
+    }
+    Some((delta, residual(delta)))
+}
+
+/// The edge spread σ, mm, within `range`, that fits all of `knots` best: the least total
+/// residual of their [`edge_offset`]s (golden-section search to 1e-4 mm). `None` when no
+/// knot can be fitted.
+pub fn edge_spread(knots: &[EdgeSamples], range: (f64, f64), most: f64) -> Option<f64> {
+    let total = |sigma: f64| {
+        let fits: Vec<f64> = knots
+            .par_iter()
+            .filter_map(|k| edge_offset(k, sigma, most).map(|f| f.1))
+            .collect();
+        (!fits.is_empty()).then(|| fits.iter().sum::<f64>() / fits.len() as f64)
+    };
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = range;
+    total(0.5 * (a + b))?;
+    let worst = |s: f64| total(s).unwrap_or(f64::INFINITY);
+    let (mut c, mut d) = (b - golden * (b - a), a + golden * (b - a));
+    let (mut fc, mut fd) = (worst(c), worst(d));
+    while b - a > 1e-4 {
+        if fc < fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - golden * (b - a);
+            fc = worst(c);
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + golden * (b - a);
+            fd = worst(d);
+        }
+    }
+    Some(0.5 * (a + b))
+}
+
+/// How the wall runs along the skeleton at a knot: the slope of the lumen's equivalent
+/// radius sqrt(A / pi) along the skeleton, r', and the wall's curvature along it,
+/// -r'' / (1 + r'^2)^(3/2), 1/mm (negative at a waist: a stenosis's throat).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AxialShape {
+    pub slope: f64,
+    pub curvature: f64,
+}
+
+impl AxialShape {
+    /// How far the wall lies further out `along` mm along the skeleton than at the knot:
+    /// r' a + r'' a^2 / 2.
+    pub fn moved(&self, along: f64) -> f64 {
+        let second = -self.curvature * (1.0 + self.slope * self.slope).powf(1.5);
+        self.slope * along + 0.5 * second * along * along
+    }
+}
+
+/// The [`AxialShape`] at each of a branch's knots, from their contours' areas `areas` at
+/// arc lengths `s` (increasing): the equivalent radius averaged over `window` mm either
+/// side and differenced over `window` (each contour carries the distance map's own error,
+/// which differences over the knots' spacing would blow up).
+pub fn axial_shapes(s: &[f64], areas: &[f64], window: f64) -> Vec<AxialShape> {
+    let radius: Vec<f64> = areas
+        .iter()
+        .map(|a| (a.max(0.0) / std::f64::consts::PI).sqrt())
+        .collect();
+    let mean = |at: f64| {
+        let near: Vec<f64> = s
+            .iter()
+            .zip(&radius)
+            .filter(|(x, _)| (**x - at).abs() <= window)
+            .map(|(_, r)| *r)
+            .collect();
+        (!near.is_empty()).then(|| near.iter().sum::<f64>() / near.len() as f64)
+    };
+    let (first, last) = match (s.first(), s.last()) {
+        (Some(&a), Some(&b)) if window > 0.0 => (a, b),
+        _ => return vec![AxialShape::default(); s.len()],
+    };
+    s.iter()
+        .map(|&at| {
+            let (lo, hi) = ((at - window).max(first), (at + window).min(last));
+            match (mean(lo), mean(at), mean(hi)) {
+                (Some(a), Some(b), Some(c)) if hi > at && at > lo => {
+                    let slope = (c - a) / (hi - lo);
+                    let second = ((c - b) / (hi - at) - (b - a) / (at - lo)) / (0.5 * (hi - lo));
+                    AxialShape {
+                        slope,
+                        curvature: -second / (1.0 + slope * slope).powf(1.5),
+                    }
+                }
+                _ => AxialShape::default(),
+            }
+        })
+        .collect()
+}
+
+/// `contour` ((u, v), counter-clockwise) moved outward along its normals by `delta` mm.
+pub fn moved(contour: &[DVec2], delta: f64) -> Vec<DVec2> {
+    let n = contour.len();
+    (0..n)
+        .map(|i| {
+            let along = contour[(i + 1) % n] - contour[(i + n - 1) % n];
+            contour[i] + DVec2::new(along.y, -along.x).normalize_or_zero() * delta
+        })
+        .collect()
+}

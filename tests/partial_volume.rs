@@ -1,0 +1,228 @@
+//! The edge fit of a fractional segmentation's contours (`reconstruct::partial_volume`):
+//! a thin oblique cylinder imaged as the phantoms are (each voxel's fraction counted on
+//! 3 x 3 x 3 samples), with and without a Gaussian blur, and a contour drawn inside its
+//! wall by a known amount.
+
+use angioscope::geometry::Frame;
+use angioscope::reconstruct::Volume;
+use angioscope::reconstruct::partial_volume::{
+    AxialShape, EdgeSamples, axial_shapes, edge_offset, edge_spread, moved,
+};
+use glam::{DMat3, DVec2, DVec3};
+
+const VOXEL: f64 = 0.5;
+const RADIUS: f64 = 1.0;
+
+/// The cylinder's axis: through the grid's middle, oblique to every axis of the grid.
+fn axis() -> (DVec3, DVec3) {
+    (
+        DVec3::new(8.1, 7.9, 10.05),
+        DVec3::new(0.3, 0.2, 1.0).normalize(),
+    )
+}
+
+/// The cylinder of `RADIUS` about `axis()` on a 34 x 34 x 42 grid of `VOXEL`: each voxel the
+/// fraction of its 27 samples (centre and +-voxel/3 along each axis) inside, then blurred
+/// by a Gaussian of `blur` mm (separable, truncated at 4 sigma, edges extended).
+fn cylinder(blur: f64) -> Volume {
+    let dims = [34, 34, 42];
+    let (origin, direction) = axis();
+    let inside = |p: DVec3| {
+        let r = p - origin;
+        (r - direction * r.dot(direction)).length() < RADIUS
+    };
+    let mut volume = Volume {
+        dims,
+        spacing: DVec3::splat(VOXEL),
+        origin: DVec3::ZERO,
+        direction: DMat3::IDENTITY,
+        data: Vec::new(),
+    };
+    volume.data = (0..dims[0] * dims[1] * dims[2])
+        .map(|o| {
+            let index = [
+                o % dims[0],
+                (o / dims[0]) % dims[1],
+                o / (dims[0] * dims[1]),
+            ];
+            let centre = volume.world(DVec3::new(
+                index[0] as f64,
+                index[1] as f64,
+                index[2] as f64,
+            ));
+            let count = (0..27)
+                .filter(|q| {
+                    let offset = DVec3::new((q % 3) as f64, ((q / 3) % 3) as f64, (q / 9) as f64);
+                    inside(centre + (offset - DVec3::ONE) * (VOXEL / 3.0))
+                })
+                .count();
+            count as f32 / 27.0
+        })
+        .collect();
+    if blur > 0.0 {
+        let sigma = blur / VOXEL;
+        let reach = (4.0 * sigma).ceil() as i64;
+        let weights: Vec<f64> = (-reach..=reach)
+            .map(|x| (-0.5 * (x as f64 / sigma).powi(2)).exp())
+            .collect();
+        let total: f64 = weights.iter().sum();
+        for axis in 0..3 {
+            let source = volume.data.clone();
+            let stride = [1, dims[0], dims[0] * dims[1]][axis];
+            for (o, value) in volume.data.iter_mut().enumerate() {
+                let at = (o / stride) % dims[axis];
+                *value = (weights.iter().enumerate())
+                    .map(|(t, w)| {
+                        let to = (at as i64 + t as i64 - reach).clamp(0, dims[axis] as i64 - 1);
+                        let moved = o as i64 + (to - at as i64) * stride as i64;
+                        w * f64::from(source[moved as usize])
+                    })
+                    .sum::<f64>() as f32
+                    / total as f32;
+            }
+        }
+    }
+    volume
+}
+
+/// Planes across the cylinder's axis, 1.3 mm apart, each with a circle of `RADIUS - inset`
+/// about the axis.
+fn knots(inset: f64) -> Vec<(Frame, Vec<DVec2>)> {
+    let (origin, tangent) = axis();
+    let normal = tangent.cross(DVec3::X).normalize();
+    (-4..=4)
+        .map(|k| {
+            let frame = Frame {
+                point: origin + tangent * (1.3 * k as f64),
+                tangent,
+                normal,
+            };
+            let circle = (0..96)
+                .map(|i| {
+                    let a = std::f64::consts::TAU * i as f64 / 96.0;
+                    DVec2::new(a.cos(), a.sin()) * (RADIUS - inset)
+                })
+                .collect();
+            (frame, circle)
+        })
+        .collect()
+}
+
+/// The fitted spread and every knot's offset, for a contour `inset` inside the wall.
+fn fitted(image: &Volume, inset: f64) -> (f64, Vec<f64>) {
+    let samples: Vec<EdgeSamples> = knots(inset)
+        .iter()
+        .map(|(frame, contour)| EdgeSamples::new(image, frame, contour, 1.0, AxialShape::default()))
+        .collect();
+    let spread = edge_spread(&samples, (0.05, 1.0), 0.5).unwrap();
+    let offsets = samples
+        .iter()
+        .map(|x| edge_offset(x, spread, 0.5).unwrap().0)
+        .collect();
+    (spread, offsets)
+}
+
+#[test]
+fn a_contour_inside_a_thin_wall_is_moved_back_onto_it() {
+    // 1 mm radius, 2 voxels: the image's 0.5 level is about 0.03 mm inside the wall here
+    // (6% of the area). A contour 0.04 mm inside is fitted back to within 0.004 mm on
+    // average over the planes, 0.015 mm at each (the grid's phase under the plane changes
+    // from plane to plane; the model takes the median over neighbouring knots). The spread
+    // is the box's own (2 h^2 / 27 per axis, sigma 0.136 mm), more with a 0.2 mm blur.
+    for (blur, spread_range) in [(0.0, 0.12..0.2), (0.2, 0.17..0.3)] {
+        let image = cylinder(blur);
+        let (spread, offsets) = fitted(&image, 0.04);
+        let mean = offsets.iter().sum::<f64>() / offsets.len() as f64;
+        eprintln!("blur {blur}: spread {spread:.3} mm, offsets {offsets:.4?}");
+        assert!(
+            spread_range.contains(&spread),
+            "blur {blur}: spread {spread}"
+        );
+        assert!(
+            (mean - 0.04).abs() < 0.004,
+            "blur {blur}: mean offset {mean}"
+        );
+        for offset in &offsets {
+            assert!(
+                (offset - 0.04).abs() < 0.015,
+                "blur {blur}: offset {offset}"
+            );
+        }
+        // A contour on the wall stays there, one outside it comes in.
+        let (_, on) = fitted(&image, 0.0);
+        let (_, out) = fitted(&image, -0.05);
+        let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+        assert!(mean(&on).abs() < 0.004, "blur {blur}: {on:?}");
+        assert!((mean(&out) + 0.05).abs() < 0.004, "blur {blur}: {out:?}");
+    }
+}
+
+#[test]
+fn an_edge_needs_voxels_on_both_sides() {
+    let image = cylinder(0.0);
+    let (frame, _) = knots(0.0)[4].clone();
+    // A contour far inside the lumen sees only inside voxels within its band.
+    let small: Vec<DVec2> = (0..32)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / 32.0;
+            DVec2::new(a.cos(), a.sin()) * 0.05
+        })
+        .collect();
+    let inside = EdgeSamples::new(&image, &frame, &small, 0.2, AxialShape::default());
+    assert!(!inside.distances.is_empty());
+    assert_eq!(edge_offset(&inside, 0.15, 0.5), None);
+    assert_eq!(edge_offset(&EdgeSamples::default(), 0.15, 0.5), None);
+    assert_eq!(edge_spread(&[], (0.05, 1.0), 0.5), None);
+    // Out of the image: no voxels.
+    let away = Frame {
+        point: DVec3::splat(-100.0),
+        ..frame
+    };
+    assert!(
+        EdgeSamples::new(&image, &away, &small, 1.0, AxialShape::default())
+            .distances
+            .is_empty()
+    );
+}
+
+#[test]
+fn the_walls_shape_along_the_skeleton_comes_from_the_contours_areas() {
+    // r(s) = 1 + 0.05 s^2: r' = 0.1 s, r'' = 0.1; the wall curves away from the lumen's
+    // inside, -r'' / (1 + r'^2)^(3/2).
+    let s: Vec<f64> = (0..=40).map(|i| -5.0 + 0.25 * i as f64).collect();
+    let areas: Vec<f64> = s
+        .iter()
+        .map(|x| std::f64::consts::PI * (1.0 + 0.05 * x * x).powi(2))
+        .collect();
+    let shapes = axial_shapes(&s, &areas, 1.0);
+    for (x, shape) in s.iter().zip(&shapes).filter(|(x, _)| x.abs() <= 3.0) {
+        let slope = 0.1 * x;
+        assert!((shape.slope - slope).abs() < 1e-3, "{x}: {shape:?}");
+        let curvature = -0.1 / (1.0 + slope * slope).powf(1.5);
+        assert!((shape.curvature - curvature).abs() < 2e-3, "{x}: {shape:?}");
+        // 0.5 mm along, the wall is r(x + 0.5) - r(x) further out.
+        let r = |s: f64| 1.0 + 0.05 * s * s;
+        assert!((shape.moved(0.5) - (r(x + 0.5) - r(*x))).abs() < 1e-3);
+    }
+    assert!(axial_shapes(&[], &[], 1.0).is_empty());
+    assert_eq!(
+        axial_shapes(&[0.0], &[1.0], 1.0),
+        vec![AxialShape::default()]
+    );
+}
+
+#[test]
+fn moving_a_contour_offsets_it_along_its_normals() {
+    let circle: Vec<DVec2> = (0..64)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / 64.0;
+            DVec2::new(a.cos(), a.sin())
+        })
+        .collect();
+    for q in moved(&circle, 0.05) {
+        assert!((q.length() - 1.05).abs() < 1e-9, "{q}");
+    }
+    for q in moved(&circle, -0.1) {
+        assert!((q.length() - 0.9).abs() < 1e-9, "{q}");
+    }
+}
