@@ -1,7 +1,7 @@
 //! The edge fit of a fractional segmentation's contours (`reconstruct::partial_volume`):
-//! a thin oblique cylinder imaged as the phantoms are (each voxel's fraction counted on
-//! 3 x 3 x 3 samples), with and without a Gaussian blur, and a contour drawn inside its
-//! wall by a known amount.
+//! thin oblique lumens (a cylinder, a stenosis's waist) imaged as the phantoms are (each
+//! voxel's fraction counted on 3 x 3 x 3 samples), with and without a Gaussian blur, and
+//! contours drawn inside or outside their walls by a known amount.
 
 use angioscope::geometry::Frame;
 use angioscope::reconstruct::Volume;
@@ -11,25 +11,43 @@ use angioscope::reconstruct::partial_volume::{
 use glam::{DMat3, DVec2, DVec3};
 
 const VOXEL: f64 = 0.5;
-const RADIUS: f64 = 1.0;
 
-/// The cylinder's axis: through the grid's middle, oblique to every axis of the grid.
+/// The lumens' axis: through the grid's middle, oblique to every axis of the grid.
 fn axis() -> (DVec3, DVec3) {
     (
-        DVec3::new(8.1, 7.9, 10.05),
+        DVec3::new(10.1, 9.9, 15.05),
         DVec3::new(0.3, 0.2, 1.0).normalize(),
     )
 }
 
-/// The cylinder of `RADIUS` about `axis()` on a 34 x 34 x 42 grid of `VOXEL`: each voxel the
-/// fraction of its 27 samples (centre and +-voxel/3 along each axis) inside, then blurred
-/// by a Gaussian of `blur` mm (separable, truncated at 4 sigma, edges extended).
-fn cylinder(blur: f64) -> Volume {
-    let dims = [34, 34, 42];
+/// A cylinder 1 mm in radius (2 voxels).
+fn cylinder(_: f64) -> f64 {
+    1.0
+}
+
+/// The carotid phantom's lesion: 2.5 mm narrowed by 65% at t = 0, r = 2.5 (1 - 0.65 b(t)),
+/// b = cos^2(pi t / 10) within 5 mm: 0.875 mm (1.75 voxels) at its throat, where the wall
+/// curves along the axis by -0.32 per mm.
+fn waist(t: f64) -> f64 {
+    let b = if t.abs() < 5.0 {
+        (std::f64::consts::PI * t / 10.0).cos().powi(2)
+    } else {
+        0.0
+    };
+    2.5 * (1.0 - 0.65 * b)
+}
+
+/// The lumen of `radius` (of the arc length t along `axis()` from its point) on a 40 x 40 x
+/// 60 grid of `VOXEL`: each voxel the fraction of its 27 samples (centre and +-voxel/3 along
+/// each axis) inside, then blurred by a Gaussian of `blur` mm (separable, truncated at 4
+/// sigma, edges extended).
+fn image(radius: fn(f64) -> f64, blur: f64) -> Volume {
+    let dims = [40, 40, 60];
     let (origin, direction) = axis();
     let inside = |p: DVec3| {
         let r = p - origin;
-        (r - direction * r.dot(direction)).length() < RADIUS
+        let t = r.dot(direction);
+        (r - direction * t).length() < radius(t)
     };
     let mut volume = Volume {
         dims,
@@ -85,34 +103,47 @@ fn cylinder(blur: f64) -> Volume {
     volume
 }
 
-/// Planes across the cylinder's axis, 1.3 mm apart, each with a circle of `RADIUS - inset`
-/// about the axis.
-fn knots(inset: f64) -> Vec<(Frame, Vec<DVec2>)> {
+/// Planes across the axis at arc lengths `at`, each with a circle `inset` inside the wall of
+/// `radius` about the axis, and the wall's shape along the axis there (from `radius` 0.5 mm
+/// either side).
+fn knots(radius: fn(f64) -> f64, at: &[f64], inset: f64) -> Vec<(Frame, Vec<DVec2>, AxialShape)> {
     let (origin, tangent) = axis();
     let normal = tangent.cross(DVec3::X).normalize();
-    (-4..=4)
-        .map(|k| {
+    at.iter()
+        .map(|&t| {
             let frame = Frame {
-                point: origin + tangent * (1.3 * k as f64),
+                point: origin + tangent * t,
                 tangent,
                 normal,
             };
             let circle = (0..96)
                 .map(|i| {
                     let a = std::f64::consts::TAU * i as f64 / 96.0;
-                    DVec2::new(a.cos(), a.sin()) * (RADIUS - inset)
+                    DVec2::new(a.cos(), a.sin()) * (radius(t) - inset)
                 })
                 .collect();
-            (frame, circle)
+            let (a, b, c) = (radius(t - 0.5), radius(t), radius(t + 0.5));
+            let slope = c - a;
+            let shape = AxialShape {
+                slope,
+                curvature: -(a - 2.0 * b + c) / 0.25 / (1.0 + slope * slope).powf(1.5),
+            };
+            (frame, circle, shape)
         })
         .collect()
 }
 
-/// The fitted spread and every knot's offset, for a contour `inset` inside the wall.
-fn fitted(image: &Volume, inset: f64) -> (f64, Vec<f64>) {
-    let samples: Vec<EdgeSamples> = knots(inset)
+/// Nine planes 1.3 mm apart about the axis's point.
+fn spaced() -> Vec<f64> {
+    (-4..=4).map(|k| 1.3 * k as f64).collect()
+}
+
+/// The fitted spread and every knot's offset, for contours `inset` inside the wall of
+/// `radius` at `at`.
+fn fitted(image: &Volume, radius: fn(f64) -> f64, at: &[f64], inset: f64) -> (f64, Vec<f64>) {
+    let samples: Vec<EdgeSamples> = knots(radius, at, inset)
         .iter()
-        .map(|(frame, contour)| EdgeSamples::new(image, frame, contour, 1.0, AxialShape::default()))
+        .map(|(frame, contour, shape)| EdgeSamples::new(image, frame, contour, 1.0, *shape))
         .collect();
     let spread = edge_spread(&samples, (0.05, 1.0), 0.5).unwrap();
     let offsets = samples
@@ -130,8 +161,8 @@ fn a_contour_inside_a_thin_wall_is_moved_back_onto_it() {
     // from plane to plane; the model takes the median over neighbouring knots). The spread
     // is the box's own (2 h^2 / 27 per axis, sigma 0.136 mm), more with a 0.2 mm blur.
     for (blur, spread_range) in [(0.0, 0.12..0.2), (0.2, 0.17..0.3)] {
-        let image = cylinder(blur);
-        let (spread, offsets) = fitted(&image, 0.04);
+        let image = image(cylinder, blur);
+        let (spread, offsets) = fitted(&image, cylinder, &spaced(), 0.04);
         let mean = offsets.iter().sum::<f64>() / offsets.len() as f64;
         eprintln!("blur {blur}: spread {spread:.3} mm, offsets {offsets:.4?}");
         assert!(
@@ -149,8 +180,8 @@ fn a_contour_inside_a_thin_wall_is_moved_back_onto_it() {
             );
         }
         // A contour on the wall stays there, one outside it comes in.
-        let (_, on) = fitted(&image, 0.0);
-        let (_, out) = fitted(&image, -0.05);
+        let (_, on) = fitted(&image, cylinder, &spaced(), 0.0);
+        let (_, out) = fitted(&image, cylinder, &spaced(), -0.05);
         let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
         assert!(mean(&on).abs() < 0.004, "blur {blur}: {on:?}");
         assert!((mean(&out) + 0.05).abs() < 0.004, "blur {blur}: {out:?}");
@@ -158,9 +189,28 @@ fn a_contour_inside_a_thin_wall_is_moved_back_onto_it() {
 }
 
 #[test]
+fn a_stenosis_throat_two_voxels_across_keeps_its_wall() {
+    // The carotid phantom's lesion shape: contours drawn on the wall every 0.25 mm over the
+    // throat's 3 mm stay within 0.012 mm of it at each plane (2.7% of the throat's area) and
+    // 0.004 mm on average; without the wall's slope along the axis in the voxels' distances
+    // they reach 0.016 mm here (0.02-0.03 mm on the carotid phantom's flanks).
+    let at: Vec<f64> = (-6..=6).map(|k| 0.25 * k as f64).collect();
+    for blur in [0.0, 0.2] {
+        let image = image(waist, blur);
+        let (spread, offsets) = fitted(&image, waist, &at, 0.0);
+        eprintln!("blur {blur}: spread {spread:.3} mm, offsets {offsets:.4?}");
+        let mean = offsets.iter().sum::<f64>() / offsets.len() as f64;
+        assert!(mean.abs() < 0.004, "blur {blur}: mean offset {mean}");
+        for (t, offset) in at.iter().zip(&offsets) {
+            assert!(offset.abs() < 0.012, "blur {blur}: offset {offset} at {t}");
+        }
+    }
+}
+
+#[test]
 fn an_edge_needs_voxels_on_both_sides() {
-    let image = cylinder(0.0);
-    let (frame, _) = knots(0.0)[4].clone();
+    let image = image(cylinder, 0.0);
+    let (frame, _, _) = knots(cylinder, &[0.0], 0.0)[0].clone();
     // A contour far inside the lumen sees only inside voxels within its band.
     let small: Vec<DVec2> = (0..32)
         .map(|i| {

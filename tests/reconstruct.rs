@@ -472,8 +472,10 @@ fn the_carotid_phantom_is_found_whole_from_a_seed_in_its_bulb() {
     // passed by is found afterwards (probe::add_missed). Its 88% lesion is measured within
     // 0.5% of the phantom's. The area's worst error, +3.8%, is in the lesion's throat, 1.75
     // voxels in radius: fitted to the phantom's own wall there, the edge model
-    // (reconstruct::partial_volume) puts it 0.011 mm further out (2.5% of the area), where
-    // on straight tubes as thin it is within 0.006 mm. The 3% is not met there
+    // (reconstruct::partial_volume) puts it 0.011 mm further out (2.5% of the area) over two
+    // knots, where on an analytic waist of the same shape elsewhere on the grid it is within
+    // 0.01 mm per plane and 0.002 mm on average: the grid's phase, along a vessel 18 degrees
+    // off its axis, changes too slowly to average out. The 3% is not met there
     // (README); before the edge fit the throat was 3.7% small, the image's boundary.
     // Knots a voxel apart stepped its flanks (5.2%).
     let fit = reconstructed_phantom("carotid", &imaging(0.0, 0.0));

@@ -22,8 +22,10 @@
 //!
 //! Measured (tests/partial_volume.rs, tests/reconstruct.rs): a contour 0.04 mm inside a 1 mm
 //! oblique cylinder's wall is fitted back to 0.004 mm on average, 0.015 mm at worst per
-//! plane; at a stenosis's throat 1.75 voxels in radius, fitted to the phantom's own wall,
-//! the model puts it 0.011 mm out (the carotid phantom's throat, +3.8% in area).
+//! plane (the grid's phase under each plane differs); at the carotid phantom's lesion
+//! throat, 1.75 voxels in radius along a vessel 18 degrees off the grid's axis, where that
+//! phase changes slowly, two knots fitted to the phantom's own wall are 0.011 mm out (+3.8%
+//! in area), while an analytic waist of that shape elsewhere on the grid stays within 2.3%.
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
