@@ -823,7 +823,15 @@ fn fractions_reconstruct_as_their_level_set_at_one_half_with_edges_fitted() {
         );
     }
 
-    // Only fractions above one half are inside, and the flags exclude each other.
+    // Only fractions above one half are inside, fractions are 0 to 1 (a labelmap of 0 to 255
+    // is not), and the flags exclude each other.
+    let bytes = mha(&dir, "bytes.mha", &mapped(tube_fractions(), |v| 255.0 * v));
+    refused(
+        &dir,
+        &bytes,
+        &["--fraction"],
+        &["values run from 0 to 1", "a median of 255", "--label"],
+    );
     let faint = mha(&dir, "faint.mha", &mapped(tube_fractions(), |v| 0.5 * v));
     refused(
         &dir,

@@ -215,6 +215,42 @@ pub enum DistanceError {
     },
     #[error("the boundary crosses {0} grid edges, more than 2^32 − 1")]
     TooManyCrossings(usize),
+    /// A fractional segmentation whose values are not fractions: the median of its values
+    /// above 0.5, and the largest.
+    #[error(
+        "a fractional segmentation's values run from 0 to 1, and inside the lumen they are \
+         about 1; here the values above 0.5 have a median of {median} (the largest is \
+         {max}): scale them to 1, or read the volume as a label map (--label) or a level \
+         set (--inside)"
+    )]
+    NotFractions { median: f32, max: f32 },
+}
+
+/// The largest median a fractional segmentation's values above 0.5 may have: the lumen's
+/// own voxels are 1 (noise moves a median little), a labelmap of 0 to 255 or -108 to 108,
+/// or an intensity image, is far above.
+const MOST_INSIDE_MEDIAN: f32 = 1.5;
+
+/// Refuses a fractional segmentation whose values inside the lumen (above 0.5) have a
+/// median above [`MOST_INSIDE_MEDIAN`]: read as fractions, their boundary would be anywhere
+/// and the edge fit ([`super::partial_volume`]) would fit nonsense.
+fn check_fractions(volume: &Volume) -> Result<(), DistanceError> {
+    let mut inside: Vec<f32> = volume
+        .data
+        .par_iter()
+        .copied()
+        .filter(|&v| v > 0.5 && v.is_finite())
+        .collect();
+    if inside.is_empty() {
+        return Ok(());
+    }
+    let middle = inside.len() / 2;
+    let (_, &mut median, _) = inside.select_nth_unstable_by(middle, f32::total_cmp);
+    if median > MOST_INSIDE_MEDIAN {
+        let max = inside.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        return Err(DistanceError::NotFractions { median, max });
+    }
+    Ok(())
 }
 
 /// "s" unless `n` is 1.
@@ -270,6 +306,9 @@ pub fn signed_distance_f64(
     segmentation: &Segmentation,
 ) -> Result<Vec<f64>, DistanceError> {
     check_grid(volume)?;
+    if *segmentation == Segmentation::Fraction {
+        check_fractions(volume)?;
+    }
     let dims = volume.dims;
     let h = volume.spacing.to_array();
     let inside = inside(volume, segmentation);
