@@ -333,6 +333,35 @@ fn plain_tube_has_no_lesions() {
 }
 
 #[test]
+fn a_lumen_closing_at_a_branch_end_is_not_a_stenosis() {
+    // A reconstructed free end's cap: the last knot sits the cap's reach before the lumen's
+    // end, and the area falls to a fraction over the curve's first or last samples. The
+    // same fall in the middle of the branch is a stenosis.
+    let (curve, _) = lesions_of(&tube(60.0, |_| circle(3.0)));
+    let narrowed = |at: &[usize]| {
+        let mut c = curve.clone();
+        for (k, &i) in at.iter().enumerate() {
+            let sample = &mut c.samples[i];
+            sample.area *= [0.2, 0.5, 0.8][k];
+            sample.ce_diameter = 2.0 * (sample.area / std::f64::consts::PI).sqrt();
+        }
+        find_lesions(&c, &LesionConfig::default())
+    };
+    let last = curve.samples.len() - 1;
+    assert!(
+        narrowed(&[0, 1, 2]).is_empty(),
+        "{:?}",
+        narrowed(&[0, 1, 2])
+    );
+    assert!(narrowed(&[last, last - 1, last - 2]).is_empty());
+    let middle = curve.samples.len() / 2;
+    let inside = narrowed(&[middle, middle - 1, middle + 1]);
+    assert_eq!(inside.len(), 1, "{inside:?}");
+    assert_eq!(inside[0].kind, LesionKind::Stenosis);
+    assert!((inside[0].area_stenosis - 0.8).abs() < 0.05, "{inside:?}");
+}
+
+#[test]
 fn plots_write_png_and_svg() {
     let scene = tube(60.0, |s| {
         circle(3.0 * (1.0 - 0.5 * bump(s - 30.0, 10.0)).sqrt())

@@ -9,7 +9,11 @@
 //!    [`LesionConfig::max_fit_points`] evenly spaced samples enter the fit.
 //! 2. **Candidates.** r(s) = d(s) / d_trend(s) - 1. A narrowing is a maximal run of
 //!    consecutive used samples with r < -[`LesionConfig::deviation`], a dilation one with
-//!    r > +deviation. Samples with |r| <= deviation are healthy.
+//!    r > +deviation. Samples with |r| <= deviation are healthy. A narrowing that runs into
+//!    the curve's first or last sample is the lumen closing at the branch's end (a free
+//!    end's cap, or where the segmentation stops), not a stenosis: there is no lumen beyond
+//!    it to narrow from. At a joined end the junction's samples are not used, so a narrowing
+//!    just past a branch's origin (an ostial lesion) is still one.
 //! 3. **Narrowing.** s_min is the sample of least area in the run, refined by the parabola
 //!    through it and its two neighbours. The reference comes from the healthy lumen on both
 //!    sides: the mean area of the healthy samples in a window of length
@@ -198,7 +202,9 @@ pub fn find_lesions(curve: &AreaCurve, config: &LesionConfig) -> Vec<Lesion> {
     while i < samples.len() {
         let class = classes[i];
         let end = i + classes[i..].iter().take_while(|&&c| c == class).count();
+        let closing = i == 0 || end == samples.len();
         let lesion = match class {
+            Class::Narrow if closing => None,
             Class::Narrow => analysis
                 .lesion(i..end, false)
                 .filter(|l| l.area_stenosis >= config.min_area_stenosis),
