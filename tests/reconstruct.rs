@@ -207,6 +207,8 @@ struct PhantomFit {
     parents: Vec<Option<usize>>,
     /// The largest lesion's % area stenosis, in the model and in the phantom.
     stenosis: Option<(f64, f64)>,
+    /// The reconstruction.
+    scene: angioscope::scene::Scene,
 }
 
 /// Voxelises the phantom `name`, reconstructs it and compares: each area sample of the
@@ -298,6 +300,7 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
         branches: scene.branches.len(),
         parents: scene.branches.iter().map(|b| b.parent).collect(),
         stenosis,
+        scene,
     }
 }
 
@@ -380,11 +383,27 @@ fn a_voxelised_elliptical_lumen_is_reconstructed_whole() {
 
 /// A straight 40 mm tube whose lumen has a flat ridge of D across it: the centreline is
 /// one run along the tube, not a zig-zag across the ridge nor a turn at an end back down
-/// the tube (before, 82 mm for the crescent; the noisy ellipse's ran 63 mm), and the area
-/// is within `area`.
+/// the tube (before, 82 mm for the crescent; the noisy ellipse's ran 63 mm) or sideways
+/// into a horn (the clean crescent's ends turned 60 degrees off the axis), and the area is
+/// within `area`.
 fn assert_flat_ridge(name: &str, imaging: &angioscope::phantom::Imaging, area: f64) {
     let fit = reconstructed_phantom(name, imaging);
     assert_reconstructed(name, &fit, 1, area);
+    let line = angioscope::analysis::branch_centerline(&fit.scene, 0).unwrap();
+    let steps = (line.length() / 0.25).ceil() as usize;
+    let turn = (0..=steps)
+        .map(|i| {
+            line.tangent(line.length() * i as f64 / steps as f64)
+                .z
+                .abs()
+                .acos()
+        })
+        .fold(0.0f64, f64::max)
+        .to_degrees();
+    assert!(
+        turn < 45.0,
+        "{name}: the centreline turns {turn:.1} degrees off the tube's axis"
+    );
     assert!(
         (37.0..=42.0).contains(&fit.length),
         "{name}: centreline {:.1} mm along a 40 mm tube",
@@ -401,8 +420,9 @@ fn a_noisy_elliptical_lumen_is_reconstructed_whole() {
 
 #[test]
 fn a_crescent_lumen_is_reconstructed_along_a_straight_centreline() {
-    // The medial surface is the crescent's whole arc. Measured worst area error 0.9% clean
-    // and 1.4% with noise and blur (8.5% and 68% with the probe's zig-zag and turns).
+    // The medial surface is the crescent's whole arc. Measured worst area error 1.2% clean
+    // and 1.4% with noise and blur (8.5% and 68% with the probe's zig-zag and turns), the
+    // centreline at most 12 and 1 degrees off the axis (60 clean while its ends hooked).
     assert_flat_ridge("crescent", &imaging(0.0, 0.0), 0.03);
     assert_flat_ridge("crescent", &imaging(0.05, 0.2), 0.03);
 }

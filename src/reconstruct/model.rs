@@ -16,7 +16,7 @@ use super::sections::{Knot, Layout, fit_sections};
 use super::volume::Volume;
 use crate::field::Kernel;
 use crate::geometry::polygon::signed_area;
-use crate::geometry::{Centerline, any_normal, rotation_minimising_frames};
+use crate::geometry::{Centerline, Frame, any_normal, rotation_minimising_frames};
 use crate::scene::{Branch, CameraStart, Field, Scene};
 
 /// How a distance map becomes a scene.
@@ -217,7 +217,11 @@ pub fn model(
     let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
     let skeleton: Vec<Vec<DVec3>> = probed
         .iter()
-        .map(|probe| straightest(&d, probe, options, voxel))
+        .map(|probe| {
+            let mut line = straightest(&d, probe, options, voxel);
+            unhook_free_ends(&cubic, &mut line, probe, voxel, options.probe.min_radius);
+            line
+        })
         .collect();
     // Every centreline point with D there: how near each branch's neighbours' lumens come.
     let axes: Vec<Vec<(DVec3, f64)>> = skeleton
@@ -428,6 +432,85 @@ fn straightest(
         line = smoother;
     }
     line
+}
+
+/// How far from a free end [`unhook_free_ends`] looks for a hook, in median radii: a flat
+/// lumen's horn is a few of its half-widths from its axis.
+const HOOK_REACH: f64 = 4.0;
+
+/// The free ends of the centreline `points` of `probe` (evenly spaced) that hook, made
+/// straight: from a median radius inside the innermost point within [`HOOK_REACH`] median
+/// radii of the end where the line bends more tightly than its lumen is wide (the
+/// curvature times the lumen's extent towards the centre of curvature, from its contour in
+/// the normal plane, above 1), the line runs on along its tangent there while D stays above
+/// `min_radius`.
+///
+/// Normal planes of a line bent to radius rho cross rho from it, towards the centre of
+/// curvature: a lumen reaching further has its sections crossing inside it, and the PSP
+/// weights' partition of unity breaks. No vessel bends so; a probe does, at the end of a
+/// lumen wider one way than the other (a crescent, an ellipse), where D's ridge runs on
+/// sideways along the end's face and the probe with it, into a horn. The sections' planes
+/// there lie along the vessel and their weights reach over its whole width (the crescent
+/// phantom's area was 2 to 5% out up to 12 mm from its ends).
+fn unhook_free_ends(
+    d: &dyn Fn(DVec3) -> Option<f64>,
+    points: &mut Vec<DVec3>,
+    probe: &ProbedBranch,
+    voxel: f64,
+    min_radius: f64,
+) {
+    let (Ok(line), Some(median)) = (Centerline::new(points), probe.median_radius()) else {
+        return;
+    };
+    let n = points.len();
+    let step = line.length() / (n - 1) as f64;
+    let m = (median / step).ceil();
+    if !m.is_finite() || m < 1.0 || n as f64 <= 3.0 * m + 1.0 {
+        return;
+    }
+    let m = m as usize;
+    // Each end's search stays in its half of the line, so the two stretches never meet.
+    let reach = ((HOOK_REACH * m as f64) as usize).min(((n - 1) / 2).saturating_sub(2 * m));
+    let hooks = |s: f64| {
+        let bend = line.curvature_vector(s);
+        let tangent = line.tangent(s);
+        let frame = Frame {
+            point: line.point(s),
+            tangent,
+            normal: any_normal(tangent),
+        };
+        let towards = glam::DVec2::new(bend.dot(frame.normal), bend.dot(frame.binormal()));
+        let r = d(frame.point).unwrap_or(0.0).max(voxel);
+        whole_contour(d, &frame, r, voxel, f64::INFINITY).is_some_and(|(contour, _)| {
+            contour.iter().map(|q| q.dot(towards)).fold(0.0, f64::max) > 1.0
+        })
+    };
+    // Per end: how many of its points go, and the straight run that replaces them.
+    let unhooked = |end: usize| -> (usize, Vec<DVec3>) {
+        let index = |i: usize| if end == 0 { i } else { n - 1 - i };
+        let hook = probe.free_ends[end]
+            .then(|| (0..=reach).rev().find(|&i| hooks(step * index(i) as f64)))
+            .flatten();
+        let Some(hook) = hook else {
+            return (0, Vec::new());
+        };
+        let stretch = hook + m;
+        let anchor = points[index(stretch)];
+        let tangent = line.tangent(step * index(stretch) as f64);
+        let outward = if end == 0 { -tangent } else { tangent };
+        let run = (1..=n)
+            .map(|j| anchor + outward * (step * j as f64))
+            .take_while(|&q| d(q).is_some_and(|v| v > min_radius))
+            .collect();
+        (stretch, run)
+    };
+    let [(cut_front, front), (cut_back, back)] = [0, 1].map(unhooked);
+    *points = front
+        .into_iter()
+        .rev()
+        .chain(points[cut_front..n - cut_back].iter().copied())
+        .chain(back)
+        .collect();
 }
 
 /// The world position of the deepest voxel, at least `depth` mm deep, whose inscribed ball
