@@ -6,7 +6,8 @@
 use angioscope::geometry::Frame;
 use angioscope::reconstruct::Volume;
 use angioscope::reconstruct::partial_volume::{
-    AxialShape, EdgeSamples, axial_shapes, edge_offset, edge_spread, moved,
+    AxialShape, EdgeSamples, axial_shapes, edge_offset, edge_spread, equivalent_radius, moved,
+    quadratic_at,
 };
 use glam::{DMat3, DVec2, DVec3};
 
@@ -275,4 +276,41 @@ fn moving_a_contour_offsets_it_along_its_normals() {
     for q in moved(&circle, -0.1) {
         assert!((q.length() - 0.9).abs() < 1e-9, "{q}");
     }
+}
+
+#[test]
+fn a_walls_scatter_about_its_quadratic_along_the_skeleton_is_smoothed_away() {
+    // The carotid phantom's throat, r = 0.875 + 0.16 s^2 near it, seen through contours a
+    // quarter voxel apart that scatter by +-0.007 mm (1.5% in area) with the grid's phase.
+    let wall = |s: f64| 0.875 + 0.16 * s * s;
+    let scatter = [0.007, -0.004, 0.006, -0.007, 0.002, 0.005, -0.006];
+    let points: Vec<(f64, f64)> = (-12..=12)
+        .map(|i| {
+            let s = 0.125 * i as f64;
+            (s, wall(s) + scatter[(i + 12) as usize % scatter.len()])
+        })
+        .collect();
+    for at in [-0.5, -0.25, 0.0, 0.125, 0.5] {
+        let fitted = quadratic_at(&points, at, 1.5).unwrap();
+        assert!(
+            (fitted - wall(at)).abs() < 0.002,
+            "at {at}: {fitted} against {}",
+            wall(at)
+        );
+    }
+    // An exact quadratic comes back exactly; it needs two points on each side.
+    let exact: Vec<(f64, f64)> = (0..8).map(|i| (i as f64, wall(i as f64))).collect();
+    assert!((quadratic_at(&exact, 3.5, 10.0).unwrap() - wall(3.5)).abs() < 1e-9);
+    assert_eq!(quadratic_at(&exact, 0.5, 10.0), None);
+    assert_eq!(quadratic_at(&exact, 3.0, 1.5), None);
+    assert_eq!(quadratic_at(&[], 0.0, 1.0), None);
+    // The equivalent radius of a circle is its radius.
+    let circle: Vec<DVec2> = (0..256)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / 256.0;
+            DVec2::new(a.cos(), a.sin()) * 2.0
+        })
+        .collect();
+    let (r, perimeter) = equivalent_radius(&circle);
+    assert!((r - 2.0).abs() < 1e-3 && (perimeter - 4.0 * std::f64::consts::PI).abs() < 1e-3);
 }

@@ -490,18 +490,27 @@ fn the_carotid_phantom_is_found_whole_from_a_seed_in_its_bulb() {
     // The deepest voxel is in the internal carotid's bulb: the probe runs down the internal
     // and common carotids past the external one, which leaves upwards, and the vessel it
     // passed by is found afterwards (probe::add_missed). Its 88% lesion is measured within
-    // 0.5% of the phantom's. The area's worst error, +3.8%, is in the lesion's throat, 1.75
+    // 0.5% of the phantom's. The area's worst error, +3.3%, is in the lesion's throat, 1.75
     // voxels in radius: fitted to the phantom's own wall there, the edge model
-    // (reconstruct::partial_volume) puts it 0.011 mm further out (2.5% of the area) over two
-    // knots, where on an analytic waist of the same shape elsewhere on the grid it is within
-    // 0.01 mm per plane and 0.002 mm on average: the grid's phase, along a vessel 18 degrees
-    // off its axis, changes too slowly to average out. The 3% is not met there
-    // (README); before the edge fit the throat was 3.7% small, the image's boundary.
-    // Knots a voxel apart stepped its flanks (5.2%).
+    // (reconstruct::partial_volume) puts it 0.011 mm further out (2.5% of the area), where
+    // on an analytic waist of the same shape elsewhere on the grid it is within 0.01 mm per
+    // plane and 0.002 mm on average: the grid's phase, along a vessel 18 degrees off its
+    // axis, changes too slowly to average out. The 3% is not met there (README);
+    // before the edge fit the throat was 3.7% small, the image's boundary, and 3.8% large
+    // while each knot kept its contour's own scatter (the median offset, not the wall's
+    // quadratic). Knots a voxel apart stepped its flanks (5.2%).
     let fit = reconstructed_phantom("carotid", &imaging(0.0, 0.0));
     assert_eq!(fit.parents, vec![None, Some(0), Some(0)]);
     assert!(fit.stenosis.is_some(), "the lesion is found");
-    assert_reconstructed("carotid", &fit, 3, 0.045);
+    assert_reconstructed("carotid", &fit, 3, 0.035);
+}
+
+#[test]
+fn a_noisy_blurred_carotid_phantom_keeps_its_lesions_area() {
+    // Measured worst area error 2.0% (3.0% with the median offset), in the lesion's throat.
+    let fit = reconstructed_phantom("carotid", &imaging(0.05, 0.2));
+    assert!(fit.stenosis.is_some(), "the lesion is found");
+    assert_reconstructed("carotid", &fit, 3, 0.03);
 }
 
 #[test]

@@ -4,11 +4,15 @@
 //! along it, the lumen's contour in each knot's normal plane ([`super::contour`]) and a
 //! polygon fitted in place through it ([`super::sections`]).
 
+use std::f64::consts::TAU;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
 use super::contour::whole_contour;
-use super::partial_volume::{EdgeSamples, axial_shapes, edge_offset, edge_spread, moved};
+use super::partial_volume::{
+    EdgeSamples, axial_shapes, edge_offset, edge_spread, equivalent_radius, moved, quadratic_at,
+};
 use super::probe::{
     Missed, ProbeError, ProbeOptions, ProbedBranch, add_missed, probe_skeleton, smooth,
 };
@@ -149,9 +153,10 @@ pub struct PartialVolume {
 /// (the largest side): a blur of up to a voxel fades within it.
 const EDGE_BAND: f64 = 2.0;
 
-/// Knots whose offsets set a knot's: those within this many voxels (the largest side) along
-/// the branch, the median of their fits; their noise is independent, the lumen's lag
-/// changes more slowly.
+/// Knots whose fits set a knot's move: those within this many voxels (the largest side)
+/// along the branch, through which the quadratic of their moved walls' radii is fitted
+/// (or, without two on each side, the median of their offsets taken); their noise and the
+/// grid's phase under their planes differ, the lumen's size changes more slowly.
 const EDGE_WINDOW: f64 = 3.0;
 
 /// The scene of the vessel tree in `distance` (signed distance, mm, positive inside), named
@@ -257,8 +262,9 @@ pub fn model(
         notes = format!(
             "{notes} Contours refined against the fractions: each moved out by the offset that \
              fits the voxels within {EDGE_BAND} voxels of it to a blurred edge \
-             (Phi((d + offset - sigma^2 / 2r) / sigma)), the median over knots within \
-             {EDGE_WINDOW} voxels; sigma = {:.4} mm fitted over {} knots; median offset \
+             (Phi((d + offset - sigma^2 / 2r) / sigma)), the moved walls' equivalent radii \
+             smoothed by the least-squares quadratic over knots within {EDGE_WINDOW} voxels \
+             (the median offset where they do not surround it); sigma = {:.4} mm fitted over {} knots; median offset \
              {:.4} mm, largest {:.4} mm.",
             pv.spread, pv.knots, pv.median_offset, pv.largest_offset
         );
@@ -284,9 +290,15 @@ pub fn model(
 
 /// Moves every knot's contour in `planned` onto the wall `fractions` shows
 /// ([`super::partial_volume`]): the edge's spread fitted over the knots whose lumen stands
-/// clear, each of those knots' offset fitted, and every knot moved by the median offset of
-/// the clear knots within [`EDGE_WINDOW`] along its branch (the nearest one's where none
-/// is). `None`, and nothing moved, where no knot's edge can be fitted.
+/// clear and each of those knots' offset fitted. A clear knot is then moved so that its
+/// wall's equivalent radius is the least-squares quadratic's, at its s, through the moved
+/// walls of the fitted knots within [`EDGE_WINDOW`] ([`quadratic_at`]); any other knot,
+/// or one without two fitted knots either side, by the median offset of the fitted knots
+/// within the window (the nearest one's where none is). The median alone left each contour
+/// its own error: at the carotid phantom's lesion, knots a quarter of a voxel apart
+/// scattered by 1.5% in area about the wall, and the throat was 3.8% out (3.3% now, 2.0%
+/// with noise and blur from 3.0%). `None`, and nothing moved, where no knot's edge can be
+/// fitted.
 fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolume> {
     let coarsest = fractions.spacing.max_element();
     let (band, most) = (EDGE_BAND * coarsest, coarsest);
@@ -310,31 +322,45 @@ fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolum
     let voxel = fractions.spacing.min_element();
     let spread = edge_spread(&clear, (0.1 * voxel, 2.0 * voxel), most)?;
     let mut offsets = Vec::new();
+    let window = EDGE_WINDOW * coarsest;
     for (plan, samples) in planned.iter_mut().zip(&samples) {
-        let fitted: Vec<(f64, f64)> = plan
+        // Each fitted knot's s, offset, and its wall's equivalent radius once moved.
+        let fitted: Vec<(f64, f64, f64)> = plan
             .knots
             .iter()
             .zip(samples)
-            .filter_map(|(k, x)| Some((k.s, edge_offset(x.as_ref()?, spread, most)?.0)))
+            .filter_map(|(k, x)| {
+                let offset = edge_offset(x.as_ref()?, spread, most)?.0;
+                let (r, perimeter) = equivalent_radius(&k.contour);
+                Some((k.s, offset, r + offset * perimeter / (TAU * r)))
+            })
             .collect();
         if fitted.is_empty() {
             continue;
         }
         offsets.extend(fitted.iter().map(|f| f.1));
-        for k in &mut plan.knots {
-            let mut near: Vec<f64> = fitted
-                .iter()
-                .filter(|f| (f.0 - k.s).abs() <= EDGE_WINDOW * coarsest)
-                .map(|f| f.1)
-                .collect();
-            if near.is_empty() {
-                let nearest = fitted
+        let walls: Vec<(f64, f64)> = fitted.iter().map(|f| (f.0, f.2)).collect();
+        for (k, &clear) in plan.knots.iter_mut().zip(&plan.clear) {
+            let (r, perimeter) = equivalent_radius(&k.contour);
+            let smooth = clear
+                .then(|| quadratic_at(&walls, k.s, window))
+                .flatten()
+                .map(|wall| (wall - r) * TAU * r / perimeter);
+            let offset = smooth.unwrap_or_else(|| {
+                let mut near: Vec<f64> = fitted
                     .iter()
-                    .min_by(|a, b| (a.0 - k.s).abs().total_cmp(&(b.0 - k.s).abs()));
-                near.extend(nearest.map(|f| f.1));
-            }
-            near.sort_by(f64::total_cmp);
-            let offset = 0.5 * (near[(near.len() - 1) / 2] + near[near.len() / 2]);
+                    .filter(|f| (f.0 - k.s).abs() <= window)
+                    .map(|f| f.1)
+                    .collect();
+                if near.is_empty() {
+                    let nearest = fitted
+                        .iter()
+                        .min_by(|a, b| (a.0 - k.s).abs().total_cmp(&(b.0 - k.s).abs()));
+                    near.extend(nearest.map(|f| f.1));
+                }
+                near.sort_by(f64::total_cmp);
+                0.5 * (near[(near.len() - 1) / 2] + near[near.len() / 2])
+            });
             k.contour = moved(&k.contour, offset);
         }
     }
@@ -816,7 +842,7 @@ fn knot_places(
 fn circle(r: f64) -> Vec<glam::DVec2> {
     (0..64)
         .map(|k| {
-            let a = std::f64::consts::TAU * k as f64 / 64.0;
+            let a = TAU * k as f64 / 64.0;
             glam::DVec2::new(a.cos(), a.sin()) * r
         })
         .collect()

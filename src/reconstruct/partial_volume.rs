@@ -24,10 +24,12 @@
 //! oblique cylinder's wall is fitted back to 0.004 mm on average, 0.015 mm at worst per
 //! plane (the grid's phase under each plane differs); at the carotid phantom's lesion
 //! throat, 1.75 voxels in radius along a vessel 18 degrees off the grid's axis, where that
-//! phase changes slowly, two knots fitted to the phantom's own wall are 0.011 mm out (+3.8%
-//! in area), while an analytic waist of that shape elsewhere on the grid stays within 2.3%.
+//! phase changes slowly, knots fitted to the phantom's own wall are 0.011 mm out (+2.5% in
+//! area), while an analytic waist of that shape elsewhere on the grid stays within 2.3%. The
+//! contours' own scatter between knots a fraction of a voxel apart ([`quadratic_at`]) is
+//! smoothed away by the model (`model::refine_edges`).
 
-use glam::{DVec2, DVec3};
+use glam::{DMat3, DVec2, DVec3};
 use rayon::prelude::*;
 
 use super::volume::Volume;
@@ -285,6 +287,41 @@ pub fn axial_shapes(s: &[f64], areas: &[f64], window: f64) -> Vec<AxialShape> {
             }
         })
         .collect()
+}
+
+/// A contour's equivalent radius sqrt(A / pi) and its perimeter, mm.
+pub fn equivalent_radius(contour: &[DVec2]) -> (f64, f64) {
+    let n = contour.len();
+    let perimeter: f64 = (0..n)
+        .map(|i| contour[i].distance(contour[(i + 1) % n]))
+        .sum();
+    let area = crate::geometry::polygon::signed_area(contour);
+    ((area.max(0.0) / std::f64::consts::PI).sqrt(), perimeter)
+}
+
+/// The value at `at` of the least-squares quadratic through the `points` (s, value) within
+/// `window` of it: `None` unless at least two lie on each side of `at`, so that the
+/// quadratic interpolates rather than extrapolates. A lumen's size along its skeleton is
+/// such a quadratic over a few voxels (a lesion's throat and flanks too: the carotid
+/// phantom's departs from it by 0.002 mm over 1.5 mm either side), while the contours of
+/// knots a fraction of a voxel apart scatter about it by the grid's phase under each plane.
+pub fn quadratic_at(points: &[(f64, f64)], at: f64, window: f64) -> Option<f64> {
+    let near = points.iter().filter(|p| (p.0 - at).abs() <= window);
+    let (below, above) = near.clone().fold((0, 0), |(b, a), p| {
+        (b + usize::from(p.0 < at), a + usize::from(p.0 > at))
+    });
+    if below < 2 || above < 2 {
+        return None;
+    }
+    let (mut normal, mut right) = (DMat3::ZERO, DVec3::ZERO);
+    for &(s, value) in near {
+        let t = s - at;
+        let phi = DVec3::new(1.0, t, t * t);
+        normal += DMat3::from_cols(phi * phi.x, phi * phi.y, phi * phi.z);
+        right += phi * value;
+    }
+    let fitted = normal.inverse() * right;
+    fitted.x.is_finite().then_some(fitted.x)
 }
 
 /// `contour` ((u, v), counter-clockwise) moved outward along its normals by `delta` mm.
