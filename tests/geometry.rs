@@ -336,3 +336,24 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn the_nearest_point_of_the_last_piece_stays_within_the_length() {
+    // Found by `never_panics`: the nearest point is the line's end, and the arc length summed
+    // over the last piece came out one rounding past the length.
+    let pts = [
+        DVec3::new(-33.77283826816147, 48.094882377213764, 48.18919745290259),
+        DVec3::new(0.0, -8.520671068074321, -10.448310357362573),
+        DVec3::new(0.0, 16.91999702523745, 45.66518721155114),
+        DVec3::new(-0.6459620991825984, 5.219402274247173, -30.41728267953976),
+    ];
+    let q = DVec3::new(-0.4086391767793658, -3.12695127862961, -46.472302061175476);
+    let line = Centerline::new(&pts).unwrap();
+    let (s, d) = line.nearest(q);
+    assert!(
+        (0.0..=line.length()).contains(&s),
+        "{s} of {}",
+        line.length()
+    );
+    assert!((d - line.point(s).distance(q)).abs() < 1e-9);
+}

@@ -193,7 +193,8 @@ impl Centerline {
         arc_derivatives(&self.segments[i], tau).1
     }
 
-    /// The arc length of the curve point nearest to `p`, and the distance to it.
+    /// The arc length of the curve point nearest to `p`, in [0, length] (the last piece's
+    /// arc, summed, can round a hair past the length), and the distance to it.
     ///
     /// Global: every piece whose control-point box is nearer than the best distance found so
     /// far is sampled at 17 parameters and each sampled local minimum is refined by Newton's
@@ -215,7 +216,10 @@ impl Centerline {
                 }
             }
         }
-        (self.arc_length_at(best.0, best.1), best.2)
+        (
+            self.arc_length_at(best.0, best.1).clamp(0.0, self.length),
+            best.2,
+        )
     }
 
     /// Arc length at parameter `tau` of piece `i`.
