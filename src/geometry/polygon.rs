@@ -38,6 +38,12 @@ pub fn signed_area(poly: &[DVec2]) -> f64 {
     0.5 * twice
 }
 
+/// Length of the closed polygon's boundary, the last vertex joined to the first.
+pub fn perimeter(poly: &[DVec2]) -> f64 {
+    let n = poly.len();
+    (0..n).map(|i| poly[i].distance(poly[(i + 1) % n])).sum()
+}
+
 /// The centroid of the region a simple polygon encloses (area-weighted, by the shoelace
 /// decomposition); `None` when its area is 0.
 pub fn centroid(poly: &[DVec2]) -> Option<DVec2> {

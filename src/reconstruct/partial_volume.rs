@@ -34,7 +34,7 @@ use rayon::prelude::*;
 
 use super::volume::Volume;
 use crate::geometry::Frame;
-use crate::geometry::polygon::winding_number;
+use crate::geometry::polygon::{perimeter, signed_area, winding_number};
 
 /// The voxels near one knot's contour: their signed distances to it in the knot's plane
 /// (positive inside), their fractions, and the wall's mean curvature k1 + k2 there, 1/mm.
@@ -60,9 +60,7 @@ impl EdgeSamples {
         axial: AxialShape,
     ) -> EdgeSamples {
         let n = contour.len();
-        let perimeter: f64 = (0..n)
-            .map(|i| contour[i].distance(contour[(i + 1) % n]))
-            .sum();
+        let perimeter = perimeter(contour);
         let mut samples = EdgeSamples {
             curvature: if perimeter > 0.0 {
                 std::f64::consts::TAU / perimeter + axial.curvature
@@ -291,12 +289,11 @@ pub fn axial_shapes(s: &[f64], areas: &[f64], window: f64) -> Vec<AxialShape> {
 
 /// A contour's equivalent radius sqrt(A / pi) and its perimeter, mm.
 pub fn equivalent_radius(contour: &[DVec2]) -> (f64, f64) {
-    let n = contour.len();
-    let perimeter: f64 = (0..n)
-        .map(|i| contour[i].distance(contour[(i + 1) % n]))
-        .sum();
-    let area = crate::geometry::polygon::signed_area(contour);
-    ((area.max(0.0) / std::f64::consts::PI).sqrt(), perimeter)
+    let area = signed_area(contour);
+    (
+        (area.max(0.0) / std::f64::consts::PI).sqrt(),
+        perimeter(contour),
+    )
 }
 
 /// The value at `at` of the least-squares quadratic through the `points` (s, value) within

@@ -71,9 +71,7 @@ impl Knot {
         kernel: &Kernel,
         level: f64,
     ) -> Knot {
-        let perimeter: f64 = (0..contour.len())
-            .map(|i| contour[i].distance(contour[(i + 1) % contour.len()]))
-            .sum();
+        let perimeter = crate::geometry::polygon::perimeter(&contour);
         let vertices = ((perimeter / (edge * smoothing)).ceil() as usize).clamp(16, 64);
         Knot {
             s,

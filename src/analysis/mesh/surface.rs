@@ -130,10 +130,7 @@ pub fn default_voxel(field: &VesselField) -> f64 {
         .map(|id| {
             let polygon = field.polygon(id);
             let area = crate::geometry::polygon::signed_area(polygon).abs();
-            let perimeter: f64 = (0..polygon.len())
-                .map(|i| polygon[i].distance(polygon[(i + 1) % polygon.len()]))
-                .sum();
-            2.0 * area / perimeter
+            2.0 * area / crate::geometry::polygon::perimeter(polygon)
         })
         .filter(|r| r.is_finite() && *r > 0.0)
         .fold(f64::INFINITY, f64::min);
