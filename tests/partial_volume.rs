@@ -1,9 +1,10 @@
 //! The edge fit of a fractional segmentation's contours (`reconstruct::partial_volume`):
 //! thin oblique lumens (a cylinder, a stenosis's waist) imaged as the phantoms are (each
-//! voxel's fraction counted on 3 x 3 x 3 samples), with and without a Gaussian blur, and
+//! voxel's share of the lumen, `phantom::cube_fraction` over 3 x 3 x 3 subcells), with and without a Gaussian blur, and
 //! contours drawn inside or outside their walls by a known amount.
 
 use angioscope::geometry::Frame;
+use angioscope::phantom::cube_fraction;
 use angioscope::reconstruct::Volume;
 use angioscope::reconstruct::partial_volume::{
     AxialShape, EdgeSamples, axial_shapes, edge_offset, edge_spread, equivalent_radius, moved,
@@ -39,16 +40,20 @@ fn waist(t: f64) -> f64 {
 }
 
 /// The lumen of `radius` (of the arc length t along `axis()` from its point) on a 40 x 40 x
-/// 60 grid of `VOXEL`: each voxel the fraction of its 27 samples (centre and +-voxel/3 along
-/// each axis) inside, then blurred by a Gaussian of `blur` mm (separable, truncated at 4
+/// 60 grid of `VOXEL`: each voxel the fraction of it inside, as the phantoms are imaged (its
+/// 27 subcells each cut by the tangent plane of radius(t) - (distance from the axis) at its
+/// centre, `phantom::cube_fraction`), then blurred by a Gaussian of `blur` mm (separable, truncated at 4
 /// sigma, edges extended).
 fn image(radius: fn(f64) -> f64, blur: f64) -> Volume {
     let dims = [40, 40, 60];
     let (origin, direction) = axis();
-    let inside = |p: DVec3| {
+    let wall = |p: DVec3| {
         let r = p - origin;
         let t = r.dot(direction);
-        (r - direction * t).length() < radius(t)
+        let across = r - direction * t;
+        let slope = (radius(t + 1e-5) - radius(t - 1e-5)) / 2e-5;
+        let gradient = direction * slope - across.normalize_or_zero();
+        (radius(t) - across.length(), gradient)
     };
     let mut volume = Volume {
         dims,
@@ -69,13 +74,14 @@ fn image(radius: fn(f64) -> f64, blur: f64) -> Volume {
                 index[1] as f64,
                 index[2] as f64,
             ));
-            let count = (0..27)
-                .filter(|q| {
+            let sum: f64 = (0..27)
+                .map(|q| {
                     let offset = DVec3::new((q % 3) as f64, ((q / 3) % 3) as f64, (q / 9) as f64);
-                    inside(centre + (offset - DVec3::ONE) * (VOXEL / 3.0))
+                    let (value, gradient) = wall(centre + (offset - DVec3::ONE) * (VOXEL / 3.0));
+                    cube_fraction(value, gradient, VOXEL / 3.0)
                 })
-                .count();
-            count as f32 / 27.0
+                .sum();
+            (sum / 27.0) as f32
         })
         .collect();
     if blur > 0.0 {
@@ -157,10 +163,11 @@ fn fitted(image: &Volume, radius: fn(f64) -> f64, at: &[f64], inset: f64) -> (f6
 #[test]
 fn a_contour_inside_a_thin_wall_is_moved_back_onto_it() {
     // 1 mm radius, 2 voxels: the image's 0.5 level is about 0.03 mm inside the wall here
-    // (6% of the area). A contour 0.04 mm inside is fitted back to within 0.004 mm on
-    // average over the planes, 0.015 mm at each (the grid's phase under the plane changes
-    // from plane to plane; the model takes the median over neighbouring knots). The spread
-    // is the box's own (2 h^2 / 27 per axis, sigma 0.136 mm), more with a 0.2 mm blur.
+    // (6% of the area). A contour 0.04 mm inside is fitted back to within 0.002 mm on
+    // average over the planes, 0.005 mm at each (the grid's phase under the plane changes
+    // from plane to plane; the model smooths over neighbouring knots); from a count of 27
+    // samples per voxel it was 0.015 mm. The spread is about the box's own (h^2 / 12 per
+    // axis, sigma 0.144 mm), more with a 0.2 mm blur.
     for (blur, spread_range) in [(0.0, 0.12..0.2), (0.2, 0.17..0.3)] {
         let image = image(cylinder, blur);
         let (spread, offsets) = fitted(&image, cylinder, &spaced(), 0.04);
@@ -176,7 +183,7 @@ fn a_contour_inside_a_thin_wall_is_moved_back_onto_it() {
         );
         for offset in &offsets {
             assert!(
-                (offset - 0.04).abs() < 0.015,
+                (offset - 0.04).abs() < 0.008,
                 "blur {blur}: offset {offset}"
             );
         }
@@ -192,9 +199,10 @@ fn a_contour_inside_a_thin_wall_is_moved_back_onto_it() {
 #[test]
 fn a_stenosis_throat_two_voxels_across_keeps_its_wall() {
     // The carotid phantom's lesion shape: contours drawn on the wall every 0.25 mm over the
-    // throat's 3 mm stay within 0.012 mm of it at each plane (2.7% of the throat's area) and
-    // 0.004 mm on average; without the wall's slope along the axis in the voxels' distances
-    // they reach 0.016 mm here (0.02-0.03 mm on the carotid phantom's flanks).
+    // throat's 3 mm stay within 0.007 mm of it at each plane (1.6% of the throat's area) and
+    // 0.002 mm on average (0.011 mm and 0.004 from a count of 27 samples per voxel); without
+    // the wall's slope along the axis in the voxels' distances they reached 0.016 mm here
+    // (0.02-0.03 mm on the carotid phantom's flanks).
     let at: Vec<f64> = (-6..=6).map(|k| 0.25 * k as f64).collect();
     for blur in [0.0, 0.2] {
         let image = image(waist, blur);
@@ -203,7 +211,7 @@ fn a_stenosis_throat_two_voxels_across_keeps_its_wall() {
         let mean = offsets.iter().sum::<f64>() / offsets.len() as f64;
         assert!(mean.abs() < 0.004, "blur {blur}: mean offset {mean}");
         for (t, offset) in at.iter().zip(&offsets) {
-            assert!(offset.abs() < 0.012, "blur {blur}: offset {offset} at {t}");
+            assert!(offset.abs() < 0.008, "blur {blur}: offset {offset} at {t}");
         }
     }
 }
@@ -254,6 +262,32 @@ fn the_walls_shape_along_the_skeleton_comes_from_the_contours_areas() {
         // 0.5 mm along, the wall is r(x + 0.5) - r(x) further out.
         let r = |s: f64| 1.0 + 0.05 * s * s;
         assert!((shape.moved(0.5) - (r(x + 0.5) - r(*x))).abs() < 1e-3);
+    }
+    // The stenosis phantom's lesion, r = 3 sqrt(1 - 0.7 b(s)), b a raised cosine 10 mm wide,
+    // through knots 0.27 mm apart and 1.5 mm either side: its flanks' slope, up to 0.43, to
+    // within 0.01 (boxcar means differenced over the window read it 0.12 low).
+    let lesion = |s: f64| {
+        let b = if (s - 30.0).abs() < 5.0 {
+            0.5 * (1.0 + (std::f64::consts::TAU * (s - 30.0) / 10.0).cos())
+        } else {
+            0.0
+        };
+        3.0 * (1.0 - 0.7 * b).sqrt()
+    };
+    let s: Vec<f64> = (0..80).map(|i| 20.0 + 0.27 * i as f64).collect();
+    let areas: Vec<f64> = s
+        .iter()
+        .map(|&x| std::f64::consts::PI * lesion(x).powi(2))
+        .collect();
+    for (x, shape) in s.iter().zip(axial_shapes(&s, &areas, 1.5)) {
+        if (x - 30.0).abs() > 4.5 {
+            continue;
+        }
+        let slope = (lesion(x + 1e-5) - lesion(x - 1e-5)) / 2e-5;
+        assert!(
+            (shape.slope - slope).abs() < 0.01,
+            "{x}: {shape:?}, {slope}"
+        );
     }
     assert!(axial_shapes(&[], &[], 1.0).is_empty());
     assert_eq!(

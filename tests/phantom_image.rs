@@ -1,15 +1,15 @@
-//! Phantoms as images (`angioscope::phantom::voxelise`): the tube's volume, the fast path
-//! against every voxel's 27 samples, blur and noise, bad parameters, and the MetaImage
+//! Phantoms as images (`angioscope::phantom::voxelise`): the tube's volume, the exact cube
+//! fraction, the fast path against every voxel's definition, blur and noise, bad parameters, and the MetaImage
 //! writer's round trip.
 
 use std::path::{Path, PathBuf};
 
 use angioscope::field::VesselField;
-use angioscope::phantom::{Imaging, ImagingError, voxelise};
+use angioscope::phantom::{Imaging, ImagingError, cube_fraction, voxelise};
 use angioscope::reconstruct::volume::write_metaimage;
 use angioscope::reconstruct::{Volume, read_volume};
 use angioscope::scene::{Scene, load_scene};
-use glam::{DMat3, DQuat, DVec3, EulerRot};
+use glam::{DMat3, DQuat, DVec3, EulerRot, Vec3Swizzles};
 
 fn scene(name: &str) -> Scene {
     let path = format!("{}/scenes/{name}.ron", env!("CARGO_MANIFEST_DIR"));
@@ -117,7 +117,8 @@ fn the_voxelised_tube_holds_its_volume() {
     assert!(v.world(DVec3::new(v.dims[0] as f64 - 1.0, 0.0, 0.0)).x >= b.max.x + 1.5);
 }
 
-/// Every voxel's 27 samples counted, as the definition says.
+/// Every voxel's fraction by its definition: its 27 subcells, each cut by F's tangent plane
+/// at its centre.
 fn brute_force(field: &VesselField, v: &Volume) -> Vec<f32> {
     let voxel = v.spacing.x;
     let mut data = Vec::with_capacity(v.len());
@@ -125,14 +126,13 @@ fn brute_force(field: &VesselField, v: &Volume) -> Vec<f32> {
         for j in 0..v.dims[1] {
             for i in 0..v.dims[0] {
                 let p = v.origin + DVec3::new(i as f64, j as f64, k as f64) * voxel;
-                let mut inside = 0;
+                let mut sum = 0.0;
                 for q in 0..27 {
                     let o = DVec3::new((q % 3) as f64, ((q / 3) % 3) as f64, (q / 9) as f64);
-                    if field.value(p + (o - DVec3::ONE) * (voxel / 3.0)) > 0.0 {
-                        inside += 1;
-                    }
+                    let (f, g) = field.value_grad(p + (o - DVec3::ONE) * (voxel / 3.0));
+                    sum += cube_fraction(f, g, voxel / 3.0);
                 }
-                data.push(inside as f32 / 27.0);
+                data.push((sum / 27.0) as f32);
             }
         }
     }
@@ -140,7 +140,7 @@ fn brute_force(field: &VesselField, v: &Volume) -> Vec<f32> {
 }
 
 #[test]
-fn the_fast_path_equals_27_samples_on_every_voxel() {
+fn the_fast_path_equals_the_definition_on_every_voxel() {
     for (name, imaging) in [
         ("tube", at(0.5)),
         ("tree", at(1.5)),
@@ -158,14 +158,97 @@ fn the_fast_path_equals_27_samples_on_every_voxel() {
         let v = image(&field, &imaging);
         let slow = brute_force(&field, &v);
         let differing = v.data.iter().zip(&slow).filter(|(a, b)| a != b).count();
+        let worst = v
+            .data
+            .iter()
+            .zip(&slow)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
         let partial = slow.iter().filter(|&&x| x > 0.0 && x < 1.0).count();
         eprintln!(
-            "{name}: {} voxels, {partial} partial, {differing} differ",
+            "{name}: {} voxels, {partial} partial, {differing} differ, by {worst:e} at most",
             v.len()
         );
         assert!(partial > 100, "{name}: the grid crosses the wall");
         assert_eq!(differing, 0, "{name}");
     }
+}
+
+/// The fraction of the cube of edge `side` where `value + gradient . x` > 0, integrated
+/// exactly (a clamped ramp) along the axis the gradient is steepest along and over the
+/// other two by the midpoint rule on n x n points.
+fn cube_fraction_by_quadrature(value: f64, gradient: DVec3, side: f64, n: usize) -> f64 {
+    let gradient = match gradient.abs().max_position() {
+        0 => gradient.yzx(),
+        1 => gradient.zxy(),
+        _ => gradient,
+    };
+    let h = side / n as f64;
+    let mut sum = 0.0;
+    for j in 0..n {
+        for i in 0..n {
+            let x = -0.5 * side + (i as f64 + 0.5) * h;
+            let y = -0.5 * side + (j as f64 + 0.5) * h;
+            let at = value + gradient.x * x + gradient.y * y;
+            let rise = gradient.z.abs() * side;
+            sum += if rise > 0.0 {
+                (at / rise + 0.5).clamp(0.0, 1.0)
+            } else if at > 0.0 {
+                1.0
+            } else {
+                0.0
+            };
+        }
+    }
+    sum / (n * n) as f64
+}
+
+#[test]
+fn a_cube_cut_by_a_plane_has_its_exact_fraction_inside() {
+    let mut worst = 0.0f64;
+    let mut state = 17u64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut gradients = vec![
+        DVec3::X,
+        DVec3::new(0.0, -2.0, 0.0),
+        DVec3::new(1.0, 1.0, 0.0),
+        DVec3::new(1.0, 1.0, 1.0),
+        DVec3::new(1.0, 1e-9, 0.0),
+        DVec3::new(1.0, 1e-3, 1e-6),
+        DVec3::new(1.0, 0.3, 1e-5),
+        DVec3::new(-3.0, 1e-4, 2e-4),
+    ];
+    for _ in 0..40 {
+        gradients.push(DVec3::new(next(), next(), next()) * 2.0 - DVec3::ONE);
+    }
+    for g in gradients {
+        for t in [-0.6, -0.45, -0.3, -0.1, 0.0, 0.05, 0.2, 0.35, 0.5, 0.7] {
+            let value = t * g.abs().element_sum() * 0.4 * 2.0;
+            let exact = cube_fraction(value, g, 0.4);
+            let numeric = cube_fraction_by_quadrature(value, g, 0.4, 400);
+            worst = worst.max((exact - numeric).abs());
+            assert!(
+                (exact - numeric).abs() < 5e-6,
+                "gradient {g}, value {value}: {exact} against {numeric}"
+            );
+            let flipped = cube_fraction(-value, g, 0.4);
+            assert!(
+                (exact + flipped - 1.0).abs() < 1e-12,
+                "{g}, {value}: symmetric"
+            );
+        }
+    }
+    eprintln!("cube fractions within {worst:e} of the quadrature");
+    assert_eq!(cube_fraction(1.0, DVec3::ZERO, 0.4), 1.0);
+    assert_eq!(cube_fraction(-1.0, DVec3::ZERO, 0.4), 0.0);
+    assert!((cube_fraction(0.1, DVec3::X, 0.4) - 0.75).abs() < 1e-15);
+    assert_eq!(cube_fraction(f64::NAN, DVec3::X, 0.4), 0.0);
+    assert_eq!(cube_fraction(0.1, DVec3::new(f64::NAN, 0.0, 1.0), 0.4), 0.0);
 }
 
 #[test]
@@ -464,4 +547,52 @@ fn generate_writes_the_volume_too() {
     assert_eq!(out.status.code(), Some(1));
     assert!(!bad_scene.exists());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_fractions_are_each_voxels_share_of_the_lumen() {
+    // Against F > 0 counted on 24 x 24 x 24 points of each of 300 of the carotid phantom's
+    // partial voxels at 0.5 mm (that count is itself good to about 1e-3). Measured: 0.0013 on
+    // average, 0.018 at worst; a count of 27 samples per voxel was 0.028 out on average and
+    // 0.15 at worst.
+    let field = field("carotid");
+    let v = image(&field, &at(0.5));
+    let voxel = v.spacing.x;
+    let partial: Vec<usize> = (0..v.len())
+        .filter(|&n| v.data[n] > 0.0 && v.data[n] < 1.0)
+        .collect();
+    let picked: Vec<usize> = partial
+        .iter()
+        .step_by(partial.len() / 300)
+        .copied()
+        .collect();
+    let (nx, ny) = (v.dims[0], v.dims[1]);
+    let fine = 24;
+    let (mut worst, mut total) = (0.0f64, 0.0);
+    for &n in &picked {
+        let (i, j, k) = (n % nx, (n / nx) % ny, n / (nx * ny));
+        let centre = v.origin + DVec3::new(i as f64, j as f64, k as f64) * voxel;
+        let mut inside = 0usize;
+        for q in 0..fine * fine * fine {
+            let o = DVec3::new(
+                (q % fine) as f64,
+                ((q / fine) % fine) as f64,
+                (q / (fine * fine)) as f64,
+            );
+            let p = centre + ((o + 0.5) / fine as f64 - 0.5) * voxel;
+            inside += usize::from(field.value(p) > 0.0);
+        }
+        let share = inside as f64 / (fine * fine * fine) as f64;
+        let error = (f64::from(v.data[n]) - share).abs();
+        worst = worst.max(error);
+        total += error;
+    }
+    let mean = total / picked.len() as f64;
+    eprintln!(
+        "{} partial voxels: fractions within {mean:.5} of the fine count on average, {worst:.5} \
+         at worst",
+        picked.len()
+    );
+    assert!(picked.len() >= 300);
+    assert!(mean < 0.003 && worst < 0.03, "mean {mean}, worst {worst}");
 }

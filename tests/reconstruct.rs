@@ -3,7 +3,9 @@
 
 use angioscope::geometry::Frame;
 use angioscope::reconstruct::contour::section_contour;
-use angioscope::reconstruct::probe::{ProbeOptions, probe_skeleton, smooth};
+use angioscope::reconstruct::probe::{
+    ProbeOptions, ProbedBranch, probe_skeleton, prune_spurs, smooth,
+};
 use glam::{DVec2, DVec3};
 
 /// The distance from `p` to the segment a-b.
@@ -123,6 +125,89 @@ fn a_seed_outside_is_refused() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("not inside the lumen"), "{e}");
+}
+
+/// A straight branch of points 0.5 mm apart from `a` to `b`, radius `r` all along.
+fn probed(a: DVec3, b: DVec3, r: f64, parent: Option<usize>, free_ends: [bool; 2]) -> ProbedBranch {
+    let n = (a.distance(b) / 0.5).ceil().max(1.0) as usize;
+    ProbedBranch {
+        points: (0..=n).map(|i| a.lerp(b, i as f64 / n as f64)).collect(),
+        radii: vec![r; n + 1],
+        parent,
+        free_ends,
+    }
+}
+
+#[test]
+fn a_spur_is_pruned_and_the_vessel_joined_across_its_division() {
+    // A trunk up z that divides at 20 mm into a spur 1.5 mm long (under 2.5 radii of 1 mm)
+    // and the vessel's continuation, which divides again at 40 mm into two long daughters.
+    let (x, z) = (DVec3::X, DVec3::Z);
+    let mut branches = vec![
+        probed(DVec3::ZERO, z * 20.0, 1.0, None, [true, false]),
+        probed(z * 20.0, z * 20.0 + x * 1.5, 1.0, Some(0), [false, true]),
+        probed(z * 20.0, z * 40.0, 1.0, Some(0), [false, false]),
+        probed(z * 40.0, z * 60.0 + x * 5.0, 1.0, Some(2), [false, true]),
+        probed(z * 40.0, z * 60.0 - x * 5.0, 1.0, Some(2), [false, true]),
+    ];
+    let (first, third) = (branches[3].clone(), branches[4].clone());
+    prune_spurs(&mut branches, 2.5);
+    assert_eq!(branches.len(), 3, "{branches:?}");
+    assert_eq!(branches[0].parent, None);
+    assert_eq!(branches[0].points.first(), Some(&DVec3::ZERO));
+    assert_eq!(branches[0].points.last(), Some(&(z * 40.0)));
+    assert_eq!(branches[0].points.len(), branches[0].radii.len());
+    assert_eq!(branches[0].free_ends, [true, false]);
+    assert!(
+        branches[0]
+            .points
+            .windows(2)
+            .all(|w| w[0].distance(w[1]) > 0.4)
+    );
+    assert_eq!((branches[1].parent, branches[2].parent), (Some(0), Some(0)));
+    assert_eq!(
+        (&branches[1], &branches[2]),
+        (
+            &ProbedBranch {
+                parent: Some(0),
+                ..first
+            },
+            &ProbedBranch {
+                parent: Some(0),
+                ..third
+            }
+        )
+    );
+
+    // At the root's start, where its way back divided: a spur and a vessel going down -z.
+    let mut branches = vec![
+        probed(DVec3::ZERO, z * 20.0, 1.0, None, [false, true]),
+        probed(DVec3::ZERO, -x * 1.0, 1.0, Some(0), [false, true]),
+        probed(DVec3::ZERO, -z * 15.0, 1.0, Some(0), [false, true]),
+    ];
+    prune_spurs(&mut branches, 2.5);
+    assert_eq!(branches.len(), 1, "{branches:?}");
+    assert_eq!(branches[0].points.first(), Some(&(-z * 15.0)));
+    assert_eq!(branches[0].points.last(), Some(&(z * 20.0)));
+    assert_eq!(branches[0].free_ends, [true, true]);
+
+    // A spur alone at a division leaves its parent's end free; a short vessel that does
+    // not end free (it ran into another) and a long one stay.
+    let mut branches = vec![
+        probed(DVec3::ZERO, z * 20.0, 1.0, None, [true, false]),
+        probed(z * 20.0, z * 21.0, 1.0, Some(0), [false, true]),
+    ];
+    prune_spurs(&mut branches, 2.5);
+    assert_eq!(branches.len(), 1);
+    assert_eq!(branches[0].free_ends, [true, true]);
+    let mut kept = vec![
+        probed(DVec3::ZERO, z * 20.0, 1.0, None, [true, false]),
+        probed(z * 20.0, z * 21.0, 1.0, Some(0), [false, false]),
+        probed(z * 20.0, z * 20.0 + x * 3.0, 1.0, Some(0), [false, true]),
+    ];
+    let before = kept.clone();
+    prune_spurs(&mut kept, 2.5);
+    assert_eq!(kept, before);
 }
 
 fn shoelace(points: &[DVec2]) -> f64 {
@@ -357,6 +442,9 @@ fn assert_reconstructed(name: &str, fit: &PhantomFit, branches: usize, area: f64
 
 #[test]
 fn a_voxelised_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
+    // Measured worst area error 2.5%, on the lesion's distal flank (3.1% while the wall's
+    // slope along the skeleton came from boxcar means: on this tube along the grid each
+    // knot's voxels lie in one slice up to a quarter voxel off its plane).
     let fit = reconstructed_phantom("stenosis", &imaging(0.0, 0.0));
     assert!(fit.stenosis.is_some(), "the lesion is found");
     assert_reconstructed("stenosis", &fit, 1, 0.03);
@@ -365,7 +453,7 @@ fn a_voxelised_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
 #[test]
 fn a_noisy_blurred_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
     // Noise of a twentieth of the lumen's contrast (a CT angiogram's SNR of about 20) and a
-    // 0.2 mm point-spread. Measured worst area error 2.1% (2.8% before the contours' edges
+    // 0.2 mm point-spread. Measured worst area error 1.9% (2.8% before the contours' edges
     // were fitted, 3.5% while sections read the distance map trilinearly).
     let fit = reconstructed_phantom("stenosis", &imaging(0.05, 0.2));
     assert!(fit.stenosis.is_some(), "the lesion is found");
@@ -376,7 +464,7 @@ fn a_noisy_blurred_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() 
 fn a_voxelised_elliptical_lumen_is_reconstructed_whole() {
     // Semi-axes 4 and 2 mm: D at the axis is 2 mm, so the thesis's square (side 3 r + 1
     // voxel, 6.5 mm) cuts the long axis; the square grows until the contour closes inside
-    // it. Measured worst area error 0.7% (16.6% with the thesis's square alone).
+    // it. Measured worst area error 0.3% (16.6% with the thesis's square alone).
     let fit = reconstructed_phantom("ellipse", &imaging(0.0, 0.0));
     assert_reconstructed("ellipse", &fit, 1, 0.03);
 }
@@ -400,6 +488,10 @@ fn assert_flat_ridge(name: &str, imaging: &angioscope::phantom::Imaging, area: f
         })
         .fold(0.0f64, f64::max)
         .to_degrees();
+    eprintln!(
+        "{name}: the centreline at most {turn:.1} degrees off the tube's axis, {:.1} mm long",
+        fit.length
+    );
     assert!(
         turn < 45.0,
         "{name}: the centreline turns {turn:.1} degrees off the tube's axis"
@@ -413,16 +505,20 @@ fn assert_flat_ridge(name: &str, imaging: &angioscope::phantom::Imaging, area: f
 
 #[test]
 fn a_noisy_elliptical_lumen_is_reconstructed_whole() {
-    // Measured worst area error 1.4% (10% while the probe turned back at the tube's end,
-    // along the long axis, and ran down the tube again).
+    // Measured worst area error 1.0% (10% while the probe turned back at the tube's end,
+    // along the long axis, and ran down the tube again), the centreline at most 3 degrees off
+    // the axis (48 while only its last median radius was made straight).
     assert_flat_ridge("ellipse", &imaging(0.05, 0.2), 0.03);
 }
 
 #[test]
 fn a_crescent_lumen_is_reconstructed_along_a_straight_centreline() {
-    // The medial surface is the crescent's whole arc. Measured worst area error 1.2% clean
-    // and 1.4% with noise and blur (8.5% and 68% with the probe's zig-zag and turns), the
-    // centreline at most 12 and 1 degrees off the axis (60 clean while its ends hooked).
+    // The medial surface is the crescent's whole arc. Measured worst area error 0.1% clean
+    // and 1.2% with noise and blur (8.5% and 68% with the probe's zig-zag and turns), the
+    // centreline at most 0.1 and 12 degrees off the axis (60 clean while its ends hooked).
+    // With noise, the wide sphere sees two maxima on the flat ridge 30 mm along: the spur
+    // it starts ends within 1.25 radii and is pruned (probe::prune_spurs; 46.6% and three
+    // branches without).
     assert_flat_ridge("crescent", &imaging(0.0, 0.0), 0.03);
     assert_flat_ridge("crescent", &imaging(0.05, 0.2), 0.03);
 }
@@ -490,24 +586,22 @@ fn the_carotid_phantom_is_found_whole_from_a_seed_in_its_bulb() {
     // The deepest voxel is in the internal carotid's bulb: the probe runs down the internal
     // and common carotids past the external one, which leaves upwards, and the vessel it
     // passed by is found afterwards (probe::add_missed). Its 88% lesion is measured within
-    // 0.5% of the phantom's. The area's worst error, +3.3%, is in the lesion's throat, 1.75
-    // voxels in radius: fitted to the phantom's own wall there, the edge model
-    // (reconstruct::partial_volume) puts it 0.011 mm further out (2.5% of the area), where
-    // on an analytic waist of the same shape elsewhere on the grid it is within 0.01 mm per
-    // plane and 0.002 mm on average: the grid's phase, along a vessel 18 degrees off its
-    // axis, changes too slowly to average out. The 3% is not met there (README);
-    // before the edge fit the throat was 3.7% small, the image's boundary, and 3.8% large
-    // while each knot kept its contour's own scatter (the median offset, not the wall's
-    // quadratic). Knots a voxel apart stepped its flanks (5.2%).
+    // 0.2% of the phantom's. The area's worst error, +2.0%, is in the lesion's throat, 1.75
+    // voxels in radius. It was 3.3% from phantoms imaged by counting 27 samples per voxel,
+    // whose steps the edge model (reconstruct::partial_volume) read as wall, 2.3% from the
+    // exact integral with the wall's slope along the skeleton from boxcar means; before the
+    // edge fit the throat was 3.7% small, the image's boundary, and 3.8% large while each
+    // knot kept its contour's own scatter (the median offset, not the wall's quadratic).
+    // Knots a voxel apart stepped its flanks (5.2%).
     let fit = reconstructed_phantom("carotid", &imaging(0.0, 0.0));
     assert_eq!(fit.parents, vec![None, Some(0), Some(0)]);
     assert!(fit.stenosis.is_some(), "the lesion is found");
-    assert_reconstructed("carotid", &fit, 3, 0.035);
+    assert_reconstructed("carotid", &fit, 3, 0.03);
 }
 
 #[test]
 fn a_noisy_blurred_carotid_phantom_keeps_its_lesions_area() {
-    // Measured worst area error 2.0% (3.0% with the median offset), in the lesion's throat.
+    // Measured worst area error 1.8% (3.0% with the median offset), near the lesion's throat.
     let fit = reconstructed_phantom("carotid", &imaging(0.05, 0.2));
     assert!(fit.stenosis.is_some(), "the lesion is found");
     assert_reconstructed("carotid", &fit, 3, 0.03);
@@ -584,7 +678,7 @@ fn the_committed_vmtk_aorta_is_reconstructed_exactly_with_aorta_and_both_iliacs(
 
 #[test]
 fn a_voxelised_tree_phantom_is_reconstructed_with_its_seven_branches() {
-    // Measured worst area error 1.2%. Before the contours' edges were fitted it was 3.2%, on
+    // Measured worst area error 1.0%. Before the contours' edges were fitted it was 3.2%, on
     // the leaves 6 to 8 mm before their tapering tips, where the lumen is about 2.6 voxels
     // across and the image's 0.5 level lies 3-4% of the area inside the wall.
     let fit = reconstructed_phantom("tree", &imaging(0.0, 0.0));
@@ -598,8 +692,37 @@ fn a_voxelised_tree_phantom_is_reconstructed_with_its_seven_branches() {
 
 #[test]
 fn a_noisy_blurred_tree_phantom_keeps_its_thin_leaves_areas() {
-    // Measured worst area error 2.0% (4.7% before the contours' edges were fitted: the 0.2 mm
+    // Measured worst area error 1.9% (4.7% before the contours' edges were fitted: the 0.2 mm
     // blur moves the image's 0.5 level further inside a thin lumen).
     let fit = reconstructed_phantom("tree", &imaging(0.05, 0.2));
     assert_reconstructed("tree", &fit, 7, 0.03);
+}
+
+#[test]
+fn zz_scratch_extent() {
+    for name in ["ellipse", "crescent", "tube"] {
+        let path = format!("{}/scenes/{name}.ron", env!("CARGO_MANIFEST_DIR"));
+        let truth = angioscope::scene::load_scene(std::path::Path::new(&path))
+            .unwrap()
+            .scene;
+        let f = angioscope::field::VesselField::new(&truth).unwrap();
+        let b = f.bounds();
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..60 {
+            for j in 0..60 {
+                for k in 0..2000 {
+                    let p = DVec3::new(
+                        b.min.x + (b.max.x - b.min.x) * i as f64 / 59.0,
+                        b.min.y + (b.max.y - b.min.y) * j as f64 / 59.0,
+                        -5.0 + 50.0 * k as f64 / 1999.0,
+                    );
+                    if f.value(p) > 0.0 {
+                        lo = lo.min(p.z);
+                        hi = hi.max(p.z);
+                    }
+                }
+            }
+        }
+        eprintln!("SCRATCH {name} lumen z {lo:.2} .. {hi:.2} bounds {:?}", b);
+    }
 }

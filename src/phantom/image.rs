@@ -3,14 +3,22 @@
 //!
 //! Each voxel holds the fraction of it inside the lumen (F > 0), from 0 outside to 1 inside:
 //! a fractional segmentation, which `reconstruct` reads with `Segmentation::Fraction`
-//! (`--fraction`). The fraction is counted on 3 x 3 x 3 samples at the voxel's centre and
-//! +-voxel/3 from it along each axis. Only the voxels near the wall are sampled so: the grid
-//! is visited in bricks of 8 x 8 x 8 voxels, halved until [`region_bound`] proves that F keeps
-//! one sign over every sample of a brick (the same proof as the renderer's acceleration grid),
-//! down to the single voxels it cannot decide, which are counted. Bricks no section reaches
-//! cost one look-up in the field's index. The result is the 27-sample count of every voxel,
-//! exactly. Then, optionally, a Gaussian blur (separable, a scanner's point-spread) and
-//! additive Gaussian noise.
+//! (`--fraction`), the lumen's indicator integrated over the voxel as a scanner's detector
+//! integrates it. The integral is taken over 3 x 3 x 3 subcells, each cut exactly by F's
+//! tangent plane at its centre ([`cube_fraction`]): within a subcell a sixth of a 0.5 mm
+//! voxel wide, a wall of 1 mm radius departs from its plane by a thousandth of a millimetre.
+//! On the carotid phantom's partial voxels the fractions are 0.0013 from a count on 24 x 24 x
+//! 24 points on average (tests/phantom_image.rs). A count of 27 samples, which this replaced,
+//! was 0.028 out on average and 0.15 at worst: steps of 1/27 that follow the grid, which
+//! the reconstruction's edge fit then read as wall (the carotid's throat came out 3.3% large
+//! in area; 2.3% from this integral with nothing else changed).
+//!
+//! Only the voxels near the wall are integrated: the grid is visited in bricks of 8 x 8 x 8
+//! voxels, halved until [`region_bound`] proves that F keeps one sign over every point of a
+//! brick (the same proof as the renderer's acceleration grid), down to the single voxels it
+//! cannot decide. Bricks no section reaches cost one look-up in the field's index. Then,
+//! optionally, a Gaussian blur (separable, a scanner's point-spread) and additive Gaussian
+//! noise.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -87,8 +95,8 @@ pub fn voxel_to_fit(field: &VesselField, dims: [usize; 3]) -> f64 {
     (0..3).map(|k| size[k] / dims[k] as f64).fold(0.0, f64::max)
 }
 
-/// `field` imaged as `imaging` says: the volume's value at each voxel is the fraction of its
-/// 27 samples where F > 0 (see the module's notes), then blurred, then noised. The
+/// `field` imaged as `imaging` says: the volume's value at each voxel is the fraction of it
+/// where F > 0 (see the module's notes), then blurred, then noised. The
 /// grid is axis-aligned (identity direction) with isotropic spacing `imaging.voxel`.
 ///
 /// `progress(done, total)` is called from the worker threads as the work advances, in voxel
@@ -193,9 +201,56 @@ const BRICK: usize = 8;
 /// this much, far above F's rounding.
 const SLACK: f64 = 1e-9;
 
-/// The voxel value of `inside` samples of 27 inside the lumen.
-fn fraction(inside: u32) -> f32 {
-    inside as f32 / 27.0
+/// The fraction of a cube of edge `side` on which the linear function `value + gradient .
+/// x` is positive, x from the cube's centre: P(g . X < value) for X uniform on the cube,
+/// which is the distribution function of a sum of three uniforms of widths |g_i| side, by
+/// inclusion-exclusion over the cube's corners. Exact for a planar wall; 1 or 0 by
+/// `value`'s sign where the gradient vanishes, 0 where anything is not finite.
+pub fn cube_fraction(value: f64, gradient: DVec3, side: f64) -> f64 {
+    let widths = (gradient * side).abs();
+    if !(value.is_finite() && widths.is_finite()) {
+        return 0.0;
+    }
+    uniform_sum_cdf(widths.to_array(), value + 0.5 * widths.element_sum())
+}
+
+/// Relative width below which a uniform of [`uniform_sum_cdf`] is taken as its mean: the
+/// closed forms divide by the widths' product, and one so narrow moves the distribution by
+/// at most a fraction of it (1.25e-5 at this width).
+const NARROW: f64 = 1e-4;
+
+/// P(a_0 U_0 + a_1 U_1 + a_2 U_2 <= t) for independent U_i uniform on [0, 1] and widths
+/// a_i >= 0, by inclusion-exclusion over the cube's corners:
+/// (t^3 - sum (t - a_i)+^3 + sum (t - a_i - a_j)+^3 - (t - a_0 - a_1 - a_2)+^3) / 6 a_0 a_1 a_2,
+/// and its two- and one-uniform forms where the narrowest widths are below [`NARROW`] of
+/// the widest (each then replaced by its mean). Hand-written: it is the cube
+/// and half-space volume of the volume-of-fluid methods (Scardovelli & Zaleski, J. Comput.
+/// Phys. 164, 2000), a dozen lines that no maintained crate offers.
+fn uniform_sum_cdf(mut a: [f64; 3], t: f64) -> f64 {
+    a.sort_by(|x, y| y.total_cmp(x));
+    let total = a[0] + a[1] + a[2];
+    if t <= 0.0 {
+        return 0.0;
+    }
+    if t >= total {
+        return 1.0;
+    }
+    let plus = |x: f64, k: i32| x.max(0.0).powi(k);
+    let value = if a[1] <= NARROW * a[0] {
+        (t - 0.5 * (a[1] + a[2])) / a[0]
+    } else if a[2] <= NARROW * a[0] {
+        let t = t - 0.5 * a[2];
+        (plus(t, 2) - plus(t - a[0], 2) - plus(t - a[1], 2) + plus(t - a[0] - a[1], 2))
+            / (2.0 * a[0] * a[1])
+    } else {
+        (plus(t, 3) - plus(t - a[0], 3) - plus(t - a[1], 3) - plus(t - a[2], 3)
+            + plus(t - a[0] - a[1], 3)
+            + plus(t - a[0] - a[2], 3)
+            + plus(t - a[1] - a[2], 3)
+            - plus(t - total, 3))
+            / (6.0 * a[0] * a[1] * a[2])
+    };
+    value.clamp(0.0, 1.0)
 }
 
 /// What every brick of the sampling needs.
@@ -203,7 +258,7 @@ struct Sampler<'a> {
     field: &'a VesselField,
     origin: DVec3,
     voxel: f64,
-    /// Reach of the samples from a voxel's centre along each axis (voxel/3), padded for the
+    /// Reach of a voxel's subcells from its centre along each axis (voxel/2), padded for the
     /// rounding of world coordinates.
     reach: f64,
     /// The value of F where no section reaches: -h.
@@ -243,7 +298,7 @@ impl Brick {
     }
 }
 
-/// The 27-sample level of every voxel of the grid, in parallel over slabs of [`BRICK`]
+/// The fraction of every voxel of the grid inside the lumen, in parallel over slabs of [`BRICK`]
 /// slices and the bricks within them.
 fn sample(
     field: &VesselField,
@@ -257,7 +312,7 @@ fn sample(
         field,
         origin,
         voxel,
-        reach: voxel / 3.0 + 1e-9 * (1.0 + far.max_element()),
+        reach: 0.5 * voxel + 1e-9 * (1.0 + far.max_element()),
         background: -field.level(),
         jump: field.kernel().smooth_abs_floor() * field.blend() / 2.0,
     };
@@ -302,22 +357,22 @@ impl Sampler<'_> {
         self.origin + DVec3::new(i as f64, j as f64, k as f64) * self.voxel
     }
 
-    /// The level of the voxel centred at `p`, from its 27 samples.
-    fn count(&self, p: DVec3) -> f32 {
-        let step = self.voxel / 3.0;
-        let mut inside = 0;
+    /// The fraction of the voxel centred at `p` inside the lumen: the mean of its 27
+    /// subcells' [`cube_fraction`]s under F's tangent plane at each subcell's centre.
+    fn share(&self, p: DVec3) -> f32 {
+        let side = self.voxel / 3.0;
+        let mut sum = 0.0;
         for q in 0..27 {
             let o = DVec3::new((q % 3) as f64, ((q / 3) % 3) as f64, (q / 9) as f64);
-            if self.field.value(p + (o - DVec3::ONE) * step) > 0.0 {
-                inside += 1;
-            }
+            let (value, gradient) = self.field.value_grad(p + (o - DVec3::ONE) * side);
+            sum += cube_fraction(value, gradient, side);
         }
-        fraction(inside)
+        (sum / 27.0) as f32
     }
 
     /// Fills the voxels `lo..hi` (exclusive): one value where the bound of F over the box of
-    /// all their samples proves F one-signed there, else the halves along every axis in turn,
-    /// down to single voxels, which are counted.
+    /// all of them proves F one-signed there, else the halves along every axis in turn, down
+    /// to single voxels, which are integrated ([`Sampler::share`]).
     ///
     /// With c the box's centre and r its half-diagonal, F >= F(c) - L r on the box, or, where
     /// the region's Hessian bound M2 exists, F(c) - r |grad F(c)| - M2 r^2 / 2 (the renderer's
@@ -334,8 +389,7 @@ impl Sampler<'_> {
         field.index().meeting_into(&region, candidates);
         candidates.retain(|&id| field.sections()[id as usize].world_box.intersects(&region));
         if candidates.is_empty() {
-            let inside = if self.background > 0.0 { 27 } else { 0 };
-            out.fill(lo, hi, fraction(inside));
+            out.fill(lo, hi, if self.background > 0.0 { 1.0 } else { 0.0 });
             return;
         }
         let bound = region_bound(field, &region, candidates, &mut scratch.per_branch);
@@ -351,16 +405,16 @@ impl Sampler<'_> {
         };
         let jumps = self.jump * bound.branches as f64;
         if low > SLACK {
-            out.fill(lo, hi, fraction(27));
+            out.fill(lo, hi, 1.0);
             return;
         }
         if f < -(lipschitz * r + jumps + SLACK) {
-            out.fill(lo, hi, fraction(0));
+            out.fill(lo, hi, 0.0);
             return;
         }
         let sizes = [0, 1, 2].map(|a| hi[a] - lo[a]);
         if sizes == [1, 1, 1] {
-            out.set(lo, self.count(self.centre(lo)));
+            out.set(lo, self.share(self.centre(lo)));
             return;
         }
         let mid = [0, 1, 2].map(|a| lo[a] + sizes[a].div_ceil(2));

@@ -11,5 +11,5 @@ pub use build::{
     BranchDesign, BuildError, Design, PHANTOM_FIELD, Phantom, Sampling, TRUTH_STEP, build,
 };
 pub use catalog::{PHANTOMS, design};
-pub use image::{Imaging, ImagingError, MAX_VOXELS, voxel_to_fit, voxelise};
+pub use image::{Imaging, ImagingError, MAX_VOXELS, cube_fraction, voxel_to_fit, voxelise};
 pub use lumen::Lumen;

@@ -14,7 +14,7 @@ use super::partial_volume::{
     EdgeSamples, axial_shapes, edge_offset, edge_spread, equivalent_radius, moved, quadratic_at,
 };
 use super::probe::{
-    Missed, ProbeError, ProbeOptions, ProbedBranch, add_missed, probe_skeleton, smooth,
+    Missed, ProbeError, ProbeOptions, ProbedBranch, add_missed, probe_skeleton, prune_spurs, smooth,
 };
 use super::sections::{Knot, Layout, fit_sections};
 use super::volume::Volume;
@@ -219,6 +219,7 @@ pub fn model(
             apart.extend(traced);
         }
     }
+    prune_spurs(&mut probed, options.probe.divide_sphere);
     let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
     let skeleton: Vec<Vec<DVec3>> = probed
         .iter()

@@ -21,15 +21,13 @@
 //! them. A mask or a level set (vmtk's), whose values are not fractions, is not refined.
 //!
 //! Measured (tests/partial_volume.rs, tests/reconstruct.rs): a contour 0.04 mm inside a 1 mm
-//! oblique cylinder's wall is fitted back to 0.004 mm on average, 0.015 mm at worst per
-//! plane (the grid's phase under each plane differs); at the carotid phantom's lesion
-//! throat, 1.75 voxels in radius along a vessel 18 degrees off the grid's axis, where that
-//! phase changes slowly, knots fitted to the phantom's own wall are 0.011 mm out (+2.5% in
-//! area), while an analytic waist of that shape elsewhere on the grid stays within 2.3%. The
-//! contours' own scatter between knots a fraction of a voxel apart ([`quadratic_at`]) is
-//! smoothed away by the model (`model::refine_edges`).
+//! oblique cylinder's wall is fitted back to 0.002 mm on average, 0.005 mm at worst per
+//! plane (the grid's phase under each plane differs); contours on the wall of a waist of the
+//! carotid phantom's lesion shape, 1.75 voxels in radius at its throat, stay within 0.007 mm
+//! of it. The contours' own scatter between knots a fraction of a voxel apart
+//! ([`quadratic_at`]) is smoothed away by the model (`model::refine_edges`).
 
-use glam::{DMat3, DVec2, DVec3};
+use glam::{DMat4, DVec2, DVec3, DVec4};
 use rayon::prelude::*;
 
 use super::volume::Volume;
@@ -248,41 +246,30 @@ impl AxialShape {
 }
 
 /// The [`AxialShape`] at each of a branch's knots, from their contours' areas `areas` at
-/// arc lengths `s` (increasing): the equivalent radius averaged over `window` mm either
-/// side and differenced over `window` (each contour carries the distance map's own error,
-/// which differences over the knots' spacing would blow up).
+/// arc lengths `s` (increasing): the slope and second derivative of the least-squares cubic
+/// of the equivalent radius through the knots within `window` mm either side
+/// ([`local_polynomial`]), the default where fewer than two lie on either side. A cubic's
+/// slope is the lumen's to a hundredth on the stenosis phantom's flanks (over 1.5 mm either
+/// side), and its second derivative to a tenth. The boxcar means differenced over the window
+/// that came before it read the flanks' slope a third low: on a vessel along the grid, whose
+/// knots' voxels all lie in one slice up to a quarter of a voxel off the plane, that moved the
+/// fitted wall 0.03 mm out on one flank and in on the other (+3.1% and -1.6% in area).
 pub fn axial_shapes(s: &[f64], areas: &[f64], window: f64) -> Vec<AxialShape> {
-    let radius: Vec<f64> = areas
+    let points: Vec<(f64, f64)> = s
         .iter()
-        .map(|a| (a.max(0.0) / std::f64::consts::PI).sqrt())
+        .zip(areas)
+        .map(|(&s, a)| (s, (a.max(0.0) / std::f64::consts::PI).sqrt()))
         .collect();
-    let mean = |at: f64| {
-        let near: Vec<f64> = s
-            .iter()
-            .zip(&radius)
-            .filter(|(x, _)| (**x - at).abs() <= window)
-            .map(|(_, r)| *r)
-            .collect();
-        (!near.is_empty()).then(|| near.iter().sum::<f64>() / near.len() as f64)
-    };
-    let (first, last) = match (s.first(), s.last()) {
-        (Some(&a), Some(&b)) if window > 0.0 => (a, b),
-        _ => return vec![AxialShape::default(); s.len()],
-    };
     s.iter()
-        .map(|&at| {
-            let (lo, hi) = ((at - window).max(first), (at + window).min(last));
-            match (mean(lo), mean(at), mean(hi)) {
-                (Some(a), Some(b), Some(c)) if hi > at && at > lo => {
-                    let slope = (c - a) / (hi - lo);
-                    let second = ((c - b) / (hi - at) - (b - a) / (at - lo)) / (0.5 * (hi - lo));
-                    AxialShape {
-                        slope,
-                        curvature: -second / (1.0 + slope * slope).powf(1.5),
-                    }
+        .map(|&at| match local_polynomial(&points, at, window, 3) {
+            Some(c) => {
+                let (slope, second) = (c.y, 2.0 * c.z);
+                AxialShape {
+                    slope,
+                    curvature: -second / (1.0 + slope * slope).powf(1.5),
                 }
-                _ => AxialShape::default(),
             }
+            None => AxialShape::default(),
         })
         .collect()
 }
@@ -297,28 +284,42 @@ pub fn equivalent_radius(contour: &[DVec2]) -> (f64, f64) {
 }
 
 /// The value at `at` of the least-squares quadratic through the `points` (s, value) within
-/// `window` of it: `None` unless at least two lie on each side of `at`, so that the
-/// quadratic interpolates rather than extrapolates. A lumen's size along its skeleton is
-/// such a quadratic over a few voxels (a lesion's throat and flanks too: the carotid
-/// phantom's departs from it by 0.002 mm over 1.5 mm either side), while the contours of
-/// knots a fraction of a voxel apart scatter about it by the grid's phase under each plane.
+/// `window` of it ([`local_polynomial`]). A lumen's size along its skeleton is such a
+/// quadratic over a few voxels (a lesion's throat and flanks too: the carotid phantom's
+/// departs from it by 0.002 mm over 1.5 mm either side), while the contours of knots a
+/// fraction of a voxel apart scatter about it by the grid's phase under each plane.
 pub fn quadratic_at(points: &[(f64, f64)], at: f64, window: f64) -> Option<f64> {
+    local_polynomial(points, at, window, 2).map(|c| c.x)
+}
+
+/// The coefficients (c0, c1, c2, c3) in t = s - `at` of the least-squares polynomial of
+/// `degree` (2 or 3; c3 = 0 for 2) through the `points` (s, value) within `window` of `at`:
+/// `None` unless at least two lie on each side of `at`, so that it interpolates rather than
+/// extrapolates, or where the fit is singular.
+pub fn local_polynomial(
+    points: &[(f64, f64)],
+    at: f64,
+    window: f64,
+    degree: usize,
+) -> Option<DVec4> {
     let near = points.iter().filter(|p| (p.0 - at).abs() <= window);
     let (below, above) = near.clone().fold((0, 0), |(b, a), p| {
         (b + usize::from(p.0 < at), a + usize::from(p.0 > at))
     });
-    if below < 2 || above < 2 {
+    if below < 2 || above < 2 || !(2..=3).contains(&degree) {
         return None;
     }
-    let (mut normal, mut right) = (DMat3::ZERO, DVec3::ZERO);
+    let cubic = if degree == 3 { 1.0 } else { 0.0 };
+    let (mut normal, mut right) = (DMat4::ZERO, DVec4::ZERO);
     for &(s, value) in near {
         let t = s - at;
-        let phi = DVec3::new(1.0, t, t * t);
-        normal += DMat3::from_cols(phi * phi.x, phi * phi.y, phi * phi.z);
+        let phi = DVec4::new(1.0, t, t * t, cubic * t * t * t);
+        normal += DMat4::from_cols(phi * phi.x, phi * phi.y, phi * phi.z, phi * phi.w);
         right += phi * value;
     }
+    normal.w_axis.w += 1.0 - cubic;
     let fitted = normal.inverse() * right;
-    fitted.x.is_finite().then_some(fitted.x)
+    fitted.is_finite().then_some(fitted)
 }
 
 /// `contour` ((u, v), counter-clockwise) moved outward along its normals by `delta` mm.

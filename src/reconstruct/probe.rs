@@ -17,7 +17,7 @@ use std::f64::consts::PI;
 
 use glam::DVec3;
 
-use super::contour::section_contour;
+use super::contour::{section_contour, whole_contour};
 use crate::geometry::polygon::centroid;
 use crate::geometry::{Frame, any_normal};
 
@@ -501,6 +501,100 @@ pub fn add_missed(
     Missed::Joined
 }
 
+/// `branches` without their spurs: a child that ends free before it reaches the sphere that
+/// saw it leave, `divide_sphere` times the radius where it starts, is a shallow remnant of
+/// its parent's lumen, not a vessel (noise on a crescent's flat ridge of D shows the probe's
+/// wide sphere two maxima, and the shorter ran out at 1.25 radii). Each spur is removed;
+/// where one child is left at its division, that child is joined to its parent (at the
+/// parent's end, or reversed before the root's start), and where none is, the parent ends
+/// free there. Parents are renumbered; every child still starts at its parent's end or at
+/// the root's start.
+pub fn prune_spurs(branches: &mut Vec<ProbedBranch>, divide_sphere: f64) {
+    let length = |b: &ProbedBranch| {
+        b.points
+            .windows(2)
+            .map(|w| w[0].distance(w[1]))
+            .sum::<f64>()
+    };
+    let leaf = |branches: &[ProbedBranch], i: usize| branches.iter().all(|c| c.parent != Some(i));
+    while let Some(spur) = (0..branches.len()).find(|&i| {
+        let b = &branches[i];
+        b.parent.is_some()
+            && b.free_ends[1]
+            && leaf(branches, i)
+            && b.radii
+                .first()
+                .is_some_and(|&r| length(b) < divide_sphere * r)
+    }) {
+        let Some(parent) = branches[spur].parent else {
+            return;
+        };
+        let at_end = hangs_at_end(&branches[parent], &branches[spur]);
+        remove_branch(branches, spur);
+        let parent = if parent > spur { parent - 1 } else { parent };
+        let siblings: Vec<usize> = (0..branches.len())
+            .filter(|&c| {
+                branches[c].parent == Some(parent)
+                    && hangs_at_end(&branches[parent], &branches[c]) == at_end
+            })
+            .collect();
+        let end = usize::from(at_end);
+        match siblings[..] {
+            [] => branches[parent].free_ends[end] = true,
+            [only] => join_child(branches, parent, only, at_end),
+            _ => {}
+        }
+    }
+}
+
+/// Whether `child` starts at `parent`'s end rather than at its start (the root's way back).
+fn hangs_at_end(parent: &ProbedBranch, child: &ProbedBranch) -> bool {
+    match (
+        child.points.first(),
+        parent.points.first(),
+        parent.points.last(),
+    ) {
+        (Some(&c), Some(&first), Some(&last)) => c.distance(last) <= c.distance(first),
+        _ => true,
+    }
+}
+
+/// Removes branch `index`, its children's parents and the later branches' indices moved.
+fn remove_branch(branches: &mut Vec<ProbedBranch>, index: usize) {
+    branches.remove(index);
+    for b in branches.iter_mut() {
+        b.parent = match b.parent {
+            Some(p) if p == index => None,
+            Some(p) if p > index => Some(p - 1),
+            other => other,
+        };
+    }
+}
+
+/// Joins `child`, the only one left at its division, to `parent`: its points after the
+/// junction follow the parent's end, or, at the root's start, precede it reversed; its
+/// children become the parent's.
+fn join_child(branches: &mut Vec<ProbedBranch>, parent: usize, child: usize, at_end: bool) {
+    let c = branches[child].clone();
+    let p = &mut branches[parent];
+    if at_end {
+        p.points.extend(c.points.iter().skip(1));
+        p.radii.extend(c.radii.iter().skip(1));
+        p.free_ends[1] = c.free_ends[1];
+    } else {
+        let mut points: Vec<DVec3> = c.points.iter().rev().copied().collect();
+        let mut radii: Vec<f64> = c.radii.iter().rev().copied().collect();
+        points.extend(p.points.iter().skip(1));
+        radii.extend(p.radii.iter().skip(1));
+        (p.points, p.radii) = (points, radii);
+        p.free_ends[0] = c.free_ends[1];
+    }
+    for b in branches.iter_mut().filter(|b| b.parent == Some(child)) {
+        b.parent = Some(parent);
+    }
+    remove_branch(branches, child);
+}
+
 /// What [`add_missed`] made of its seed.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Missed {
@@ -724,7 +818,13 @@ fn centred(
             }
         }
     }
-    straighten_free_ends(&mut points, &branch, line.length() / n as f64);
+    straighten_free_ends(
+        distance,
+        &mut points,
+        &branch,
+        line.length() / n as f64,
+        options,
+    );
     let radii = points.iter().map(|&p| distance(p).unwrap_or(0.0)).collect();
     ProbedBranch {
         points,
@@ -733,28 +833,66 @@ fn centred(
     }
 }
 
-/// The last stretch of each free end of `points` (a median radius of `branch`, `step` mm
-/// between points) made straight, along the line the centred points held a further stretch
-/// before it. Near a free end D is the distance to the end's face and the normal plane cuts
-/// that face: the cross-section's centroid there is the part of the lumen in front of the
-/// face, off the axis, and following it would hook the centreline's end (the vmtk aorta's
-/// iliacs turned 20 to 60 degrees in their last few millimetres, and the sections' planes,
-/// turning with them, broke the PSP weights' partition of unity into rings).
-fn straighten_free_ends(points: &mut [DVec3], branch: &ProbedBranch, step: f64) {
+/// How much further than its median radius a lumen reaches from the axis, at most, for
+/// [`straighten_free_ends`] to take it as round: the vmtk aorta's and iliacs' ends reach
+/// 1.22-1.24 median radii, the carotid phantom's up to 1.39, an ellipse of semi-axes 4 and 2
+/// mm 2.2 and the crescent phantom 6.
+const FLAT: f64 = 1.5;
+
+/// The last stretch of each free end of `points` (`step` mm apart) made straight, along
+/// the line the centred points held a further stretch before it. Near a free end D is the
+/// distance to the end's face and the normal plane cuts that face: the cross-section's
+/// centroid there is the part of the lumen in front of the face, off the axis, and following
+/// it would hook the centreline's end (the vmtk aorta's iliacs turned 20 to 60 degrees in
+/// their last few millimetres, and the sections' planes, turning with them, broke the PSP
+/// weights' partition of unity into rings). A tilted plane cuts the face as far from the end
+/// as the lumen reaches from its axis: the stretch is a median radius of `branch`, or, where
+/// the lumen is flat (the farthest point of its whole contour, [`whole_contour`], two median
+/// radii from the end, is more than [`FLAT`] median radii out), that reach. The noisy
+/// ellipse phantom's ends, 2.2 median radii wide, turned 48 degrees over their last 3 mm
+/// with a median radius's stretch. Points of the straight run where D is below 0 (outside
+/// the lumen; not where D is unknown, past the image's edge) are dropped.
+fn straighten_free_ends(
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    points: &mut Vec<DVec3>,
+    branch: &ProbedBranch,
+    step: f64,
+    options: &ProbeOptions,
+) {
     let Some(median) = branch.median_radius() else {
         return;
     };
     let n = points.len();
-    let m = (median / step).ceil();
-    if !m.is_finite() || m < 1.0 || n as f64 <= 3.0 * m + 1.0 {
+    let stretch = |length: f64| {
+        let m = (length / step).ceil();
+        (m.is_finite() && m >= 1.0 && (n as f64) > 3.0 * m + 1.0).then_some(m as usize)
+    };
+    let Some(inner) = stretch(median) else {
         return;
-    }
-    let m = m as usize;
-    for end in 0..2 {
+    };
+    let mut straightened = [0, 0];
+    for (end, straight) in straightened.iter_mut().enumerate() {
         if !branch.free_ends[end] {
             continue;
         }
         let at = |i: usize| if end == 0 { i } else { n - 1 - i };
+        let reach = (points[at(2 * inner)] - points[at(3 * inner)])
+            .try_normalize()
+            .and_then(|tangent| {
+                let frame = Frame {
+                    point: points[at(2 * inner)],
+                    tangent,
+                    normal: any_normal(tangent),
+                };
+                whole_contour(distance, &frame, median, options.min_step, f64::INFINITY)
+            })
+            .map_or(0.0, |(contour, _)| {
+                contour.iter().map(|q| q.length()).fold(0.0, f64::max)
+            });
+        let length = if reach > FLAT * median { reach } else { median };
+        let Some(m) = stretch(length) else {
+            continue;
+        };
         let (anchor, behind) = (points[at(m)], points[at(2 * m)]);
         let Some(direction) = (anchor - behind).try_normalize() else {
             continue;
@@ -762,7 +900,22 @@ fn straighten_free_ends(points: &mut [DVec3], branch: &ProbedBranch, step: f64) 
         for i in 0..m {
             points[at(i)] = anchor + direction * (step * (m - i) as f64);
         }
+        *straight = m;
     }
+    // The straight run is the hook's chord laid out at its arc's length: it ends where the
+    // lumen does (at the image's edge, where D is not known, it runs to the edge as before).
+    let outside = |p: &DVec3| distance(*p).is_some_and(|d| d <= 0.0);
+    let back = points[n - straightened[1]..]
+        .iter()
+        .rev()
+        .take_while(|p| outside(p))
+        .count();
+    points.truncate(n - back);
+    let front = points[..straightened[0]]
+        .iter()
+        .take_while(|p| outside(p))
+        .count();
+    points.drain(..front);
 }
 
 /// The latest point of a trace (`points`, radii `radii`) more than `clear` mm back along
