@@ -7,8 +7,8 @@ use angioscope::geometry::Frame;
 use angioscope::phantom::cube_fraction;
 use angioscope::reconstruct::Volume;
 use angioscope::reconstruct::partial_volume::{
-    AxialShape, EdgeSamples, axial_shapes, edge_offset, edge_spread, equivalent_radius, moved,
-    quadratic_at,
+    AxialShape, EdgeSamples, axial_shapes, edge_offset, edge_spread, equivalent_radius,
+    loft_distance, moved, quadratic_at,
 };
 use glam::{DMat3, DVec2, DVec3};
 
@@ -148,9 +148,15 @@ fn spaced() -> Vec<f64> {
 /// The fitted spread and every knot's offset, for contours `inset` inside the wall of
 /// `radius` at `at`.
 fn fitted(image: &Volume, radius: fn(f64) -> f64, at: &[f64], inset: f64) -> (f64, Vec<f64>) {
-    let samples: Vec<EdgeSamples> = knots(radius, at, inset)
+    let knots = knots(radius, at, inset);
+    let wall: Vec<_> = knots
         .iter()
-        .map(|(frame, contour, shape)| EdgeSamples::new(image, frame, contour, 1.0, *shape))
+        .map(|(frame, contour, _)| Some((frame, contour.as_slice())))
+        .collect();
+    let samples: Vec<EdgeSamples> = knots
+        .iter()
+        .enumerate()
+        .map(|(i, (_, _, shape))| EdgeSamples::new(image, &wall, i, 1.0, *shape))
         .collect();
     let spread = edge_spread(&samples, (0.05, 1.0), 0.5).unwrap();
     let offsets = samples
@@ -227,7 +233,13 @@ fn an_edge_needs_voxels_on_both_sides() {
             DVec2::new(a.cos(), a.sin()) * 0.05
         })
         .collect();
-    let inside = EdgeSamples::new(&image, &frame, &small, 0.2, AxialShape::default());
+    let inside = EdgeSamples::new(
+        &image,
+        &[Some((&frame, small.as_slice()))],
+        0,
+        0.2,
+        AxialShape::default(),
+    );
     assert!(!inside.distances.is_empty());
     assert_eq!(edge_offset(&inside, 0.15, 0.5), None);
     assert_eq!(edge_offset(&EdgeSamples::default(), 0.15, 0.5), None);
@@ -238,10 +250,59 @@ fn an_edge_needs_voxels_on_both_sides() {
         ..frame
     };
     assert!(
-        EdgeSamples::new(&image, &away, &small, 1.0, AxialShape::default())
-            .distances
-            .is_empty()
+        EdgeSamples::new(
+            &image,
+            &[Some((&away, small.as_slice()))],
+            0,
+            1.0,
+            AxialShape::default()
+        )
+        .distances
+        .is_empty()
     );
+}
+
+#[test]
+fn a_voxel_between_two_knots_is_measured_to_their_loft() {
+    // A lumen whose radius grows from 1 to 1.2 mm and whose centre moves 0.3 mm sideways
+    // over 1 mm along z: halfway, its wall is the circle of radius 1.1 about (0.15, 0).
+    let circle = |r: f64, c: f64| -> Vec<DVec2> {
+        (0..720)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / 720.0;
+                DVec2::new(c + r * a.cos(), r * a.sin())
+            })
+            .collect()
+    };
+    let frame = |z: f64| Frame {
+        point: DVec3::Z * z,
+        tangent: DVec3::Z,
+        normal: DVec3::X,
+    };
+    let (f0, f1) = (frame(0.0), frame(1.0));
+    let (c0, c1) = (circle(1.0, 0.0), circle(1.2, 0.3));
+    let wall = vec![Some((&f0, c0.as_slice())), Some((&f1, c1.as_slice()))];
+    for (x, truth) in [(1.25, 0.0), (1.0, 0.25), (1.4, -0.15), (-0.95, 0.0)] {
+        let p = DVec3::new(x, 0.0, 0.5);
+        for index in [0, 1] {
+            let d = loft_distance(&wall, index, p).unwrap();
+            assert!(
+                (d - truth).abs() < 1e-4,
+                "{x} from knot {index}: {d}, not {truth}"
+            );
+        }
+    }
+    // On a plane, the distance to its contour; beyond the last plane, or without a
+    // neighbour's contour, none.
+    let on = loft_distance(&wall, 0, DVec3::new(0.5, 0.0, 0.0)).unwrap();
+    assert!((on - 0.5).abs() < 1e-4);
+    assert_eq!(loft_distance(&wall, 1, DVec3::new(0.5, 0.0, 1.5)), None);
+    assert_eq!(
+        loft_distance(&wall[..1], 0, DVec3::new(0.5, 0.0, 0.5)),
+        None
+    );
+    let gap = vec![Some((&f0, c0.as_slice())), None];
+    assert_eq!(loft_distance(&gap, 0, DVec3::new(0.5, 0.0, 0.5)), None);
 }
 
 #[test]

@@ -442,9 +442,10 @@ fn assert_reconstructed(name: &str, fit: &PhantomFit, branches: usize, area: f64
 
 #[test]
 fn a_voxelised_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
-    // Measured worst area error 2.5%, on the lesion's distal flank (3.1% while the wall's
-    // slope along the skeleton came from boxcar means: on this tube along the grid each
-    // knot's voxels lie in one slice up to a quarter voxel off its plane).
+    // Measured worst area error 1.2%, on the lesion's distal flank: on this tube along the
+    // grid each knot's voxels lie in one slice up to a quarter voxel off its plane, and with
+    // their distances to the knot's contour moved by the wall's mean slope (not to the loft
+    // of the knots' contours) it was 2.5%, 3.1% with the slope from boxcar means.
     let fit = reconstructed_phantom("stenosis", &imaging(0.0, 0.0));
     assert!(fit.stenosis.is_some(), "the lesion is found");
     assert_reconstructed("stenosis", &fit, 1, 0.03);
@@ -453,7 +454,7 @@ fn a_voxelised_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
 #[test]
 fn a_noisy_blurred_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() {
     // Noise of a twentieth of the lumen's contrast (a CT angiogram's SNR of about 20) and a
-    // 0.2 mm point-spread. Measured worst area error 1.9% (2.8% before the contours' edges
+    // 0.2 mm point-spread. Measured worst area error 0.9% (2.8% before the contours' edges
     // were fitted, 3.5% while sections read the distance map trilinearly).
     let fit = reconstructed_phantom("stenosis", &imaging(0.05, 0.2));
     assert!(fit.stenosis.is_some(), "the lesion is found");
@@ -505,7 +506,7 @@ fn assert_flat_ridge(name: &str, imaging: &angioscope::phantom::Imaging, area: f
 
 #[test]
 fn a_noisy_elliptical_lumen_is_reconstructed_whole() {
-    // Measured worst area error 1.0% (10% while the probe turned back at the tube's end,
+    // Measured worst area error 1.1% (10% while the probe turned back at the tube's end,
     // along the long axis, and ran down the tube again), the centreline at most 3 degrees off
     // the axis (48 while only its last median radius was made straight).
     assert_flat_ridge("ellipse", &imaging(0.05, 0.2), 0.03);
@@ -514,7 +515,7 @@ fn a_noisy_elliptical_lumen_is_reconstructed_whole() {
 #[test]
 fn a_crescent_lumen_is_reconstructed_along_a_straight_centreline() {
     // The medial surface is the crescent's whole arc. Measured worst area error 0.1% clean
-    // and 1.2% with noise and blur (8.5% and 68% with the probe's zig-zag and turns), the
+    // and 1.0% with noise and blur (8.5% and 68% with the probe's zig-zag and turns), the
     // centreline at most 0.1 and 12 degrees off the axis (60 clean while its ends hooked).
     // With noise, the wide sphere sees two maxima on the flat ridge 30 mm along: the spur
     // it starts ends within 1.25 radii and is pruned (probe::prune_spurs; 46.6% and three
@@ -601,7 +602,7 @@ fn the_carotid_phantom_is_found_whole_from_a_seed_in_its_bulb() {
 
 #[test]
 fn a_noisy_blurred_carotid_phantom_keeps_its_lesions_area() {
-    // Measured worst area error 1.8% (3.0% with the median offset), near the lesion's throat.
+    // Measured worst area error 1.7% (3.0% with the median offset), near the lesion's throat.
     let fit = reconstructed_phantom("carotid", &imaging(0.05, 0.2));
     assert!(fit.stenosis.is_some(), "the lesion is found");
     assert_reconstructed("carotid", &fit, 3, 0.03);
@@ -678,7 +679,7 @@ fn the_committed_vmtk_aorta_is_reconstructed_exactly_with_aorta_and_both_iliacs(
 
 #[test]
 fn a_voxelised_tree_phantom_is_reconstructed_with_its_seven_branches() {
-    // Measured worst area error 1.0%. Before the contours' edges were fitted it was 3.2%, on
+    // Measured worst area error 0.9%. Before the contours' edges were fitted it was 3.2%, on
     // the leaves 6 to 8 mm before their tapering tips, where the lumen is about 2.6 voxels
     // across and the image's 0.5 level lies 3-4% of the area inside the wall.
     let fit = reconstructed_phantom("tree", &imaging(0.0, 0.0));
@@ -692,37 +693,8 @@ fn a_voxelised_tree_phantom_is_reconstructed_with_its_seven_branches() {
 
 #[test]
 fn a_noisy_blurred_tree_phantom_keeps_its_thin_leaves_areas() {
-    // Measured worst area error 1.9% (4.7% before the contours' edges were fitted: the 0.2 mm
+    // Measured worst area error 2.0% (4.7% before the contours' edges were fitted: the 0.2 mm
     // blur moves the image's 0.5 level further inside a thin lumen).
     let fit = reconstructed_phantom("tree", &imaging(0.05, 0.2));
     assert_reconstructed("tree", &fit, 7, 0.03);
-}
-
-#[test]
-fn zz_scratch_extent() {
-    for name in ["ellipse", "crescent", "tube"] {
-        let path = format!("{}/scenes/{name}.ron", env!("CARGO_MANIFEST_DIR"));
-        let truth = angioscope::scene::load_scene(std::path::Path::new(&path))
-            .unwrap()
-            .scene;
-        let f = angioscope::field::VesselField::new(&truth).unwrap();
-        let b = f.bounds();
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for i in 0..60 {
-            for j in 0..60 {
-                for k in 0..2000 {
-                    let p = DVec3::new(
-                        b.min.x + (b.max.x - b.min.x) * i as f64 / 59.0,
-                        b.min.y + (b.max.y - b.min.y) * j as f64 / 59.0,
-                        -5.0 + 50.0 * k as f64 / 1999.0,
-                    );
-                    if f.value(p) > 0.0 {
-                        lo = lo.min(p.z);
-                        hi = hi.max(p.z);
-                    }
-                }
-            }
-        }
-        eprintln!("SCRATCH {name} lumen z {lo:.2} .. {hi:.2} bounds {:?}", b);
-    }
 }

@@ -297,9 +297,10 @@ pub fn model(
 /// or one without two fitted knots either side, by the median offset of the fitted knots
 /// within the window (the nearest one's where none is). The median alone left each contour
 /// its own error: at the carotid phantom's lesion, knots a quarter of a voxel apart
-/// scattered by 1.5% in area about the wall, and the throat was 3.8% out (3.3% now, 2.0%
-/// with noise and blur from 3.0%). `None`, and nothing moved, where no knot's edge can be
-/// fitted.
+/// scattered by 1.5% in area about the wall, and the throat was 3.8% out (3.3% with the
+/// quadratic, 2.0% with noise and blur from 3.0%). Each knot's voxels are measured to the
+/// loft of its branch's clear knots' contours ([`EdgeSamples::new`]). `None`, and nothing
+/// moved, where no knot's edge can be fitted.
 fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolume> {
     let coarsest = fractions.spacing.max_element();
     let (band, most) = (EDGE_BAND * coarsest, coarsest);
@@ -309,12 +310,17 @@ fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolum
             let s: Vec<f64> = plan.knots.iter().map(|k| k.s).collect();
             let areas: Vec<f64> = plan.knots.iter().map(|k| signed_area(&k.contour)).collect();
             let axial = axial_shapes(&s, &areas, EDGE_WINDOW * coarsest);
-            plan.knots
-                .par_iter()
+            let wall: Vec<_> = plan
+                .knots
+                .iter()
                 .zip(&plan.clear)
+                .map(|(k, &clear)| clear.then_some((&k.frame, k.contour.as_slice())))
+                .collect();
+            (0..plan.knots.len())
+                .into_par_iter()
                 .zip(axial)
-                .map(|((k, clear), axial)| {
-                    clear.then(|| EdgeSamples::new(fractions, &k.frame, &k.contour, band, axial))
+                .map(|(i, axial)| {
+                    plan.clear[i].then(|| EdgeSamples::new(fractions, &wall, i, band, axial))
                 })
                 .collect()
         })

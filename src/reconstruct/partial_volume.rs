@@ -14,8 +14,9 @@
 //! from it (positive inside) holds about Φ((d + δ − k σ² / 2) / σ): Φ the normal
 //! distribution function, σ the edge's spread (box and point-spread together), k the wall's
 //! mean curvature k1 + k2 (the contour's 2 pi / perimeter and the wall's along the
-//! skeleton, from the lumen's radius there, [`axial_shapes`]) and δ how far the contour
-//! lies inside the wall. [`edge_offset`] fits δ to one knot's voxels ([`EdgeSamples`]) by
+//! skeleton, from the lumen's radius there, [`axial_shapes`]) and δ how far the contours
+//! lie inside the wall; d is measured to the loft of the knots' contours, so a voxel off a
+//! knot's plane is compared with the wall where it is ([`loft_distance`]). [`edge_offset`] fits δ to one knot's voxels ([`EdgeSamples`]) by
 //! Gauss-Newton; [`edge_spread`] finds the σ that explains the voxels of all knots best. No
 //! point-spread needs to be known, and the fit reads voxel values, not an interpolation of
 //! them. A mask or a level set (vmtk's), whose values are not fractions, is not refined.
@@ -43,20 +44,30 @@ pub struct EdgeSamples {
     pub curvature: f64,
 }
 
+/// A branch's wall as its knots' contours give it: each clear knot's plane and contour
+/// ((u, v) in its frame, closed, counter-clockwise), `None` for a knot whose contour is not
+/// its lumen's alone; between two neighbouring planes the wall is their contours' loft.
+pub type Wall<'a> = [Option<(&'a Frame, &'a [DVec2])>];
+
 impl EdgeSamples {
     /// The voxels of `fractions` whose centres lie within half the coarsest voxel side of
-    /// `frame`'s plane and, projected onto it, within `band` mm of `contour` ((u, v) in the
-    /// frame, closed, counter-clockwise); non-finite values are left out. `axial` is the
-    /// wall's shape along the skeleton there ([`AxialShape`]): a voxel a mm along the
-    /// tangent from the plane is compared with the wall at a ([`AxialShape::moved`]), and
-    /// the curvature is the contour's mean, 2 pi / perimeter, plus the axial one.
+    /// knot `index`'s plane in `wall` and, projected onto it, within `band` mm of its contour;
+    /// non-finite values are left out. A voxel's distance is to the wall's loft
+    /// ([`loft_distance`]): between the two knots' planes it lies between, their contours'
+    /// distances interpolated by its position between the planes. Where a neighbour is
+    /// missing (a branch's end, a junction's knot) it is to the knot's contour moved as
+    /// `axial`, the wall's shape along the skeleton there, says ([`AxialShape::moved`]).
+    /// The curvature is the contour's mean, 2 pi / perimeter, plus the axial one.
     pub fn new(
         fractions: &Volume,
-        frame: &Frame,
-        contour: &[DVec2],
+        wall: &Wall,
+        index: usize,
         band: f64,
         axial: AxialShape,
     ) -> EdgeSamples {
+        let Some(&Some((frame, contour))) = wall.get(index) else {
+            return EdgeSamples::default();
+        };
         let n = contour.len();
         let perimeter = perimeter(contour);
         let mut samples = EdgeSamples {
@@ -72,7 +83,6 @@ impl EdgeSamples {
         }
         let slab = 0.5 * fractions.spacing.max_element();
         let reach = contour.iter().map(|q| q.length()).fold(0.0, f64::max) + band;
-        let binormal = frame.binormal();
         // The index box of the disc of `reach` in the plane, `slab` thick.
         let extent = DVec3::new(
             reach * (1.0 - frame.tangent.x * frame.tangent.x).max(0.0).sqrt(),
@@ -101,29 +111,77 @@ impl EdgeSamples {
             for j in range(1) {
                 for i in range(0) {
                     let x = fractions.world(DVec3::new(i as f64, j as f64, k as f64));
-                    let r = x - frame.point;
-                    let along = r.dot(frame.tangent);
+                    let along = (x - frame.point).dot(frame.tangent);
                     if along.abs() > slab {
                         continue;
                     }
-                    let q = DVec2::new(r.dot(frame.normal), r.dot(binormal));
-                    let distance = polygon_distance(contour, q);
+                    let own = plane_distance(frame, contour, x);
                     let value = fractions.get(i, j, k).map(f64::from);
-                    let (Some(value), true) = (value, distance <= band) else {
+                    let (Some(value), true) = (value, own.abs() <= band) else {
                         continue;
                     };
                     if !value.is_finite() {
                         continue;
                     }
-                    let inside = winding_number(contour, q) != 0;
-                    let distance = if inside { distance } else { -distance };
-                    samples.distances.push(distance + axial.moved(along));
+                    let distance =
+                        loft_distance(wall, index, x).unwrap_or_else(|| own + axial.moved(along));
+                    samples.distances.push(distance);
                     samples.fractions.push(value);
                 }
             }
         }
         samples
     }
+}
+
+/// The signed distance (positive inside) from `x`, projected onto `frame`'s plane, to the
+/// `contour` in it.
+fn plane_distance(frame: &Frame, contour: &[DVec2], x: DVec3) -> f64 {
+    let r = x - frame.point;
+    let q = DVec2::new(r.dot(frame.normal), r.dot(frame.binormal()));
+    let distance = polygon_distance(contour, q);
+    if winding_number(contour, q) != 0 {
+        distance
+    } else {
+        -distance
+    }
+}
+
+/// Most knots [`loft_distance`] steps past, looking for the two planes around a voxel
+/// (knots closer than the slab a voxel is taken from).
+const LOFT_REACH: usize = 4;
+
+/// The signed distance from `x` to the loft of `wall`'s contours near knot `index`: from the
+/// knot's plane on, towards the side `x` lies on, the first two neighbouring planes that `x`
+/// lies between, and the distances to their contours weighted by how near `x` is to each
+/// plane (linear along the skeleton: a throat's curvature adds r'' h^2 / 8 between knots h
+/// apart, 0.003 mm at the carotid phantom's). `None` where a knot on the way has no contour
+/// of its own or the branch ends first. On a lumen whose centre moves along the skeleton (an
+/// eccentric lesion) the wall moves by other amounts on each side; the knot's contour moved
+/// by the mean radius's slope put the stenosis phantom's flanks 2.5% out, 1.2% with the loft.
+pub fn loft_distance(wall: &Wall, index: usize, x: DVec3) -> Option<f64> {
+    let (frame, contour) = (*wall.get(index)?)?;
+    let mut along = (x - frame.point).dot(frame.tangent);
+    let mut here = (frame, contour);
+    let forward = along > 0.0;
+    let mut at = index;
+    for _ in 0..LOFT_REACH {
+        if along == 0.0 {
+            return Some(plane_distance(here.0, here.1, x));
+        }
+        at = if forward { at + 1 } else { at.checked_sub(1)? };
+        let next = (*wall.get(at)?)?;
+        let next_along = (x - next.0.point).dot(next.0.tangent);
+        if along * next_along <= 0.0 {
+            let w = along / (along - next_along);
+            return Some(
+                (1.0 - w) * plane_distance(here.0, here.1, x)
+                    + w * plane_distance(next.0, next.1, x),
+            );
+        }
+        (here, along) = (next, next_along);
+    }
+    None
 }
 
 /// Distance from `q` to the closed polygon `contour`.
@@ -253,7 +311,9 @@ impl AxialShape {
 /// side), and its second derivative to a tenth. The boxcar means differenced over the window
 /// that came before it read the flanks' slope a third low: on a vessel along the grid, whose
 /// knots' voxels all lie in one slice up to a quarter of a voxel off the plane, that moved the
-/// fitted wall 0.03 mm out on one flank and in on the other (+3.1% and -1.6% in area).
+/// fitted wall 0.03 mm out on one flank and in on the other (+3.1% and -1.6% in area). The
+/// slope serves [`EdgeSamples`] only where the loft has no neighbouring contour; the
+/// curvature serves the edge model's lag everywhere.
 pub fn axial_shapes(s: &[f64], areas: &[f64], window: f64) -> Vec<AxialShape> {
     let points: Vec<(f64, f64)> = s
         .iter()
