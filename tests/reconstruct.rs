@@ -462,6 +462,18 @@ fn a_noisy_blurred_stenosis_phantom_is_reconstructed_with_its_area_and_lesion() 
 }
 
 #[test]
+fn the_tube_bend_and_aneurysm_phantoms_are_reconstructed_within_their_area() {
+    // Measured worst area error, clean and with noise and blur: tube 0.08 and 0.8%, bend 0.4
+    // and 0.9%, aneurysm 0.6 and 0.7%.
+    for name in ["tube", "bend", "aneurysm"] {
+        for (noise, blur) in [(0.0, 0.0), (0.05, 0.2)] {
+            let fit = reconstructed_phantom(name, &imaging(noise, blur));
+            assert_reconstructed(name, &fit, 1, 0.03);
+        }
+    }
+}
+
+#[test]
 fn a_voxelised_elliptical_lumen_is_reconstructed_whole() {
     // Semi-axes 4 and 2 mm: D at the axis is 2 mm, so the thesis's square (side 3 r + 1
     // voxel, 6.5 mm) cuts the long axis; the square grows until the contour closes inside
