@@ -160,7 +160,20 @@ fn start_outside_the_lumen_moves_to_the_skeleton() {
 
 #[test]
 fn tour_of_tree_stays_inside_turns_smoothly_and_ends_at_the_end() {
-    let scene = common::scene("tree");
+    tour_stays_inside_turns_smoothly_and_ends_at_the_end("tree");
+}
+
+#[test]
+fn tour_of_the_reconstructed_vmtk_aorta_stays_inside_the_real_aorta() {
+    // The scene `reconstruct` made from vmtk's segmentation of an MR angiogram: the aorta
+    // and both iliacs, flown out and back.
+    tour_stays_inside_turns_smoothly_and_ends_at_the_end("vmtk-aorta");
+}
+
+/// The autopilot's tour of scene `name`: every branch flown to within a millimetre of its
+/// end, F > 0 at every frame, turning no faster than the limit, ending at the route's end.
+fn tour_stays_inside_turns_smoothly_and_ends_at_the_end(name: &str) {
+    let scene = common::scene(name);
     let field = VesselField::new(&scene).unwrap();
     let skeleton = Skeleton::new(&scene);
     let route = Route::tour(&skeleton).unwrap();
