@@ -9,9 +9,12 @@
 //! - [`app`]: the explorer: its state, input, panels and window.
 //! - [`record`]: fly-through recordings, headless, to video or PNG frames.
 //! - [`reconstruct`]: models from segmented images.
+//! - [`files`]: inputs read and outputs written without loss; [`budget`]: the memory an input
+//!   may take.
 
 pub mod analysis;
 pub mod app;
+pub mod budget;
 pub mod field;
 pub mod files;
 pub mod geometry;

@@ -3,7 +3,7 @@
 //! Text is set in Ubuntu Light embedded from `epaint_default_fonts` through plotters'
 //! pure-Rust `ab_glyph` renderer, so plots need no system font or fontconfig.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::OnceLock;
 
 use anyhow::{Context, Result, bail};
@@ -24,34 +24,42 @@ pub type PlotCurve<'a> = (&'a str, &'a AreaCurve, &'a [Lesion]);
 /// Writes a plot of `curves` to `path`, PNG or SVG by its extension: area (mm^2, top panel)
 /// and circle-equivalent diameter (mm, bottom panel) against s for each branch, lesion extents
 /// shaded and labelled with % area and % diameter stenosis (or % dilation) at the extreme,
-/// junction samples grey, invalid samples left out. The file is written to a temporary
-/// sibling and renamed, so `path` is never left half written.
+/// junction samples grey, invalid samples left out. The plot is drawn in memory and written
+/// by [`crate::files::write_atomically`], so `path` is never left half written.
 pub fn plot_area(curves: &[PlotCurve<'_>], path: &Path) -> Result<()> {
     register_fonts()?;
     let extension = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let temp = temp_path(path)?;
-    let drawn = match extension.as_deref() {
+    let bytes = match extension.as_deref() {
         Some("png") => {
-            let root = BitMapBackend::new(&temp, SIZE).into_drawing_area();
-            draw(&root, curves).and_then(|()| Ok(root.present()?))
+            let (width, height) = SIZE;
+            let mut rgb = vec![0; 3 * width as usize * height as usize];
+            {
+                let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
+                draw(&root, curves)?;
+                root.present()?;
+            }
+            let rgba: Vec<u8> = rgb
+                .chunks(3)
+                .flat_map(|c| [c[0], c[1], c[2], 255])
+                .collect();
+            crate::render::encode_png(width, height, &rgba)?
         }
         Some("svg") => {
-            let root = SVGBackend::new(&temp, SIZE).into_drawing_area();
-            draw(&root, curves).and_then(|()| Ok(root.present()?))
+            let mut svg = String::new();
+            {
+                let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+                draw(&root, curves)?;
+                root.present()?;
+            }
+            svg.into_bytes()
         }
-        _ => bail!("plot file {} must end in .png or .svg", path.display()),
+        _ => bail!("{}: a plot must end in .png or .svg", path.display()),
     };
-    let renamed = drawn.and_then(|()| {
-        std::fs::rename(&temp, path).with_context(|| format!("writing {}", path.display()))
-    });
-    if renamed.is_err() {
-        // The temporary file may not exist; a failure to remove it changes nothing.
-        let _ = std::fs::remove_file(&temp);
-    }
-    renamed
+    crate::files::write_atomically(path, &bytes)
+        .with_context(|| format!("{}: cannot write the plot", path.display()))
 }
 
 /// Registers the embedded font as plotters' sans-serif, once per process.
@@ -69,17 +77,6 @@ pub(crate) fn register_fonts() -> Result<()> {
         bail!("the embedded plot font could not be read");
     }
     Ok(())
-}
-
-/// `.<name>.<pid>.tmp.<ext>` beside `path`: same file system, and the same extension, which
-/// the bitmap encoder reads the format from.
-fn temp_path(path: &Path) -> Result<PathBuf> {
-    let name = path
-        .file_name()
-        .and_then(|n| n.to_str())
-        .with_context(|| format!("plot path {} has no file name", path.display()))?;
-    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-    Ok(path.with_file_name(format!(".{name}.{}.tmp.{extension}", std::process::id())))
 }
 
 /// Which quantity a panel shows.

@@ -424,8 +424,15 @@ pub struct Overlap {
 }
 
 /// The [`Overlap`] of `field` with `segmentation` of `volume`, over the volume's voxels
-/// (world positions by [`Volume::world`], LPS like scenes).
-pub fn dice(field: &VesselField, volume: &Volume, segmentation: &Segmentation) -> Overlap {
+/// (world positions by [`Volume::world`], LPS like scenes). A reference that segments
+/// nothing, everything or most of its grid is refused as `reconstruct` refuses it
+/// ([`crate::reconstruct::distance::plausible`]): a Dice of 0 against it says nothing.
+pub fn dice(
+    field: &VesselField,
+    volume: &Volume,
+    segmentation: &Segmentation,
+) -> Result<Overlap, crate::reconstruct::DistanceError> {
+    crate::reconstruct::distance::plausible(volume, segmentation)?;
     let inside = crate::reconstruct::distance::inside(volume, segmentation);
     let [nx, ny, _] = volume.dims;
     let (reference, ours, both) = inside
@@ -443,12 +450,12 @@ pub fn dice(field: &VesselField, volume: &Volume, segmentation: &Segmentation) -
         })
         .reduce(|| (0, 0, 0), |x, y| (x.0 + y.0, x.1 + y.1, x.2 + y.2));
     let total = reference + ours;
-    Overlap {
+    Ok(Overlap {
         reference,
         ours,
         both,
         dice: (total > 0).then(|| 2.0 * both as f64 / total as f64),
-    }
+    })
 }
 
 /// Each branch's C^2 centreline ([`branch_centerline`]) sampled every `step` mm and at its

@@ -65,13 +65,16 @@ pub struct Ending {
 
 /// Opens the window on `explorer` and runs until it is closed (or `exit_after` frames).
 pub fn run(explorer: Explorer, options: ViewOptions) -> Result<Option<Ending>> {
-    let event_loop = EventLoop::new().map_err(|e| {
-        anyhow!(
-            "cannot open a window: {e}. The explorer needs a display (X11 or Wayland: is DISPLAY \
-             or WAYLAND_DISPLAY set?); without one, run it under Xvfb (xvfb-run angioscope \
-             view ...) or use `angioscope render` for headless images"
-        )
-    })?;
+    const NO_DISPLAY: &str = "The explorer needs a display (X11 or Wayland); without one, run it \
+         under Xvfb (xvfb-run angioscope view ...) or use `angioscope render` for headless images";
+    #[cfg(all(unix, not(target_os = "macos")))]
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        anyhow::bail!(
+            "cannot open a window: neither DISPLAY nor WAYLAND_DISPLAY is set. {NO_DISPLAY}"
+        );
+    }
+    let event_loop =
+        EventLoop::new().map_err(|e| anyhow!("cannot open a window ({e}). {NO_DISPLAY}"))?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let mut app = App {
         title: explorer.scene.name.clone(),

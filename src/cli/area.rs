@@ -1,14 +1,14 @@
 //! `angioscope area FILE [--branch N] [--step MM] [--csv F] [--plot F] [--json]`
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use angioscope::analysis::area::DEFAULT_STEP;
 use angioscope::analysis::{
     AreaCurve, Lesion, LesionConfig, LesionKind, area_curve, find_lesions, plot_area,
 };
 use angioscope::field::VesselField;
-use angioscope::files::write_atomically;
+use angioscope::files::{Output, check_outputs, write_atomically};
 use angioscope::scene::Scene;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -82,6 +82,23 @@ pub fn measure(
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let mut outputs = Vec::new();
+    if let Some(csv) = &args.csv {
+        outputs.push(Output {
+            flag: "--csv",
+            path: csv,
+            extensions: &["csv"],
+        });
+    }
+    if let Some(plot) = &args.plot {
+        outputs.push(Output {
+            flag: "--plot",
+            path: plot,
+            extensions: &["png", "svg"],
+        });
+    }
+    let inputs: Vec<&Path> = args.file.as_deref().into_iter().collect();
+    check_outputs(&inputs, &outputs)?;
     let (scene, field) = super::open(args.file.as_deref())?;
     let areas = measure(&scene, &field, args.branch, args.step)?;
     if let Some(path) = &args.csv {

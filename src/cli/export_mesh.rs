@@ -23,7 +23,7 @@ use angioscope::analysis::mesh::{
     signed_volume, stl::stl_bytes,
 };
 use angioscope::field::VesselField;
-use angioscope::files::write_atomically;
+use angioscope::files::{Output, check_outputs, write_atomically};
 use anyhow::{Context, Result, bail};
 use indicatif::ProgressBar;
 
@@ -66,6 +66,14 @@ fn format_of(path: &Path) -> Result<Format> {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    check_outputs(
+        &[&args.file],
+        &[Output {
+            flag: "-o",
+            path: &args.output,
+            extensions: &["stl", "ply", "obj"],
+        }],
+    )?;
     let format = format_of(&args.output)?;
     if let Some(v) = args.voxel
         && !(v > 0.0 && v.is_finite())

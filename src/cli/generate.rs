@@ -5,12 +5,12 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use angioscope::field::VesselField;
-use angioscope::files::write_atomically;
+use angioscope::files::{Output, check_outputs, write_atomically};
 use angioscope::phantom::{Imaging, PHANTOMS, Sampling, build, design, voxel_to_fit, voxelise};
 use angioscope::reconstruct::Volume;
 use angioscope::reconstruct::volume::write_metaimage;
 use angioscope::scene::{Scene, parse_scene, save_scene, write_scene};
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -72,16 +72,27 @@ fn parse_dims(text: &str) -> Result<[usize; 3], String> {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    if let Some(volume) = &args.volume
-        && !volume
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("mha"))
-    {
-        bail!(
-            "{}: the volume is written as MetaImage; name it .mha",
-            volume.display()
-        );
+    let truth = truth_path(&args.output);
+    let mut outputs = vec![
+        Output {
+            flag: "-o",
+            path: &args.output,
+            extensions: &["ron"],
+        },
+        Output {
+            flag: "the truth table",
+            path: &truth,
+            extensions: &["csv"],
+        },
+    ];
+    if let Some(volume) = &args.volume {
+        outputs.push(Output {
+            flag: "--volume",
+            path: volume,
+            extensions: &["mha"],
+        });
     }
+    check_outputs(&[], &outputs)?;
     let design = design(&args.name).ok_or_else(|| {
         anyhow!(
             "unknown phantom {:?}; known: {}",
@@ -99,7 +110,6 @@ pub fn run(args: Args) -> Result<()> {
         None => None,
     };
     save_scene(&phantom.scene, &args.output)?;
-    let truth = truth_path(&args.output);
     let mut csv = String::from("branch,s,area\n");
     for (b, s, a) in &phantom.truth {
         csv.push_str(&format!("{b},{s},{a}\n"));

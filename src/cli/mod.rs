@@ -36,6 +36,10 @@ const DEFAULT_NAME: &str = "<embedded carotid.ron>";
 pub struct Args {
     #[command(subcommand)]
     command: Option<Command>,
+    /// The memory an input may take, e.g. 4G or 512M [default: half the machine's memory]:
+    /// a file that needs more is refused before it is read.
+    #[arg(long, global = true, value_name = "SIZE", value_parser = angioscope::budget::parse_size)]
+    max_memory: Option<u64>,
 }
 
 #[derive(Subcommand)]
@@ -71,6 +75,9 @@ enum Command {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    if let Some(bytes) = args.max_memory {
+        angioscope::budget::set_budget(bytes);
+    }
     match args.command {
         Some(Command::View(a)) => view::run_view(a),
         Some(Command::Check(a)) => check::run(a),

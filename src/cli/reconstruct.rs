@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use angioscope::files::{Output, check_outputs};
+use angioscope::reconstruct::distance::plausible;
 use angioscope::reconstruct::model::{ModelOptions, model};
 use angioscope::reconstruct::{Segmentation, Volume, read_volume, signed_distance};
 use angioscope::scene::save_scene;
@@ -114,10 +116,19 @@ fn warn_non_finite(input: &Path, volume: &Volume) {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    check_outputs(
+        &[&args.input],
+        &[Output {
+            flag: "-o",
+            path: &args.output,
+            extensions: &["ron"],
+        }],
+    )?;
     let started = Instant::now();
     let segmentation = args.segmentation.segmentation();
     let bar = stage("reading the volume");
     let volume = read_volume(&args.input)?;
+    plausible(&volume, &segmentation).map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
     bar.set_message("signed distance");
     let distance = signed_distance(&volume, &segmentation)
         .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
@@ -130,7 +141,7 @@ pub fn run(args: Args) -> Result<()> {
     });
     let notes = format!(
         "Reconstructed by `angioscope reconstruct` from {} ({}x{}x{} voxels of {:.3} x {:.3} x \
-         {:.3} mm, {:?}). Skeleton by a probing sphere ({} local radii, divisions seen at {}, \
+         {:.3} mm, {}). Skeleton by a probing sphere ({} local radii, divisions seen at {}, \
          a second vessel at least {} as deep), seed {}, smoothed over {} median radius (doubled \
          up to {} times while no point comes {} voxel shallower); knots at most {} of the branch's radius \
          apart and {} rad of bend, at least a voxel's largest side; contours by marching \
@@ -174,7 +185,7 @@ pub fn run(args: Args) -> Result<()> {
         },
     )
     .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
-    let (scene, reports) = (built.scene, built.branches);
+    let (scene, reports, left_out) = (built.scene, built.branches, built.left_out);
     bar.finish_and_clear();
     save_scene(&scene, &args.output)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
@@ -185,6 +196,9 @@ pub fn run(args: Args) -> Result<()> {
         scene.section_count(),
         started.elapsed().as_secs_f64()
     );
+    for left in &left_out {
+        eprintln!("warning: left out {left}");
+    }
     if let Some(pv) = built.partial_volume {
         eprintln!(
             "  edge fit: spread {:.3} mm over {} knots; contours moved out by {:.3} mm (median), \
@@ -193,10 +207,13 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     for (b, (branch, r)) in scene.branches.iter().zip(&reports).enumerate() {
+        let parent = match branch.parent {
+            Some(p) => format!("child of {p} \"{}\"", scene.branches[p].name),
+            None => "a root".into(),
+        };
         eprintln!(
-            "  {b} {}: parent {:?}, {:.1} mm, radius {:.2}-{:.2} mm, {} knots{}",
+            "  {b} {}: {parent}, {:.1} mm, radius {:.2}-{:.2} mm, {} knots{}",
             branch.name,
-            branch.parent,
             r.length,
             r.radius.0,
             r.radius.1,

@@ -6,10 +6,11 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use angioscope::files::{Output, check_outputs};
 use angioscope::navigation::Skeleton;
 use angioscope::record::{
-    FlightOptions, PathSample, RecordOptions, RecordScene, RouteSpec, flight, read_path, record,
-    resample,
+    FlightOptions, OutputKind, PathSample, RecordOptions, RecordScene, RouteSpec, flight,
+    path_csv_location, read_path, record, resample,
 };
 use angioscope::render::Gpu;
 use anyhow::{Result, anyhow};
@@ -56,6 +57,27 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let kind = OutputKind::of(&args.output)?;
+    let path_csv = path_csv_location(&args.output, kind);
+    let mut inputs: Vec<&Path> = vec![&args.file];
+    inputs.extend(args.path_in.as_deref());
+    // A frames directory that does not exist yet is made, with its folders, and holds no input.
+    let mut outputs = Vec::new();
+    if kind.is_video() {
+        outputs.push(Output {
+            flag: "-o",
+            path: &args.output,
+            extensions: &["mp4", "webm"],
+        });
+    }
+    if kind.is_video() || args.output.is_dir() {
+        outputs.push(Output {
+            flag: "the camera path",
+            path: &path_csv,
+            extensions: &["csv"],
+        });
+    }
+    check_outputs(&inputs, &outputs)?;
     let (scene, field) = super::open(Some(&args.file))?;
     let skeleton = Skeleton::new(&scene);
     let samples = match &args.path_in {

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use angioscope::field::VesselField;
+use angioscope::files::{Output, check_outputs};
 use angioscope::render::{Camera, Gpu, Marching, Renderer, Shot, ViewKind, save_png};
 use angioscope::scene::Scene;
 use anyhow::{Context, Result, bail, ensure};
@@ -111,6 +112,14 @@ pub fn inside_camera(camera: Option<Camera>, scene: &Scene, field: &VesselField)
 }
 
 pub fn run(args: Args) -> Result<()> {
+    check_outputs(
+        &[&args.file],
+        &[Output {
+            flag: "-o",
+            path: &args.output,
+            extensions: &["png"],
+        }],
+    )?;
     let (scene, field) = super::open(Some(&args.file))?;
     let camera = inside_camera(args.camera, &scene, &field)?;
     let bounds = field.bounds();

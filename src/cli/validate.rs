@@ -33,6 +33,7 @@ use angioscope::analysis::validate::{
     skeleton_distance, summarise, surface_distances, surface_mesh,
 };
 use angioscope::field::VesselField;
+use angioscope::files::{Output, check_outputs};
 use angioscope::reconstruct::read_volume;
 use anyhow::{Context, Result, anyhow, bail};
 use glam::DVec3;
@@ -107,15 +108,16 @@ pub fn run(args: Args) -> Result<()> {
         FrameArg::Lps => ReferenceFrame::Lps,
         FrameArg::Ras => ReferenceFrame::Ras,
     };
-    if let Some(map) = &args.curvature_map
-        && map
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            != Some("png".into())
-    {
-        bail!("--curvature-map {} must end in .png", map.display());
-    }
+    let outputs: Vec<Output<'_>> = args
+        .curvature_map
+        .iter()
+        .map(|path| Output {
+            flag: "--curvature-map",
+            path,
+            extensions: &["png"],
+        })
+        .collect();
+    check_outputs(&[&args.scene, &args.against], &outputs)?;
     let reference = read_reference(&args.against, frame)?;
     if args.curvature_map.is_some() && !matches!(reference, Reference::Surface(_)) {
         bail!(
@@ -128,6 +130,12 @@ pub fn run(args: Args) -> Result<()> {
     if field.bounds().is_empty() {
         bail!("{name}: the scene has no sections, so no surface");
     }
+    let points: Vec<DVec3> = match &reference {
+        Reference::Surface(mesh) => mesh.vertices.clone(),
+        Reference::Centerline(lines) => lines.iter().flatten().copied().collect(),
+        Reference::Volume(_) => Vec::new(),
+    };
+    check_frame(&field, &points, args.reference_frame, &args.against)?;
     let figures = match reference {
         Reference::Surface(mesh) => {
             surface_figures(&field, &mesh, args.voxel, args.curvature_map.as_deref())?
@@ -179,7 +187,8 @@ pub fn run(args: Args) -> Result<()> {
             let t = Instant::now();
             let spinner = ProgressBar::new_spinner().with_message("Dice over the voxels");
             spinner.enable_steady_tick(std::time::Duration::from_millis(120));
-            let overlap = dice(&field, &volume, &segmentation);
+            let overlap = dice(&field, &volume, &segmentation)
+                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
             spinner.finish_and_clear();
             eprintln!("Dice: {:.2} s", t.elapsed().as_secs_f64());
             let dice = overlap.dice.ok_or_else(|| {
@@ -271,6 +280,53 @@ fn read_reference(path: &Path, frame: ReferenceFrame) -> Result<Reference> {
         "{}: unknown reference format; use a surface (.stl, .vtp), a centreline (.vtp) or a \
          volume (.mha, .mhd, .nii, .nii.gz, .nrrd, .nhdr)",
         path.display()
+    )
+}
+
+/// Refuses a surface or centreline reference whose `points` (already in LPS) lie wholly
+/// apart from the scene: no figure against it would mean anything. Where they would meet the
+/// scene mirrored in x and y, the reference is in the other frame, and the message says so.
+fn check_frame(field: &VesselField, points: &[DVec3], frame: FrameArg, path: &Path) -> Result<()> {
+    if points.is_empty() {
+        return Ok(());
+    }
+    let (lo, hi) = points.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    let scene = field.bounds().padded(5.0);
+    let meets = |lo: DVec3, hi: DVec3| lo.cmple(scene.max).all() && hi.cmpge(scene.min).all();
+    if meets(lo, hi) {
+        return Ok(());
+    }
+    let mirror = DVec3::new(-1.0, -1.0, 1.0);
+    let (mirrored_lo, mirrored_hi) = (
+        (lo * mirror).min(hi * mirror),
+        (lo * mirror).max(hi * mirror),
+    );
+    let shown = |lo: DVec3, hi: DVec3| {
+        format!(
+            "x {:.1} to {:.1}, y {:.1} to {:.1}, z {:.1} to {:.1} mm",
+            lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
+        )
+    };
+    let (this, other) = match frame {
+        FrameArg::Lps => ("LPS", "ras"),
+        FrameArg::Ras => ("RAS", "lps"),
+    };
+    let advice = if meets(mirrored_lo, mirrored_hi) {
+        format!(
+            "; mirrored in x and y it meets the scene, so the reference is likely in the other \
+             frame: give --reference-frame {other}"
+        )
+    } else {
+        String::new()
+    };
+    bail!(
+        "{}: read as {this}, the reference spans {}, apart from the scene's {}{advice}",
+        path.display(),
+        shown(lo, hi),
+        shown(scene.min, scene.max)
     )
 }
 

@@ -1,9 +1,10 @@
 //! `angioscope view`: the explorer window.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use angioscope::app::{Explorer, RecordSettings, Script, ViewOptions, run};
+use angioscope::app::{Explorer, RecordSettings, RenderScale, Script, ViewOptions, run};
+use angioscope::files::{Output, check_outputs};
 use angioscope::record::OutputKind;
 use anyhow::{Result, anyhow, bail};
 
@@ -26,6 +27,11 @@ pub struct Args {
     /// The window's inner size, pixels [default: 1280x720].
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     size: Option<(u32, u32)>,
+    /// The inside view's resolution at the start, a fraction of the window's (0.05 to 1);
+    /// auto render scale adjusts it from there, a slow adapter's first frames come sooner
+    /// [default: 1].
+    #[arg(long, value_name = "S")]
+    render_scale: Option<f64>,
     /// Recordings (F9, F8) go into this folder [default: the current directory].
     #[arg(long, value_name = "DIR")]
     record_to: Option<PathBuf>,
@@ -76,8 +82,32 @@ impl Args {
 }
 
 pub fn run_view(args: Args) -> Result<()> {
+    let inputs: Vec<&Path> = args
+        .file
+        .iter()
+        .chain(&args.script)
+        .map(PathBuf::as_path)
+        .collect();
+    let outputs: Vec<Output<'_>> = args
+        .screenshot
+        .iter()
+        .map(|path| Output {
+            flag: "--screenshot",
+            path,
+            extensions: &["png"],
+        })
+        .collect();
+    check_outputs(&inputs, &outputs)?;
     let script = args.script.as_deref().map(Script::load).transpose()?;
     let record = args.record_settings()?;
+    if let Some(scale) = args.render_scale
+        && !(RenderScale::MIN..=1.0).contains(&scale)
+    {
+        bail!(
+            "--render-scale must be {} to 1, not {scale}",
+            RenderScale::MIN
+        );
+    }
     let (scene, field) = super::open(args.file.as_deref())?;
     let progress = indicatif::ProgressBar::new_spinner().with_message(format!(
         "area curves of {} branches for the plot",
@@ -86,7 +116,10 @@ pub fn run_view(args: Args) -> Result<()> {
     progress.enable_steady_tick(Duration::from_millis(100));
     let explorer = Explorer::new(&super::scene_name(args.file.as_deref()), scene, field);
     progress.finish_and_clear();
-    let explorer = explorer.map_err(|e| anyhow!(e))?;
+    let mut explorer = explorer.map_err(|e| anyhow!(e))?;
+    if let Some(scale) = args.render_scale {
+        explorer.scale.scale = scale;
+    }
     for m in &explorer.messages {
         eprintln!("{m}");
     }

@@ -72,43 +72,77 @@ pub enum SimplicityDefect {
     EdgesIntersect(usize, usize),
 }
 
-/// The first reason, in index order, why `poly` is not a simple polygon, or `None` if it is.
+/// A reason why `poly` is not a simple polygon, or `None` if it is.
 ///
 /// Simple means: at least 3 vertices, no two vertices equal, no two non-adjacent edges
 /// intersecting or touching, and no two adjacent edges overlapping beyond their shared vertex
-/// (a spike that folds back on itself). O(n^2).
+/// (a spike that folds back on itself). Repeated vertices are found by sorting, crossing edges
+/// by a sweep along x that tests only edges whose boxes overlap: O(n log n + k) for k such
+/// pairs, which is O(n) for a vessel's contour (only a comb-like polygon whose edges all span
+/// one x range costs O(n^2), which is why scenes bound the vertex count). Of the defects the
+/// sweep meets it reports the first, so the same polygon always gets the same reason.
 pub fn simplicity_defect(poly: &[DVec2]) -> Option<SimplicityDefect> {
     let n = poly.len();
     if n < 3 {
         return Some(SimplicityDefect::TooFewVertices);
     }
-    for i in 0..n {
-        for j in i + 1..n {
-            if poly[i] == poly[j] {
-                return Some(SimplicityDefect::RepeatedVertex(i, j));
-            }
-        }
+    let by_position = |a: &usize, b: &usize| {
+        let (p, q) = (poly[*a], poly[*b]);
+        p.x.total_cmp(&q.x).then(p.y.total_cmp(&q.y)).then(a.cmp(b))
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_unstable_by(by_position);
+    let repeated = order
+        .windows(2)
+        .filter(|w| poly[w[0]] == poly[w[1]])
+        .map(|w| (w[0].min(w[1]), w[0].max(w[1])))
+        .min();
+    if let Some((a, b)) = repeated {
+        return Some(SimplicityDefect::RepeatedVertex(a, b));
     }
+
     let edge = |i: usize| (poly[i], poly[(i + 1) % n]);
-    for i in 0..n {
-        for j in i + 1..n {
-            let (a, b) = edge(i);
-            let (c, d) = edge(j);
-            let bad = if j == i + 1 {
-                // Share b == c: overlap iff d lies on a-b or a lies on c-d.
-                adjacent_edges_overlap(a, b, d)
-            } else if i == 0 && j == n - 1 {
-                // Share a == d.
-                adjacent_edges_overlap(b, a, c)
-            } else {
-                segments_intersect(a, b, c, d)
-            };
-            if bad {
+    let low_x = |i: usize| {
+        let (a, b) = edge(i);
+        a.x.min(b.x)
+    };
+    let mut edges: Vec<usize> = (0..n).collect();
+    edges.sort_unstable_by(|&i, &j| low_x(i).total_cmp(&low_x(j)).then(i.cmp(&j)));
+    // Edges whose x range may still overlap the next edge's: (index, high x, low y, high y).
+    let mut active: Vec<(usize, f64, f64, f64)> = Vec::new();
+    for &j in &edges {
+        let (c, d) = edge(j);
+        let (x0, y0, y1) = (c.x.min(d.x), c.y.min(d.y), c.y.max(d.y));
+        active.retain(|&(_, x1, _, _)| x1 >= x0);
+        for &(i, _, a_y0, a_y1) in &active {
+            if a_y0 > y1 || y0 > a_y1 {
+                continue;
+            }
+            let (i, j) = (i.min(j), i.max(j));
+            if edges_meet(poly, i, j) {
                 return Some(SimplicityDefect::EdgesIntersect(i, j));
             }
         }
+        active.push((j, c.x.max(d.x), y0, y1));
     }
     None
+}
+
+/// Whether edges `i < j` of `poly` meet where a simple polygon's may not: beyond their
+/// shared vertex for adjacent edges, anywhere for others.
+fn edges_meet(poly: &[DVec2], i: usize, j: usize) -> bool {
+    let n = poly.len();
+    let (a, b) = (poly[i], poly[(i + 1) % n]);
+    let (c, d) = (poly[j], poly[(j + 1) % n]);
+    if j == i + 1 {
+        // Share b == c: overlap iff d lies on a-b or a lies on c-d.
+        adjacent_edges_overlap(a, b, d)
+    } else if i == 0 && j == n - 1 {
+        // Share a == d.
+        adjacent_edges_overlap(b, a, c)
+    } else {
+        segments_intersect(a, b, c, d)
+    }
 }
 
 /// Whether `poly` is a simple polygon (see [`simplicity_defect`]).

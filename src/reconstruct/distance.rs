@@ -97,6 +97,27 @@ pub enum Segmentation {
     Fraction,
 }
 
+impl std::fmt::Display for Segmentation {
+    /// How the notes and messages name it: `a binary mask`, `label 3`, `a level set, negative
+    /// inside`, `lumen fractions`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Segmentation::Mask => write!(f, "a binary mask"),
+            Segmentation::Label(label) => write!(f, "label {label}"),
+            Segmentation::LevelSet { inside_negative } => write!(
+                f,
+                "a level set, {} inside",
+                if *inside_negative {
+                    "negative"
+                } else {
+                    "positive"
+                }
+            ),
+            Segmentation::Fraction => write!(f, "lumen fractions"),
+        }
+    }
+}
+
 impl Segmentation {
     /// Whether a voxel of value `value` is inside.
     fn contains(self, value: f32) -> bool {
@@ -166,22 +187,37 @@ pub enum DistanceError {
     #[error("the direction matrix is not orthonormal: |DᵀD − I| = {0:.3e}")]
     Direction(f64),
     #[error(
-        "the segmentation has no voxel inside: {}; values range from {min} to {max}",
+        "the segmentation has no voxel inside: {}; values range from {min} to {max}.{hint}",
         .segmentation.absent()
     )]
     NoneInside {
         segmentation: Segmentation,
         min: f32,
         max: f32,
+        hint: String,
     },
     #[error(
-        "the segmentation has every voxel inside ({}), so no boundary; values range from {min} to {max}",
+        "the segmentation has every voxel inside ({}), so no boundary; values range from {min} \
+         to {max}.{hint}",
         .segmentation.everywhere()
     )]
     AllInside {
         segmentation: Segmentation,
         min: f32,
         max: f32,
+        hint: String,
+    },
+    #[error(
+        "read as {segmentation}, {percent:.1}% of the grid is inside, more than a vessel fills \
+         its image ({}%); values range from {min} to {max}.{hint}",
+        MOST_INSIDE * 100.0
+    )]
+    MostlyInside {
+        segmentation: Segmentation,
+        percent: f64,
+        min: f32,
+        max: f32,
+        hint: String,
     },
     /// Level set values the boundary reads (at a crossing's ends and their 6-neighbours)
     /// that are NaN or infinite: `count` of them, the first in memory order at `voxel`
@@ -283,6 +319,117 @@ pub fn inside(volume: &Volume, segmentation: &Segmentation) -> Vec<bool> {
         .collect()
 }
 
+/// The most of a grid a lumen may fill: a vessel tree fills a few percent of its image, a
+/// cropped vessel or aneurysm up to about half. More means the segmentation is read the wrong
+/// way round (a level set without `--inside`, a mask of the background).
+pub const MOST_INSIDE: f64 = 0.75;
+
+/// Refuses a segmentation of `volume` that a vessel's could not be: one whose inside voxels
+/// (by [`inside`]) are none, all, or more than [`MOST_INSIDE`] of the grid, saying what the
+/// values look like and which reading of them fits. `reconstruct` and `validate` check their
+/// inputs by it; the signed distance itself needs only a boundary.
+pub fn plausible(volume: &Volume, segmentation: &Segmentation) -> Result<(), DistanceError> {
+    refuse(
+        volume,
+        segmentation,
+        &inside(volume, segmentation),
+        MOST_INSIDE,
+    )
+}
+
+/// Refuses a segmentation whose `inside` voxels are none or all: it has no boundary.
+fn has_boundary(
+    volume: &Volume,
+    segmentation: &Segmentation,
+    inside: &[bool],
+) -> Result<(), DistanceError> {
+    refuse(volume, segmentation, inside, 1.0)
+}
+
+/// Refuses none inside, all inside, and more than `most` of the grid inside, with [`hint`].
+fn refuse(
+    volume: &Volume,
+    segmentation: &Segmentation,
+    inside: &[bool],
+    most: f64,
+) -> Result<(), DistanceError> {
+    let count = inside.par_iter().filter(|&&i| i).count();
+    let share = count as f64 / inside.len().max(1) as f64;
+    if count > 0 && count < inside.len() && share <= most {
+        return Ok(());
+    }
+    let (min, max) = volume
+        .data
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+    let segmentation = *segmentation;
+    let hint = hint(volume, segmentation, min, max);
+    Err(if count == 0 {
+        DistanceError::NoneInside {
+            segmentation,
+            min,
+            max,
+            hint,
+        }
+    } else if count == inside.len() {
+        DistanceError::AllInside {
+            segmentation,
+            min,
+            max,
+            hint,
+        }
+    } else {
+        DistanceError::MostlyInside {
+            segmentation,
+            percent: 100.0 * share,
+            min,
+            max,
+            hint,
+        }
+    })
+}
+
+/// What `volume`'s values look like, and how to read them, for a message where
+/// `segmentation` found none, all or most of the grid inside: empty, or a sentence that
+/// starts with a space.
+fn hint(volume: &Volume, segmentation: Segmentation, min: f32, max: f32) -> String {
+    let whole = volume
+        .data
+        .iter()
+        .filter(|v| v.is_finite())
+        .all(|v| v.fract() == 0.0);
+    let both_signs = min < 0.0 && max > 0.0;
+    let mask = matches!(segmentation, Segmentation::Mask | Segmentation::Fraction);
+    match segmentation {
+        _ if !(min <= max) => " No value is finite.".into(),
+        Segmentation::Label(_) => String::new(),
+        Segmentation::LevelSet {
+            inside_negative: true,
+        } if both_signs => {
+            " If the lumen is where the values are positive, give --inside positive.".into()
+        }
+        Segmentation::LevelSet { .. } if both_signs => {
+            " If the lumen is where the values are negative (vmtk's and ITK's level sets), give \
+             --inside negative."
+                .into()
+        }
+        _ if both_signs && !whole => " The values have both signs, as a level set's or a signed \
+             distance's: give --inside negative (vmtk, ITK) or --inside positive."
+            .into(),
+        _ if mask && whole && max > 1.0 && max <= 65535.0 && min >= 0.0 => format!(
+            " The values are whole numbers from {min} to {max}, as a label map's: give \
+             --label N for the lumen's label (or --fraction for a fractional labelmap scaled to 1)."
+        ),
+        _ if mask && max - min > 100.0 => " The values span a wide range, as an intensity image's \
+             (CT in HU, MR): this needs a segmentation, not the scan."
+            .into(),
+        _ => String::new(),
+    }
+}
+
 /// The signed distance, mm, from each voxel centre of `volume` to the boundary of
 /// `segmentation`: positive inside, negative outside, on the same grid (dims, spacing, origin,
 /// direction). The boundary and the error bounds are the module's.
@@ -312,29 +459,7 @@ pub fn signed_distance_f64(
     let dims = volume.dims;
     let h = volume.spacing.to_array();
     let inside = inside(volume, segmentation);
-    let count = inside.par_iter().filter(|&&i| i).count();
-    if count == 0 || count == inside.len() {
-        let (min, max) = volume
-            .data
-            .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
-                (lo.min(v), hi.max(v))
-            });
-        let segmentation = *segmentation;
-        return Err(if count == 0 {
-            DistanceError::NoneInside {
-                segmentation,
-                min,
-                max,
-            }
-        } else {
-            DistanceError::AllInside {
-                segmentation,
-                min,
-                max,
-            }
-        });
-    }
+    has_boundary(volume, segmentation, &inside)?;
     let level_set = segmentation.zero().is_some();
     let grid = Grid {
         dims,

@@ -21,7 +21,7 @@ use super::volume::Volume;
 use crate::field::Kernel;
 use crate::geometry::polygon::signed_area;
 use crate::geometry::{Centerline, Frame, any_normal, rotation_minimising_frames};
-use crate::scene::{Branch, CameraStart, Field, Scene};
+use crate::scene::{Branch, CameraStart, Field, Place, Scene, SceneError};
 
 /// How a distance map becomes a scene.
 #[derive(Clone, Copy, Debug)]
@@ -117,6 +117,9 @@ pub enum ModelError {
     Centerline { branch: usize, why: String },
     #[error("branch {branch}, section at s = {s:.2} mm: {why}")]
     Fit { branch: usize, s: f64, why: String },
+    /// The scene built fails its reader's checks where no section can be left out.
+    #[error("the reconstructed scene is not valid: {0}")]
+    Invalid(String),
 }
 
 /// What the reconstruction found, beyond the scene: per branch, its length, radius range and
@@ -136,6 +139,8 @@ pub struct Model {
     pub scene: Scene,
     pub branches: Vec<BranchReport>,
     pub partial_volume: Option<PartialVolume>,
+    /// Sections left out because the scene's reader refuses them, with why.
+    pub left_out: Vec<LeftOut>,
 }
 
 /// The refinement of a fractional segmentation's contours ([`super::partial_volume`]): the
@@ -274,7 +279,7 @@ pub fn model(
     progress(probed.len(), probed.len());
     let reports: Vec<BranchReport> = planned.into_iter().map(|plan| plan.report).collect();
     let camera = camera(&branches, &reports);
-    let scene = Scene {
+    let mut scene = Scene {
         format: 1,
         name: name.into(),
         field: options.field,
@@ -282,11 +287,92 @@ pub fn model(
         camera,
         notes: Some(notes),
     };
+    let left_out = leave_out_invalid_sections(&mut scene)?;
+    if !left_out.is_empty()
+        && let Some(notes) = &mut scene.notes
+    {
+        let list: Vec<String> = left_out.iter().map(ToString::to_string).collect();
+        notes.push_str(&format!(
+            " Left out as the scene format does not allow them: {}.",
+            list.join("; ")
+        ));
+    }
     Ok(Model {
         scene,
         branches: reports,
         partial_volume,
+        left_out,
     })
+}
+
+/// A section the reconstruction built and left out, because the scene's reader refuses it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LeftOut {
+    pub branch: usize,
+    pub branch_name: String,
+    /// Its arc length along the branch, mm.
+    pub s: f64,
+    /// What the reader says of it.
+    pub why: String,
+}
+
+impl std::fmt::Display for LeftOut {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "branch {} \"{}\", the section at s = {:.2} mm ({})",
+            self.branch, self.branch_name, self.s, self.why
+        )
+    }
+}
+
+/// Makes `scene` one that its reader accepts, so that what `reconstruct` writes `check`
+/// passes: the scene is written and read back exactly as a file would be
+/// ([`crate::scene::parse_scene`]), and each section the reader refuses (a polygon the fit
+/// left crossing itself, say) is left out, one at a time, until none is. A refusal that is
+/// not a section's, or would leave a branch without sections, is an error; so is a scene
+/// that still fails after every section has had its turn.
+fn leave_out_invalid_sections(scene: &mut Scene) -> Result<Vec<LeftOut>, ModelError> {
+    let mut left_out = Vec::new();
+    let total = scene.section_count();
+    for _ in 0..=total {
+        let failure = match crate::scene::parse_scene(&crate::scene::write_scene(scene), "") {
+            Ok(loaded) => {
+                *scene = loaded.scene;
+                return Ok(left_out);
+            }
+            Err(e) => e,
+        };
+        match failure {
+            SceneError::Invalid {
+                place:
+                    Place::Section {
+                        branch,
+                        branch_name,
+                        index,
+                        s,
+                    },
+                problem,
+                ..
+            } if scene.branches[branch].sections.len() > 1 => {
+                scene.branches[branch].sections.remove(index);
+                left_out.push(LeftOut {
+                    branch,
+                    branch_name,
+                    s,
+                    why: problem,
+                });
+            }
+            SceneError::Invalid { place, problem, .. } => {
+                return Err(ModelError::Invalid(format!("{place}: {problem}")));
+            }
+            other => return Err(ModelError::Invalid(other.to_string())),
+        }
+    }
+    Err(ModelError::Invalid(format!(
+        "the scene still fails its reader's checks after {} sections were left out",
+        left_out.len()
+    )))
 }
 
 /// Moves every knot's contour in `planned` onto the wall `fractions` shows

@@ -164,7 +164,7 @@ impl Output {
                     said.trim()
                 );
             }
-            std::fs::rename(&self.staging, &self.target)
+            crate::files::commit(&self.staging, &self.target)
                 .with_context(|| format!("cannot move the video to {}", self.target.display()))?;
         } else {
             move_frames(&self.staging, &self.target, self.frames)?;

@@ -21,6 +21,14 @@ use crate::geometry::polygon::{SimplicityDefect, signed_area, simplicity_defect}
 
 /// The one format version this reader understands.
 pub const SUPPORTED_FORMAT: u32 = 1;
+/// The largest size of any number in a scene, mm (a kilometre): coordinates, arc lengths,
+/// smoothing, extents. Far beyond any vessel, and far enough from f64's range that the field's
+/// sums of squares and support boxes stay finite and exact to well under a micrometre.
+pub const MAX_LENGTH: f64 = 1e6;
+/// The smallest length that carries meaning, mm (a nanometre): consecutive centreline points,
+/// smoothing and falloff may not be closer or smaller, since the spline's and the kernel's
+/// divisions by them would overflow.
+pub const MIN_LENGTH: f64 = 1e-6;
 /// Allowed deviation of `|tangent|` and `|normal|` from 1.
 pub const UNIT_TOLERANCE: f64 = 1e-3;
 /// Largest allowed `|tangent . normal|`.
@@ -117,17 +125,44 @@ fn section_numbers(section: &Section) -> Vec<(String, f64)> {
     numbers
 }
 
+/// `x` as a message shows it: in Rust's shortest form where that is short, else in
+/// scientific notation to three digits (`1e300`, `9.95e-14`, not 300 digits).
+fn short(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) || !x.is_finite() {
+        format!("{x}")
+    } else {
+        let text = format!("{x:.2e}");
+        let (mantissa, exponent) = text.split_once('e').unwrap_or((&text, "0"));
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        format!("{mantissa}e{exponent}")
+    }
+}
+
+/// The first number that is not finite or exceeds `bound` in size ([`MAX_LENGTH`] for lengths
+/// and coordinates, infinity for the field's dimensionless parameters).
 fn first_non_finite(
     numbers: impl IntoIterator<Item = (String, f64)>,
     prefix: &str,
     place: impl Fn() -> Place,
+    bound: f64,
 ) -> Result<(), Finding> {
-    match numbers.into_iter().find(|(_, x)| !x.is_finite()) {
+    match numbers
+        .into_iter()
+        .find(|(_, x)| !(x.is_finite() && x.abs() <= bound))
+    {
         None => Ok(()),
         Some((name, x)) => Err(Finding {
             path: format!("{prefix}{name}"),
             place: place(),
-            problem: format!("{name} is {x}, must be a finite number"),
+            problem: if x.is_finite() {
+                format!(
+                    "{name} is {}, larger than {MAX_LENGTH:e} mm (a kilometre) in size; \
+                     scenes are in mm",
+                    short(x)
+                )
+            } else {
+                format!("{name} is {x}, must be a finite number")
+            },
         }),
     }
 }
@@ -137,21 +172,25 @@ fn check_finite(scene: &Scene) -> Result<(), Finding> {
         ("level".to_owned(), scene.field.level),
         ("blend".to_owned(), scene.field.blend),
     ];
-    first_non_finite(field, "field.", || Place::Field)?;
+    first_non_finite(field, "field.", || Place::Field, f64::INFINITY)?;
     for (b, branch) in scene.branches.iter().enumerate() {
         let points = branch.centerline.iter().enumerate().flat_map(|(i, p)| {
             p.iter()
                 .enumerate()
                 .map(move |(k, &x)| (format!("centerline[{i}][{k}]"), x))
         });
-        first_non_finite(points, &format!("branches[{b}]."), || {
-            branch_place(branch, b)
-        })?;
+        first_non_finite(
+            points,
+            &format!("branches[{b}]."),
+            || branch_place(branch, b),
+            MAX_LENGTH,
+        )?;
         for (i, section) in branch.sections.iter().enumerate() {
             first_non_finite(
                 section_numbers(section),
                 &format!("branches[{b}].sections[{i}]."),
                 || section_place(branch, b, section, i),
+                MAX_LENGTH,
             )?;
         }
     }
@@ -163,7 +202,7 @@ fn check_finite(scene: &Scene) -> Result<(), Finding> {
                     .enumerate()
                     .map(move |(k, x)| (format!("{name}[{k}]"), x))
             });
-        first_non_finite(numbers, "camera.", || Place::Camera)?;
+        first_non_finite(numbers, "camera.", || Place::Camera, MAX_LENGTH)?;
     }
     Ok(())
 }
@@ -259,13 +298,19 @@ fn check_centerline(branch: &Branch, index: usize) -> Result<(), Finding> {
             ),
         ));
     }
-    if let Some(k) = (1..points.len()).find(|&k| points[k] == points[k - 1]) {
+    let apart = |k: usize| DVec3::from(points[k]).distance(DVec3::from(points[k - 1]));
+    if let Some(k) = (1..points.len()).find(|&k| apart(k) < MIN_LENGTH) {
+        let [x, y, z] = points[k];
         return Err(fail(
             format!("centerline[{k}]"),
             format!(
-                "centerline points {} and {k} are equal ({:?}); consecutive points must be distinct",
+                "centerline points {} and {k} are {} mm apart (at {}, {}, {}); consecutive \
+                 points must be at least {MIN_LENGTH:e} mm apart",
                 k - 1,
-                points[k]
+                short(apart(k)),
+                short(x),
+                short(y),
+                short(z)
             ),
         ));
     }
@@ -295,6 +340,11 @@ fn check_sections(
     }
     Ok(())
 }
+
+/// The most vertices a section's polygon may have. A vessel's contour needs tens to hundreds;
+/// the bound keeps the simplicity test (a sweep, quadratic only for comb-like polygons) and
+/// the field's per-edge work bounded on any file.
+pub const MAX_POLYGON_VERTICES: usize = 10_000;
 
 /// Checks one section; reverses a clockwise polygon and returns the warning saying so.
 fn check_section(
@@ -341,6 +391,15 @@ fn check_section(
             ),
         ));
     }
+    if section.polygon.len() > MAX_POLYGON_VERTICES {
+        return Err(finding(
+            "polygon",
+            format!(
+                "polygon has {} vertices, more than the {MAX_POLYGON_VERTICES} a section may have",
+                section.polygon.len()
+            ),
+        ));
+    }
     let polygon: Vec<DVec2> = section
         .polygon
         .iter()
@@ -377,16 +436,22 @@ fn check_section(
     if area == 0.0 {
         return Err(finding("polygon", "polygon has zero area".into()));
     }
-    if section.smoothing <= 0.0 {
+    if section.smoothing < MIN_LENGTH {
         return Err(finding(
             "smoothing",
-            format!("smoothing is {}, must be > 0", section.smoothing),
+            format!(
+                "smoothing is {}, must be at least {MIN_LENGTH:e} mm",
+                short(section.smoothing)
+            ),
         ));
     }
-    if section.falloff <= 0.0 {
+    if section.falloff < MIN_LENGTH {
         return Err(finding(
             "falloff",
-            format!("falloff is {}, must be > 0", section.falloff),
+            format!(
+                "falloff is {}, must be at least {MIN_LENGTH:e} mm",
+                short(section.falloff)
+            ),
         ));
     }
     let (a, b) = section.extent;

@@ -67,10 +67,17 @@ pub fn parse_scene(text: &str, file: &str) -> Result<Loaded, SceneError> {
     }
 }
 
+/// The memory reading a scene takes per byte of its file, for the memory budget
+/// ([`crate::budget`]): the text, its parsed values and the position index of every value.
+const SCENE_BYTES_PER_BYTE: u64 = 16;
+
 /// Reads and checks the scene file at `path`, as [`parse_scene`]; errors name the path as given.
+/// A file that is not regular, not UTF-8 or too large for the memory budget is refused before
+/// it is parsed ([`crate::files::read_text`]).
 pub fn load_scene(path: &Path) -> Result<Loaded, SceneError> {
     let file = path.display().to_string();
-    match std::fs::read_to_string(path) {
+    // Parsing and checking a scene takes about ten times its text's size.
+    match crate::files::read_text(path, SCENE_BYTES_PER_BYTE) {
         Ok(text) => parse_scene(&text, &file),
         Err(cause) => Err(SceneError::Io {
             file,

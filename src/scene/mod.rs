@@ -11,7 +11,10 @@ mod locate;
 mod save;
 mod types;
 
-pub use check::{ORTHOGONALITY_TOLERANCE, SUPPORTED_FORMAT, UNIT_TOLERANCE};
+pub use check::{
+    MAX_LENGTH, MAX_POLYGON_VERTICES, MIN_LENGTH, ORTHOGONALITY_TOLERANCE, SUPPORTED_FORMAT,
+    UNIT_TOLERANCE,
+};
 pub use error::{Place, SceneError};
 pub use load::{Loaded, load_scene, parse_scene};
 pub use save::{save_scene, write_scene};

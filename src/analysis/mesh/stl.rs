@@ -21,7 +21,7 @@ const BINARY_FACET: usize = 50;
 
 /// Reads a binary or ASCII STL file.
 pub fn read_stl(path: &Path) -> Result<TriangleMesh, MeshError> {
-    let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
+    let bytes = crate::files::read_input(path, 4).map_err(|e| MeshError::io(path, e))?;
     parse_stl(&bytes, path)
 }
 

@@ -80,7 +80,7 @@ impl PolyData {
 
 /// Reads a `.vtp` file.
 pub fn read_vtp(path: &Path) -> Result<PolyData, MeshError> {
-    let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
+    let bytes = crate::files::read_input(path, 4).map_err(|e| MeshError::io(path, e))?;
     parse_vtp(&bytes, path)
 }
 
@@ -672,6 +672,30 @@ fn payload(bytes: &[u8], layout: &Layout) -> Result<Vec<u8>, String> {
         .ok_or(format!(
             "a compressed header of {blocks} blocks is longer than the data"
         ))?;
+    // What the blocks inflate to, by their header, checked before any is inflated: against
+    // what their compressed bytes can hold and against the memory budget.
+    let total = (blocks as u64)
+        .saturating_sub(1)
+        .saturating_mul(block_size as u64)
+        .saturating_add(if last_size != 0 {
+            last_size
+        } else {
+            block_size
+        } as u64);
+    let compressed = (bytes.len() - header_bytes) as u64;
+    let most = compressed
+        .saturating_mul(crate::budget::MAX_INFLATION)
+        .saturating_add(1024);
+    if blocks > 0 && total > most {
+        return Err(format!(
+            "the header says its blocks inflate to {}, but {} of compressed data inflate to at \
+             most {}",
+            crate::budget::size(total),
+            crate::budget::size(compressed),
+            crate::budget::size(most)
+        ));
+    }
+    crate::budget::ensure("the decompressed array", total).map_err(|e| e.to_string())?;
     let mut out = Vec::new();
     let mut at = header_bytes;
     for b in 0..blocks {

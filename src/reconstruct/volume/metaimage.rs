@@ -70,7 +70,7 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
             path: data_path,
             line,
         } => {
-            let data_bytes = std::fs::read(data_path).map_err(|e| {
+            let data_bytes = crate::files::read_input(data_path, 1).map_err(|e| {
                 VolumeError::header(
                     path,
                     *line,
@@ -122,6 +122,19 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
             ));
         };
         let key = key.trim().to_string();
+        if let Some(first) = fields
+            .iter()
+            .find(|f: &&Field| f.key.eq_ignore_ascii_case(&key))
+        {
+            return Err(VolumeError::header(
+                path,
+                line,
+                format!(
+                    "{key} is given a second time (first on line {}); which one holds?",
+                    first.line
+                ),
+            ));
+        }
         let last = key.eq_ignore_ascii_case("ElementDataFile");
         fields.push(Field {
             key,
@@ -277,7 +290,24 @@ fn header(path: &Path, fields: &[Field], data_start: usize) -> Result<Header, Vo
     };
     let matrix_field = find(fields, &["TransformMatrix", "Rotation", "Orientation"]);
     let matrix = match matrix_field {
-        Some(f) => DMat3::from_cols_slice(&numbers(path, f, 9)?),
+        Some(f) => {
+            let matrix = DMat3::from_cols_slice(&numbers(path, f, 9)?);
+            // The spacing is ElementSpacing's alone: a scaled matrix would silently change it.
+            if let Some(axis) = (0..3).find(|&a| (matrix.col(a).length() - 1.0).abs() > 1e-3) {
+                return Err(VolumeError::header(
+                    path,
+                    f.line,
+                    format!(
+                        "{}: the direction of axis {axis} has length {:.4}, not 1; the \
+                         directions must be unit vectors (the voxel size goes in \
+                         ElementSpacing)",
+                        f.key,
+                        matrix.col(axis).length()
+                    ),
+                ));
+            }
+            matrix
+        }
         None => DMat3::IDENTITY,
     };
 
@@ -409,6 +439,17 @@ fn voxels(path: &Path, bytes: &[u8], h: &Header, separate: bool) -> Result<Vec<f
         _ => bytes,
     };
     if !h.compressed {
+        // More data than the grid holds: the ElementType or DimSize is wrong, and reading the
+        // first bytes would give a plausible-looking, wrong image.
+        if bytes.len() > needed {
+            return Err(err(format!(
+                "the data is {} bytes, more than the {needed} that {} {} voxels take: is \
+                 ElementType or DimSize wrong?",
+                bytes.len(),
+                grid_name(h.dims),
+                h.ty.name()
+            )));
+        }
         return decode_voxels(bytes, h.dims, h.ty, h.big_endian).map_err(err);
     }
     let stream = match h.compressed_size {
@@ -421,7 +462,7 @@ fn voxels(path: &Path, bytes: &[u8], h: &Header, separate: bool) -> Result<Vec<f
         None => bytes,
     };
     let mut decoder = ZlibDecoder::new(stream);
-    let raw = decompress(&mut decoder, needed).map_err(err)?;
+    let raw = decompress(&mut decoder, needed, stream.len()).map_err(err)?;
     check_stream_end(&mut decoder).map_err(err)?;
     decode_voxels(&raw, h.dims, h.ty, h.big_endian).map_err(|m| err(format!("decompressed, {m}")))
 }

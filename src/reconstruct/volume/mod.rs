@@ -349,7 +349,8 @@ fn decode_voxels(
     ty: ScalarType,
     big_endian: bool,
 ) -> Result<Vec<f32>, String> {
-    let needed = dims[0] * dims[1] * dims[2] * ty.size();
+    let count = dims[0] * dims[1] * dims[2];
+    let needed = count * ty.size();
     if bytes.len() < needed {
         return Err(format!(
             "the data is {} bytes but {} {} voxels need {needed}",
@@ -358,12 +359,17 @@ fn decode_voxels(
             ty.name(),
         ));
     }
+    crate::budget::ensure(
+        format!("the {} grid's voxels as floats", grid_name(dims)),
+        count as u64 * 4,
+    )
+    .map_err(|e| e.to_string())?;
     Ok(ty.decode(&bytes[..needed], big_endian))
 }
 
 /// The whole file at `path`; an empty file is an error.
 fn read_file(path: &Path) -> Result<Vec<u8>, VolumeError> {
-    let bytes = std::fs::read(path).map_err(|source| VolumeError::Io {
+    let bytes = crate::files::read_input(path, 1).map_err(|source| VolumeError::Io {
         path: path.to_path_buf(),
         source,
     })?;
@@ -373,8 +379,24 @@ fn read_file(path: &Path) -> Result<Vec<u8>, VolumeError> {
     Ok(bytes)
 }
 
-/// At most `limit` bytes decompressed from `reader` (a zlib or gzip decoder).
-fn decompress(mut reader: impl Read, limit: usize) -> Result<Vec<u8>, String> {
+/// At most `limit` bytes decompressed from `reader` (a zlib or gzip decoder of `compressed`
+/// bytes). Refused before anything is inflated when `compressed` bytes cannot hold `limit`
+/// (deflate inflates at most [`crate::budget::MAX_INFLATION`]-fold: the file is truncated or
+/// its header's grid is wrong) or `limit` exceeds the memory budget.
+fn decompress(mut reader: impl Read, limit: usize, compressed: usize) -> Result<Vec<u8>, String> {
+    let most = (compressed as u64)
+        .saturating_mul(crate::budget::MAX_INFLATION)
+        .saturating_add(1024);
+    if limit as u64 > most {
+        return Err(format!(
+            "the header asks for {} of data, but {} of compressed data inflate to at most {}: \
+             the file is truncated or its grid is wrong",
+            crate::budget::size(limit as u64),
+            crate::budget::size(compressed as u64),
+            crate::budget::size(most)
+        ));
+    }
+    crate::budget::ensure("the decompressed data", limit as u64).map_err(|e| e.to_string())?;
     let mut out = Vec::new();
     reader
         .by_ref()
@@ -442,6 +464,17 @@ fn axes_geometry(axes: DMat3) -> Result<(DVec3, DMat3), String> {
     );
     if direction.determinant().abs() < 1e-6 {
         return Err("the direction matrix is singular (its axes are coplanar)".into());
+    }
+    // A sheared grid's voxels are not boxes, which every reader of a volume here assumes.
+    for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+        let cosine = direction.col(a).dot(direction.col(b));
+        if cosine.abs() > 1e-3 {
+            return Err(format!(
+                "axes {a} and {b} are not orthogonal ({:.2} degrees apart): a sheared grid is \
+                 not supported",
+                cosine.clamp(-1.0, 1.0).acos().to_degrees()
+            ));
+        }
     }
     Ok((spacing, direction))
 }

@@ -47,10 +47,10 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
         .is_some_and(|n| n.to_string_lossy().to_ascii_lowercase().ends_with(".gz"));
     let (header, bytes) = if gzipped {
         let mut decoder = MultiGzDecoder::new(&file[..]);
-        let mut bytes = decompress(&mut decoder, HEADER).map_err(err)?;
+        let mut bytes = decompress(&mut decoder, HEADER, file.len()).map_err(err)?;
         let header = header(&bytes).map_err(err)?;
         let end = header.vox_offset + header.dims.iter().product::<usize>() * header.ty.size();
-        bytes.extend(decompress(&mut decoder, end - HEADER).map_err(err)?);
+        bytes.extend(decompress(&mut decoder, end - HEADER, file.len()).map_err(err)?);
         check_stream_end(&mut decoder).map_err(err)?;
         (header, bytes)
     } else {

@@ -50,7 +50,7 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
     let header = header(path, &fields)?;
     let data = match &header.data_file {
         Some((data_path, line)) => {
-            let data_bytes = std::fs::read(data_path).map_err(|e| {
+            let data_bytes = crate::files::read_input(data_path, 1).map_err(|e| {
                 VolumeError::header(
                     path,
                     *line,
@@ -115,8 +115,19 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
                 ),
             ));
         };
+        let key = key.trim().to_ascii_lowercase();
+        if let Some(first) = fields.iter().find(|f: &&Field| f.key == key) {
+            return Err(VolumeError::header(
+                path,
+                line,
+                format!(
+                    "'{key}' is given a second time (first on line {}); which one holds?",
+                    first.line
+                ),
+            ));
+        }
         fields.push(Field {
-            key: key.trim().to_ascii_lowercase(),
+            key,
             value: value.trim().to_string(),
             line,
         });
@@ -356,7 +367,7 @@ fn voxels(bytes: &[u8], h: &Header) -> Result<Vec<f32>, String> {
     if h.gzip {
         let skip = skip.unwrap_or_default();
         let mut decoder = MultiGzDecoder::new(bytes);
-        let raw = decompress(&mut decoder, skip.saturating_add(needed))?;
+        let raw = decompress(&mut decoder, skip.saturating_add(needed), bytes.len())?;
         check_stream_end(&mut decoder)?;
         let raw = raw.get(skip..).unwrap_or_default();
         return decode_voxels(raw, h.dims, h.ty, h.big_endian)

@@ -2,7 +2,7 @@
 //! distance against the float64 reference ray cast, a wall thinner than 0.3 mm between two
 //! lumens, and the images themselves (not blank, the overview's arrow where the camera is).
 
-mod common;
+use crate::common;
 
 use angioscope::field::VesselField;
 use angioscope::render::{

@@ -2,7 +2,7 @@
 //! float64 CPU path, at >= 100,000 points per scene: random, near the wall, on support-box
 //! faces and at junctions.
 
-mod common;
+use crate::common;
 
 use angioscope::field::VesselField;
 use angioscope::field::probes::{Probe, near_wall_points, uniform_points};

@@ -364,7 +364,46 @@ fn consecutive_centerline_points_must_differ() {
         "/* bend */",
         "(0.0, 4.0, 20.0)",
         "(0.0, 2.0, 15.0)",
-        &[r#"branch 1 "ICA": centerline points 1 and 2 are equal"#],
+        &[r#"branch 1 "ICA": centerline points 1 and 2 are 0 mm apart"#],
+    );
+    rejects(
+        "/* bend */",
+        "(0.0, 4.0, 20.0)",
+        "(0.0, 2.0, 15.0000000000001)",
+        &[
+            "centerline points 1 and 2 are 9.95e-14 mm apart",
+            "at least 1e-6 mm apart",
+        ],
+    );
+}
+
+#[test]
+fn lengths_beyond_a_kilometre_are_refused_where_the_field_would_overflow() {
+    // Finite, but F's sums of squares and support boxes would not be: check refuses them with
+    // their place, as every command that reads the scene does.
+    rejects(
+        "/* bend */ ",
+        "4.0",
+        "1e308",
+        &["centerline[2][1] is 1e308, larger than 1e6 mm"],
+    );
+    rejects(
+        "// ICA 1",
+        "2.0)",
+        "1e300)",
+        &ica_1_and("extent[1] is 1e300"),
+    );
+    rejects(
+        "// ICA 1",
+        "smoothing: 0.3,",
+        "smoothing: 2e6,",
+        &ica_1_and("smoothing is 2e6, larger than 1e6 mm"),
+    );
+    rejects(
+        "// ICA 1",
+        "smoothing: 0.3,",
+        "smoothing: 1e-300,",
+        &ica_1_and("smoothing is 1e-300, must be at least 1e-6 mm"),
     );
 }
 
@@ -479,7 +518,7 @@ fn smoothing_must_be_positive() {
         "// ICA 1",
         "smoothing: 0.3",
         "smoothing: 0",
-        &ica_1_and("smoothing is 0, must be > 0"),
+        &ica_1_and("smoothing is 0, must be at least 1e-6 mm"),
     );
 }
 
@@ -489,7 +528,7 @@ fn falloff_must_be_positive() {
         "// ICA 1",
         "falloff: 0.4",
         "falloff: -1.0",
-        &ica_1_and("falloff is -1, must be > 0"),
+        &ica_1_and("falloff is -1, must be at least 1e-6 mm"),
     );
 }
 

@@ -1,7 +1,7 @@
 //! Centrelines and rotation-minimising frames (`src/geometry`).
 
 use angioscope::geometry::{Centerline, CenterlineError, any_normal, rotation_minimising_frames};
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 use proptest::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -356,4 +356,90 @@ fn the_nearest_point_of_the_last_piece_stays_within_the_length() {
         line.length()
     );
     assert!((d - line.point(s).distance(q)).abs() < 1e-9);
+}
+
+/// The definition of a simple polygon, pair by pair in O(n^2), written independently of
+/// `simplicity_defect`'s sweep: whether edges `i < j` meet where they may not.
+fn edges_meet_by_definition(poly: &[DVec2], i: usize, j: usize) -> bool {
+    let n = poly.len();
+    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let within = |a: DVec2, b: DVec2, p: DVec2| {
+        p.x >= a.x.min(b.x) && p.x <= a.x.max(b.x) && p.y >= a.y.min(b.y) && p.y <= a.y.max(b.y)
+    };
+    let (a, b, c, d) = (poly[i], poly[(i + 1) % n], poly[j], poly[(j + 1) % n]);
+    let folds_back =
+        |a: DVec2, b: DVec2, c: DVec2| cross(a, b, c) == 0.0 && (a - b).dot(c - b) > 0.0;
+    if j == i + 1 {
+        return folds_back(a, b, d);
+    }
+    if i == 0 && j == n - 1 {
+        return folds_back(b, a, c);
+    }
+    let (o1, o2) = (cross(a, b, c), cross(a, b, d));
+    let (o3, o4) = (cross(c, d, a), cross(c, d, b));
+    (o1 * o2 < 0.0 && o3 * o4 < 0.0)
+        || (o1 == 0.0 && within(a, b, c))
+        || (o2 == 0.0 && within(a, b, d))
+        || (o3 == 0.0 && within(c, d, a))
+        || (o4 == 0.0 && within(c, d, b))
+}
+
+fn simple_by_definition(poly: &[DVec2]) -> bool {
+    let n = poly.len();
+    n >= 3
+        && (0..n).all(|i| (i + 1..n).all(|j| poly[i] != poly[j]))
+        && (0..n).all(|i| (i + 1..n).all(|j| !edges_meet_by_definition(poly, i, j)))
+}
+
+/// Polygons on a 6 x 6 grid (collinear edges, touching vertices, spikes are common), and
+/// star-shaped ones with float vertices (mostly simple).
+fn polygon() -> impl Strategy<Value = Vec<DVec2>> {
+    let grid = prop::collection::vec((0..6i32, 0..6i32), 3..12).prop_map(|v| {
+        v.into_iter()
+            .map(|(x, y)| DVec2::new(x.into(), y.into()))
+            .collect()
+    });
+    let star = prop::collection::vec((0.0..std::f64::consts::TAU, 0.2..3.0f64), 3..40).prop_map(
+        |mut v| {
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            v.into_iter()
+                .map(|(a, r)| DVec2::new(r * a.cos(), r * a.sin()))
+                .collect()
+        },
+    );
+    prop_oneof![grid, star]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+    #[test]
+    fn the_sweep_finds_what_the_definition_finds(poly in polygon()) {
+        use angioscope::geometry::polygon::{SimplicityDefect, simplicity_defect};
+        let defect = simplicity_defect(&poly);
+        prop_assert_eq!(defect.is_none(), simple_by_definition(&poly), "{:?}: {:?}", poly, defect);
+        match defect {
+            Some(SimplicityDefect::RepeatedVertex(a, b)) => prop_assert!(a < b && poly[a] == poly[b]),
+            Some(SimplicityDefect::EdgesIntersect(i, j)) => {
+                prop_assert!(i < j && edges_meet_by_definition(&poly, i, j));
+            }
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn a_contour_of_200_000_vertices_is_simple_and_one_swap_makes_it_cross() {
+    use angioscope::geometry::polygon::is_simple;
+    // 200,000 vertices: pair by pair this is 2e10 tests; the sweep's pairs are a few per edge.
+    let n = 200_000;
+    let circle: Vec<DVec2> = (0..n)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / n as f64;
+            DVec2::new(a.cos(), a.sin()) * 10.0
+        })
+        .collect();
+    assert!(is_simple(&circle));
+    let mut bowtie = circle.clone();
+    bowtie.swap(10, n / 2);
+    assert!(!is_simple(&bowtie));
 }

@@ -296,12 +296,13 @@ fn a_missing_label_an_empty_inside_and_an_all_inside_volume_are_errors() {
         DistanceError::NoneInside {
             segmentation: Segmentation::Label(3),
             min: 0.0,
-            max: 2.0
+            max: 2.0,
+            hint: String::new(),
         }
     );
     assert_eq!(
         missing.to_string(),
-        "the segmentation has no voxel inside: label 3 not present; values range from 0 to 2"
+        "the segmentation has no voxel inside: label 3 not present; values range from 0 to 2."
     );
     let zeros = grid([4, 4, 4], SPACING, vec![0.0; 64]);
     let empty = signed_distance(&zeros, &Segmentation::Mask).unwrap_err();

@@ -1,6 +1,6 @@
 //! Properties of the field that sis-math.md states, checked on random inputs.
 
-mod common;
+use crate::common;
 
 use angioscope::field::probes::{near_wall_points, uniform_points};
 use angioscope::field::{

@@ -5,7 +5,7 @@
 //! output: none where there was none, the old one byte for byte where there was one. A valid
 //! tube reconstructs, so that the harness can tell a failure from a success.
 
-mod common;
+use crate::common;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -1,7 +1,7 @@
 //! Collision by the field: swept motions never end at F <= margin, never tunnel through a thin
 //! wall at any speed, and slide along the wall instead of stopping dead.
 
-mod common;
+use crate::common;
 
 use angioscope::field::VesselField;
 use angioscope::field::probes::Probe;

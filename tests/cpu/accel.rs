@@ -1,7 +1,7 @@
 //! The acceleration grid's classes are true: F > 0 everywhere in cells marked inside, F < 0
 //! everywhere in cells marked outside, at random points of every such cell sampled.
 
-mod common;
+use crate::common;
 
 use angioscope::field::VesselField;
 use angioscope::field::probes::Probe;

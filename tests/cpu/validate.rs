@@ -191,13 +191,16 @@ fn dice_of_the_voxelised_scene_is_one_and_falls_when_shifted() {
     let h = 0.5;
     let origin = field.bounds().padded(2.0).min;
     let mut volume = voxelised(&field, h, origin);
-    let same = dice(&field, &volume, &Segmentation::Mask);
+    let same = dice(&field, &volume, &Segmentation::Mask).unwrap();
     assert_eq!(same.dice, Some(1.0));
     assert_eq!(same.reference, same.both);
     // Shifted by a voxel across the tube: two discs of radius R a distance h apart overlap
     // in Dice about 1 - 2h / (pi R) = 0.89.
     volume.origin.x += h;
-    let shifted = dice(&field, &volume, &Segmentation::Mask).dice.unwrap();
+    let shifted = dice(&field, &volume, &Segmentation::Mask)
+        .unwrap()
+        .dice
+        .unwrap();
     assert!((0.85..0.93).contains(&shifted), "shifted {shifted}");
 }
 
@@ -300,10 +303,12 @@ fn skeleton_distance_of_the_scene_itself_in_both_frames() {
     let path = ras.to_str().unwrap();
     let json = validate_json(&[scene_arg, "--against", path, "--reference-frame", "ras"]);
     assert!(number(&json, "mean") < 1e-3, "{json:?}");
-    // Read as LPS, the RAS points are mirrored through the z axis: 2 |offset| away.
-    let json = validate_json(&[scene_arg, "--against", path]);
-    let mirrored = 2.0 * offset.length();
-    assert!((number(&json, "mean") - mirrored).abs() < 1.0, "{json:?}");
+    // Read as LPS, the RAS points are mirrored through the z axis, 2 |offset| away: no figure
+    // would mean anything, and the message names the frame that fits.
+    let out = validate(&[scene_arg, "--against", path]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("give --reference-frame ras"), "{err}");
 }
 
 #[test]
@@ -400,7 +405,7 @@ fn validate_writes_both_surfaces_coloured_by_curvature_side_by_side() {
         dir.join("map.svg").to_str().unwrap(),
     ]);
     assert_eq!(svg.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&svg.stderr).contains("must end in .png"));
+    assert!(String::from_utf8_lossy(&svg.stderr).contains("name it .png"));
     let volume = validate(&[
         "scenes/tube.ron",
         "--against",

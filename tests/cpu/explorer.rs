@@ -2,7 +2,7 @@
 //! click flies there; the render scale follows the frame time; input maps to intents with
 //! dead zones; scripts parse, and bad ones say where.
 
-mod common;
+use crate::common;
 
 use angioscope::analysis::LesionKind;
 use angioscope::app::input::{GamepadAxis, STICK_DEAD_ZONE};

@@ -1,6 +1,6 @@
 //! The real binary: exit codes, messages, output formats.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::process::Command;

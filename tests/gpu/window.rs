@@ -2,7 +2,7 @@
 //! scripted flight, then checking its screenshot and that the camera ended inside the lumen.
 //! Needs Xvfb (./setup.sh installs it): without it this test fails, it does not skip.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -81,6 +81,10 @@ fn scripted_flight_under_xvfb_ends_inside_with_a_screenshot() {
             "scenes/carotid.ron",
             "--size",
             "800x500",
+            // A small inside view from the first frame, and small recordings at a low rate:
+            // lavapipe's time goes with pixels, and what is checked here needs few.
+            "--render-scale",
+            "0.1",
             "--script",
             "tests/data/fly.script",
         ])
@@ -91,7 +95,7 @@ fn scripted_flight_under_xvfb_ends_inside_with_a_screenshot() {
             "--record-format",
             "png",
         ])
-        .args(["--record-size", "64x36", "--record-fps", "10"])
+        .args(["--record-size", "32x18", "--record-fps", "4"])
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -137,7 +141,7 @@ fn scripted_flight_under_xvfb_ends_inside_with_a_screenshot() {
             dir.join("carotid-recording-2")
         ]
     );
-    for (recording, least) in recordings.iter().zip([7, 20]) {
+    for (recording, least) in recordings.iter().zip([3, 20]) {
         let csv = std::fs::read_to_string(recording.join("path.csv")).unwrap();
         let rows = csv.lines().count() - 1;
         let frames = (0..)

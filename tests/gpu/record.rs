@@ -4,7 +4,7 @@
 //! a replay of its path gives the same frames, and MP4/WebM come out with the right frame
 //! count and size (ffprobe; ffmpeg is part of the test set-up, so these fail without it).
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -381,7 +381,7 @@ fn output_kinds_and_refusals() {
         "--fps",
         "10",
         "--size",
-        "64x36",
+        "32x18",
         "-o",
         notes.to_str().unwrap(),
     ]);
@@ -425,7 +425,7 @@ fn output_kinds_and_refusals() {
             "--duration",
             "0.2",
             "--size",
-            "64x36",
+            "32x18",
             "-o",
         ])
         .arg(&video)
@@ -477,15 +477,17 @@ fn png_size(bytes: &[u8]) -> (u32, u32) {
     (info.width, info.height)
 }
 
+/// Six frames, small: lavapipe draws each in about a sixth of a second; the properties below
+/// (determinism, replay, motion) need no more.
 const SHORT: [&str; 9] = [
     "record",
     "scenes/carotid.ron",
     "--duration",
-    "2",
+    "0.6",
     "--fps",
     "10",
     "--size",
-    "128x72",
+    "32x18",
     "--overlay",
 ];
 
@@ -496,11 +498,11 @@ fn a_carotid_recording_is_deterministic_and_its_path_replays_to_the_same_frames(
     for out in [&a, &b] {
         let o = angioscope(&[&SHORT[..], &["-o", out.to_str().unwrap()]].concat());
         assert!(o.status.success(), "{}", stderr(&o));
-        assert!(stderr(&o).contains("20 frames"), "{}", stderr(&o));
+        assert!(stderr(&o).contains("6 frames"), "{}", stderr(&o));
     }
     let frames = frames_in(&a);
-    assert_eq!(frames.len(), 20);
-    assert_eq!(png_size(&frames[0]), (128, 72));
+    assert_eq!(frames.len(), 6);
+    assert_eq!(png_size(&frames[0]), (32, 18));
     assert_eq!(
         frames,
         frames_in(&b),
@@ -515,7 +517,7 @@ fn a_carotid_recording_is_deterministic_and_its_path_replays_to_the_same_frames(
     let skeleton = Skeleton::new(&scene);
     let csv = std::fs::read_to_string(a.join("path.csv")).unwrap();
     let path = parse_path(&csv, "path.csv", &skeleton).unwrap();
-    assert_eq!(path.len(), 20);
+    assert_eq!(path.len(), 6);
     for s in &path {
         assert!(
             field.value(s.pose.position) > 0.0,
@@ -523,7 +525,9 @@ fn a_carotid_recording_is_deterministic_and_its_path_replays_to_the_same_frames(
             s.frame
         );
     }
-    assert!(path[19].place.unwrap().s > 15.0);
+    // At the default 10 mm/s, half a second between the first frame and the last.
+    let flown = path[5].place.unwrap().s - path[0].place.unwrap().s;
+    assert!((2.5..=5.5).contains(&flown), "flew {flown} mm in 0.5 s");
 
     // Replaying the path at the same rate and size draws the same frames; a recording into
     // a directory of an earlier, longer one replaces its frames.
@@ -536,7 +540,7 @@ fn a_carotid_recording_is_deterministic_and_its_path_replays_to_the_same_frames(
         "--fps",
         "10",
         "--size",
-        "128x72",
+        "32x18",
         "--overlay",
         "-o",
         c.to_str().unwrap(),
@@ -589,7 +593,7 @@ fn probe(video: &Path) -> (u32, u32, u64) {
 #[test]
 fn mp4_and_webm_have_the_frames_and_size() {
     let dir = scratch("video");
-    for (name, duration, frames) in [("fly.mp4", "1", 10), ("fly.webm", "0.5", 5)] {
+    for (name, duration, frames) in [("fly.mp4", "0.4", 4), ("fly.webm", "0.3", 3)] {
         let video = dir.join(name);
         let o = angioscope(&[
             "record",
@@ -601,12 +605,12 @@ fn mp4_and_webm_have_the_frames_and_size() {
             "--fps",
             "10",
             "--size",
-            "128x72",
+            "32x18",
             "-o",
             video.to_str().unwrap(),
         ]);
         assert!(o.status.success(), "{}", stderr(&o));
-        assert_eq!(probe(&video), (128, 72, frames), "{name}");
+        assert_eq!(probe(&video), (32, 18, frames), "{name}");
         let csv = std::fs::read_to_string(video.with_extension("csv")).unwrap();
         assert_eq!(csv.lines().count() as u64, frames + 1);
         assert!(csv.lines().nth(1).unwrap().contains(",ICA,"));

@@ -1,7 +1,7 @@
 //! The phantoms against their analytic truth: area curves within 1% away from junctions and
 //! ends, and the lesions found where they were designed.
 
-mod common;
+use crate::common;
 
 use angioscope::analysis::{AreaCurve, Lesion, LesionConfig, LesionKind, area_curve, find_lesions};
 use angioscope::field::VesselField;

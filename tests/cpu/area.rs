@@ -1,6 +1,6 @@
 //! Cross-section area curves, lesion detection and plots (`src/analysis`).
 
-mod common;
+use crate::common;
 
 use std::f64::consts::{PI, TAU};
 

@@ -2,7 +2,7 @@
 //! and on random ones), STL, VTP, PLY and OBJ files, and `angioscope export-mesh` (CPU and GPU
 //! giving the same mesh).
 
-mod common;
+use crate::common;
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};

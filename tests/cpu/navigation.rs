@@ -2,7 +2,7 @@
 //! the autopilot flies the whole tour of `tree` inside the lumen with bounded angular velocity
 //! and ends where the route ends; routes go through the tree as they should.
 
-mod common;
+use crate::common;
 
 use angioscope::field::VesselField;
 use angioscope::field::probes::Probe;
@@ -108,7 +108,10 @@ fn frame() -> impl Strategy<Value = (Intents, f64)> {
 #[test]
 fn random_input_never_leaves_the_lumen() {
     let worlds = worlds();
-    let per_world = 10_000u32.div_ceil(worlds.len() as u32);
+    // 3,000 sequences of up to 23 frames, about 330 a scene (it ran 10,000, most of CI's CPU
+    // time): the input is mostly held at full deflection, so each sequence drives the camera
+    // into a wall, and every scene's junctions, open ends and thin walls are start poses.
+    let per_world = 3_000u32.div_ceil(worlds.len() as u32);
     for w in &worlds {
         let mut runner = TestRunner::new(Config {
             cases: per_world,

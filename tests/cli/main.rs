@@ -1,0 +1,8 @@
+//! The real binary: exit codes, messages, output formats, and never losing a user's file.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod cli;
+mod outputs;
+mod reconstruct_cli;
