@@ -125,7 +125,7 @@ pub fn run(args: Args) -> Result<()> {
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({ "branches": areas }))?
         );
-    } else if !to_stdout {
+    } else if !to_stdout && args.plot.is_none() {
         print!("{}", table(&areas));
     }
     Ok(())

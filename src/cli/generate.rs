@@ -32,7 +32,13 @@ pub struct Args {
     )]
     voxel: Option<f64>,
     /// A fixed grid centred on the phantom instead of its bounds and a 3-voxel margin.
-    #[arg(long, value_name = "NXxNYxNZ", value_parser = parse_dims, requires = "volume")]
+    #[arg(
+        long,
+        value_name = "NXxNYxNZ",
+        value_parser = parse_dims,
+        requires = "volume",
+        allow_hyphen_values = true
+    )]
     dims: Option<[usize; 3]>,
     /// Standard deviation of additive Gaussian noise, in units of the lumen's contrast.
     #[arg(

@@ -45,6 +45,7 @@ pub struct Args {
 #[derive(Subcommand)]
 enum Command {
     /// The explorer: fly through a scene (default: the embedded carotid bifurcation).
+    #[command(allow_negative_numbers = true)]
     View(view::Args),
     /// Validate scene files; exit 1 if any is invalid.
     Check(check::Args),
@@ -54,6 +55,7 @@ enum Command {
     #[command(allow_negative_numbers = true)]
     Field(field::Args),
     /// Generate a phantom scene with known ground truth.
+    #[command(allow_negative_numbers = true)]
     Generate(generate::Args),
     /// Cross-section area along the branches, with the lesions found.
     #[command(allow_negative_numbers = true)]
@@ -65,12 +67,16 @@ enum Command {
     #[command(allow_negative_numbers = true)]
     Reconstruct(reconstruct::Args),
     /// Record a fly-through, headless, to MP4, WebM or PNG frames, with its camera path.
+    #[command(allow_negative_numbers = true)]
     Record(record::Args),
     /// GPU frame times of the inside view, with the acceleration grid and without.
+    #[command(allow_negative_numbers = true)]
     Bench(bench::Args),
     /// The surface F = 0 as a closed triangle mesh (STL, PLY or OBJ), timed step by step.
+    #[command(allow_negative_numbers = true)]
     ExportMesh(export_mesh::Args),
     /// The scene against a reference surface, centreline or segmentation (Hull, table 4.1).
+    #[command(allow_negative_numbers = true)]
     Validate(validate::Args),
 }
 

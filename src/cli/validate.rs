@@ -87,16 +87,42 @@ enum Reference {
 struct Figure {
     key: &'static str,
     label: &'static str,
-    value: f64,
+    value: Amount,
     unit: &'static str,
+}
+
+/// A measured value, or a count (written as an integer, in JSON too).
+#[derive(Clone, Copy)]
+enum Amount {
+    Measure(f64),
+    Count(usize),
+}
+
+impl std::fmt::Display for Amount {
+    /// The number, in the format asked for (`{:.4}` of a measure).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Amount::Measure(v) => std::fmt::Display::fmt(v, f),
+            Amount::Count(n) => std::fmt::Display::fmt(n, f),
+        }
+    }
 }
 
 fn figure(key: &'static str, label: &'static str, value: f64, unit: &'static str) -> Figure {
     Figure {
         key,
         label,
-        value,
+        value: Amount::Measure(value),
         unit,
+    }
+}
+
+fn count(key: &'static str, label: &'static str, n: usize) -> Figure {
+    Figure {
+        key,
+        label,
+        value: Amount::Count(n),
+        unit: "",
     }
 }
 
@@ -173,11 +199,10 @@ pub fn run(args: Args) -> Result<()> {
                     d.scene_to_reference.max,
                     "mm",
                 ),
-                figure(
+                count(
                     "reference_points",
                     "reference points",
-                    d.reference_to_scene.points as f64,
-                    "",
+                    d.reference_to_scene.points,
                 ),
             ]
         }
@@ -199,14 +224,13 @@ pub fn run(args: Args) -> Result<()> {
             })?;
             let mut figures = vec![
                 figure("dice", "Dice coefficient", dice, ""),
-                figure(
+                count(
                     "voxels_reference",
                     "voxels inside the reference",
-                    overlap.reference as f64,
-                    "",
+                    overlap.reference,
                 ),
-                figure("voxels_ours", "voxels with F > 0", overlap.ours as f64, ""),
-                figure("voxels_both", "voxels in both", overlap.both as f64, ""),
+                count("voxels_ours", "voxels with F > 0", overlap.ours),
+                count("voxels_both", "voxels in both", overlap.both),
             ];
             figures.extend(our_aumc(&field, args.voxel)?.0);
             figures
@@ -215,17 +239,22 @@ pub fn run(args: Args) -> Result<()> {
     if args.json {
         let object: serde_json::Map<String, serde_json::Value> = figures
             .iter()
-            .map(|f| (f.key.to_string(), serde_json::Value::from(f.value)))
+            .map(|f| {
+                let value = match f.value {
+                    Amount::Measure(v) => serde_json::Value::from(v),
+                    Amount::Count(n) => serde_json::Value::from(n),
+                };
+                (f.key.to_string(), value)
+            })
             .collect();
         println!("{}", serde_json::Value::Object(object));
     } else {
         println!("{name} against {}", args.against.display());
         let width = figures.iter().map(|f| f.label.len()).max().unwrap_or(0);
         for f in &figures {
-            let value = if f.unit.is_empty() && f.value.fract() == 0.0 {
-                format!("{:>12}", f.value)
-            } else {
-                format!("{:>12.4}", f.value)
+            let value = match f.value {
+                Amount::Count(n) => format!("{n:>12}"),
+                Amount::Measure(v) => format!("{v:>12.4}"),
             };
             println!("  {:<width$}  {value} {}", f.label, f.unit);
         }
@@ -374,17 +403,11 @@ fn surface_figures(
             "mm",
         ),
         figure("max", "distance to F = 0, max", summary.max, "mm"),
-        figure(
-            "vertices",
-            "reference vertices measured",
-            summary.measured as f64,
-            "",
-        ),
-        figure(
+        count("vertices", "reference vertices measured", summary.measured),
+        count(
             "unprojected",
             "reference vertices without a zero in 10 mm",
-            summary.unprojected as f64,
-            "",
+            summary.unprojected,
         ),
     ];
     let (ours, our_mesh, our_curvature) = our_aumc(field, voxel)?;

@@ -359,7 +359,7 @@ mod tests {
         // A degenerate triangle folds its closing edge back over the first two.
         let flat = [v(0.0, 0.0), v(1.0, 0.0), v(2.0, 0.0)];
         assert!(!is_simple(&flat));
-        // A spike: edges 1 and 2 are collinear and overlap.
+        // A spike: edges 1 and 2 are collinear and overlap (and edge 3 starts on edge 1).
         let spike = [
             v(0.0, 0.0),
             v(2.0, 0.0),
@@ -367,10 +367,10 @@ mod tests {
             v(2.0, 1.0),
             v(0.0, 1.0),
         ];
-        assert_eq!(
+        assert!(matches!(
             simplicity_defect(&spike),
-            Some(SimplicityDefect::EdgesIntersect(1, 2))
-        );
+            Some(SimplicityDefect::EdgesIntersect(1, 2 | 3))
+        ));
         let _ = is_simple(&[v(f64::NAN, 0.0), v(1e308, 0.0), v(0.0, f64::INFINITY)]);
     }
 

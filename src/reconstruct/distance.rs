@@ -404,7 +404,7 @@ fn hint(volume: &Volume, segmentation: Segmentation, min: f32, max: f32) -> Stri
     let both_signs = min < 0.0 && max > 0.0;
     let mask = matches!(segmentation, Segmentation::Mask | Segmentation::Fraction);
     match segmentation {
-        _ if !(min <= max) => " No value is finite.".into(),
+        _ if min > max => " No value is finite.".into(),
         Segmentation::Label(_) => String::new(),
         Segmentation::LevelSet {
             inside_negative: true,

@@ -961,3 +961,63 @@ fn camera(branches: &[Branch], reports: &[BranchReport]) -> Option<CameraStart> 
         look_at: (p + t * 10.0).into(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Section;
+
+    fn section(s: f64, polygon: Vec<[f64; 2]>) -> Section {
+        Section {
+            s,
+            center: [0.0, 0.0, s],
+            tangent: [0.0, 0.0, 1.0],
+            normal: [1.0, 0.0, 0.0],
+            polygon,
+            smoothing: 0.3,
+            extent: (-0.5, 0.5),
+            falloff: 0.5,
+        }
+    }
+
+    #[test]
+    fn a_section_its_reader_refuses_is_left_out_and_named() {
+        let square = vec![[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
+        let bowtie = vec![[-1.0, -1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, 1.0]];
+        let mut scene = Scene {
+            format: 1,
+            name: "tube".into(),
+            field: Field {
+                smoothness: 2,
+                level: 0.45,
+                blend: 0.2,
+            },
+            branches: vec![Branch {
+                name: "tube".into(),
+                parent: None,
+                centerline: vec![[0.0, 0.0, 0.0], [0.0, 0.0, 2.0]],
+                sections: vec![
+                    section(0.0, square.clone()),
+                    section(1.0, bowtie),
+                    section(2.0, square),
+                ],
+            }],
+            camera: None,
+            notes: None,
+        };
+        let left_out = leave_out_invalid_sections(&mut scene).unwrap();
+        assert_eq!(left_out.len(), 1);
+        assert_eq!((left_out[0].branch, left_out[0].s), (0, 1.0));
+        assert!(left_out[0].why.contains("not simple"), "{}", left_out[0]);
+        assert_eq!(scene.branches[0].sections.len(), 2);
+        assert!(crate::scene::parse_scene(&crate::scene::write_scene(&scene), "t").is_ok());
+
+        // A branch's only section is not left out: that is an error, not a smaller scene.
+        scene.branches[0].sections.truncate(1);
+        scene.branches[0].sections[0].polygon.swap(1, 2);
+        assert!(matches!(
+            leave_out_invalid_sections(&mut scene),
+            Err(ModelError::Invalid(_))
+        ));
+    }
+}

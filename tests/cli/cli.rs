@@ -117,9 +117,15 @@ fn area_writes_csv_json_and_plots() {
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(
-        stdout(&out).contains("STENOSIS at s = 30.0"),
-        "{}",
+        stdout(&out).is_empty(),
+        "the plot is the answer; no table as well: {}",
         stdout(&out)
+    );
+    let table = angioscope(&["area", "scenes/stenosis.ron"]);
+    assert!(
+        stdout(&table).contains("STENOSIS at s = 30.0"),
+        "{}",
+        stdout(&table)
     );
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
@@ -198,7 +204,63 @@ fn without_a_display_the_explorer_says_what_it_needs() {
             text.contains("needs a display") && text.contains("Xvfb"),
             "{text}"
         );
+        assert!(
+            !text.contains(".rs:"),
+            "a source path in the message: {text}"
+        );
     }
+}
+
+#[test]
+fn negative_option_values_reach_their_own_checks() {
+    let dir = scratch("negative");
+    let video = dir.join("v.mp4");
+    let out = angioscope(&[
+        "record",
+        "scenes/tube.ron",
+        "--speed",
+        "-1",
+        "-o",
+        video.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("speed"), "{}", stderr(&out));
+    assert!(!video.exists());
+    let scene = dir.join("t.ron");
+    let volume = dir.join("t.mha");
+    let out = angioscope(&[
+        "generate",
+        "tube",
+        "-o",
+        scene.to_str().unwrap(),
+        "--volume",
+        volume.to_str().unwrap(),
+        "--dims",
+        "-1x5x5",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("is not NXxNYxNZ"), "{}", stderr(&out));
+    assert!(!scene.exists() && !volume.exists());
+}
+
+#[test]
+fn a_headless_render_without_a_runtime_directory_prints_nothing_alarming() {
+    let dir = scratch("runtime");
+    let png = dir.join("tube.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_angioscope"))
+        .args(["render", "scenes/tube.ron", "--size", "16x16", "-o"])
+        .arg(&png)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("XDG_RUNTIME_DIR")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        !stderr(&out).contains("XDG_RUNTIME_DIR"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(png.exists());
 }
 
 #[test]

@@ -24,6 +24,11 @@ use glam::DVec3;
 /// How long one run of the binary may take before it counts as a hang.
 const TIMEOUT: Duration = Duration::from_secs(60);
 
+/// The address space one run may take (`ulimit -v`, KiB): 3 GiB, far above what any case
+/// here needs, far below what the files declare (8 GiB of voxels, 775 MB of inflated array).
+/// A reader that allocates what a header says before checking it is killed, and fails here.
+const MEMORY_KIB: u64 = 3 << 20;
+
 /// What a pre-existing output holds; a failed run must leave it so.
 const OLD_OUTPUT: &[u8] = b"// an earlier reconstruction, not to be touched\n";
 
@@ -74,10 +79,13 @@ struct Run {
 }
 
 /// Runs the binary with `args` in `dir`'s folder (stdout and stderr to files there, so that no
-/// pipe can fill), killed and failed after [`TIMEOUT`].
+/// pipe can fill) within [`MEMORY_KIB`], killed and failed after [`TIMEOUT`].
 fn run(dir: &Scratch, args: &[&str]) -> Run {
     let (out, err) = (dir.path("stdout.txt"), dir.path("stderr.txt"));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_angioscope"))
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {MEMORY_KIB} && exec \"$0\" \"$@\""))
+        .arg(env!("CARGO_BIN_EXE_angioscope"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .stdin(Stdio::null())
@@ -857,4 +865,218 @@ fn fractions_reconstruct_as_their_level_set_at_one_half_with_edges_fitted() {
         "{}",
         both.stderr
     );
+}
+
+#[test]
+fn devices_fifos_and_zip_bombs_are_refused_before_they_are_read() {
+    let dir = Scratch::new("bombs");
+    // A data file that never ends, and one that blocks until a writer comes.
+    let zero = dir.file(
+        "zero.mhd",
+        &metaimage(&[("ElementDataFile", "/dev/zero")], &[]),
+    );
+    refused_naming(
+        &dir,
+        &zero,
+        &[],
+        &zero,
+        &["/dev/zero", "not a regular file"],
+    );
+    let fifo = dir.path("fifo.mha");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success(), "mkfifo");
+    refused(&dir, &fifo, &[], &["not a regular file"]);
+
+    // 2^31 voxels (8 GiB as floats) declared by a header over 2 KiB of zlib data.
+    let bomb = dir.file(
+        "bomb.mha",
+        &metaimage(
+            &[
+                ("DimSize", "1024 1024 2048"),
+                ("ElementType", "MET_UCHAR"),
+                ("CompressedData", "True"),
+            ],
+            &zlib(&vec![0u8; 1 << 20]),
+        ),
+    );
+    refused(&dir, &bomb, &[], &["2.0 GiB of data", "inflate to at most"]);
+    let mut header = nifti();
+    header.truncate(352);
+    for (c, d) in [3i16, 1024, 1024, 512].into_iter().enumerate() {
+        header[40 + 2 * c..42 + 2 * c].copy_from_slice(&d.to_le_bytes());
+    }
+    header.extend(vec![0u8; 1 << 16]);
+    let nii = dir.file("bomb.nii.gz", &gzip(&header));
+    refused(&dir, &nii, &[], &["inflate to at most"]);
+
+    // An uncompressed header that declares more than the machine's memory budget allows.
+    let budget = dir.file(
+        "big.mha",
+        &metaimage(&[("DimSize", "64 64 64")], &vec![0u8; 64 * 64 * 64 * 4]),
+    );
+    refused(
+        &dir,
+        &budget,
+        &["--max-memory", "512K"],
+        &["more than the memory budget of 512.0 KiB"],
+    );
+}
+
+#[test]
+fn headers_that_would_be_read_wrongly_are_refused() {
+    let dir = Scratch::new("headers");
+    let ball = ball_bytes();
+    let scaled = dir.file(
+        "scaled.mha",
+        &metaimage(&[("TransformMatrix", "2 0 0 0 2 0 0 0 2")], &ball),
+    );
+    refused(
+        &dir,
+        &scaled,
+        &[],
+        &["has length 2.0000, not 1", "ElementSpacing"],
+    );
+    let sheared = dir.file(
+        "sheared.mha",
+        &metaimage(&[("TransformMatrix", "1 0 0 0.6 0.8 0 0 0 1")], &ball),
+    );
+    refused(&dir, &sheared, &[], &["not orthogonal", "sheared"]);
+    let mut twice = metaimage(&[], &ball);
+    let at = twice.windows(7).position(|w| w == b"DimSize").unwrap();
+    twice.splice(at..at, b"DimSize = 4 4 4\n".iter().copied());
+    let twice = dir.file("twice.mha", &twice);
+    refused(&dir, &twice, &[], &["DimSize is given a second time"]);
+    let mut long = ball.clone();
+    long.extend(&ball);
+    let long = dir.file("long.mha", &metaimage(&[], &long));
+    refused(
+        &dir,
+        &long,
+        &[],
+        &["4096 bytes, more than the 2048", "ElementType"],
+    );
+}
+
+#[test]
+fn a_segmentation_read_the_wrong_way_says_which_flag_fits() {
+    let dir = Scratch::new("readings");
+    // The tube as a level set, negative inside (vmtk's), read as a mask: no value is above
+    // one half, and the values' signs say what they are.
+    let negative = mha(&dir, "negative.mha", &mapped(tube(), |v| -v));
+    let message = refused(
+        &dir,
+        &negative,
+        &[],
+        &["no voxel inside", "--inside negative"],
+    );
+    assert!(!message.contains("LevelSet {"), "{message}");
+    // A scan (tissue at 40, contrast at 1040) read as a mask: all of it is "inside".
+    let scan = mha(
+        &dir,
+        "scan.mha",
+        &mapped(tube_fractions(), |v| 1000.0 * v + 40.0),
+    );
+    refused(&dir, &scan, &[], &["every voxel inside", "intensity image"]);
+}
+
+/// The tube's fractions at a coarse voxel as an uncompressed MetaImage (so that a flipped bit
+/// changes a voxel or a header field, not a checksum): small enough that every corruption of
+/// it below reconstructs, or is refused, in well under a second.
+fn small_tube() -> Vec<u8> {
+    let field = VesselField::new(&common::scene("tube")).unwrap();
+    let imaging = Imaging {
+        voxel: 1.0,
+        ..Imaging::default()
+    };
+    let volume = voxelise(&field, &imaging, &|_, _| {}).unwrap();
+    let [nx, ny, nz] = volume.dims;
+    let (o, h) = (volume.origin, volume.spacing);
+    let data: Vec<u8> = volume.data.iter().flat_map(|v| v.to_le_bytes()).collect();
+    metaimage(
+        &[
+            ("DimSize", &format!("{nx} {ny} {nz}")),
+            ("ElementSpacing", &format!("{} {} {}", h.x, h.y, h.z)),
+            ("Offset", &format!("{} {} {}", o.x, o.y, o.z)),
+        ],
+        &data,
+    )
+}
+
+#[test]
+fn truncated_and_flipped_volumes_exit_cleanly_and_what_is_written_passes_check() {
+    let dir = Scratch::new("corpus");
+    let valid = small_tube();
+    let output = dir.path("out.ron");
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let mut cases: Vec<(String, Vec<u8>)> = vec![("the valid volume".into(), valid.clone())];
+    cases.extend(
+        [0, 1, 40, 150, valid.len() / 2, valid.len() - 1]
+            .into_iter()
+            .map(|n| (format!("cut at {n}"), valid[..n].to_vec())),
+    );
+    for k in 0..24 {
+        let mut bytes = valid.clone();
+        let at = (next() as usize) % bytes.len();
+        bytes[at] ^= 1 << (next() % 8);
+        cases.push((format!("flip {k} at byte {at}"), bytes));
+    }
+    let mut written = 0;
+    for (name, bytes) in &cases {
+        let input = dir.file("case.mha", bytes);
+        let _ = std::fs::remove_file(&output);
+        let run = run(
+            &dir,
+            &[
+                "reconstruct",
+                text(&input),
+                "--fraction",
+                "-o",
+                text(&output),
+            ],
+        );
+        assert!(
+            matches!(run.code, Some(0 | 1)),
+            "{name}: exit {:?} (101 is a panic, none a signal): {}",
+            run.code,
+            run.stderr
+        );
+        assert_eq!(
+            &std::fs::read(&input).unwrap(),
+            bytes,
+            "{name}: input changed"
+        );
+        if run.code == Some(1) {
+            assert!(!output.exists(), "{name}: a refused input left an output");
+            assert!(run.stderr.contains("error: "), "{name}: {}", run.stderr);
+            continue;
+        }
+        written += 1;
+        let check = run_check(&dir, &output);
+        assert_eq!(
+            check.code,
+            Some(0),
+            "{name}: check refuses what reconstruct wrote: {}",
+            check.stderr
+        );
+    }
+    assert!(
+        written > 0,
+        "no corrupted volume reconstructed: the harness tells nothing"
+    );
+    let names: Vec<String> = std::fs::read_dir(&dir.0)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(names.is_empty(), "stray files: {names:?}");
+}
+
+fn run_check(dir: &Scratch, scene: &Path) -> Run {
+    run(dir, &["check", text(scene)])
 }

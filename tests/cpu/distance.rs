@@ -546,3 +546,29 @@ fn cubic_sampling_reproduces_quadratics_and_keeps_a_ball_round() {
     assert!(linear < -0.02, "trilinear {linear}");
     assert!(cubic.abs() < 0.2 * linear.abs(), "cubic {cubic}");
 }
+
+#[test]
+fn a_segmentation_that_fills_most_of_its_grid_is_implausible() {
+    use angioscope::reconstruct::distance::plausible;
+    // A ball of radius 2 voxels in a 10^3 grid, and the same mask inverted: the background.
+    let ball: Vec<f32> = (0..1000)
+        .map(|n| {
+            let p = DVec3::new((n % 10) as f64, ((n / 10) % 10) as f64, (n / 100) as f64);
+            f32::from(p.distance(DVec3::splat(4.5)) < 2.0)
+        })
+        .collect();
+    let inverted: Vec<f32> = ball.iter().map(|v| 1.0 - v).collect();
+    assert!(plausible(&grid([10, 10, 10], SPACING, ball), &Segmentation::Mask).is_ok());
+    let background = grid([10, 10, 10], SPACING, inverted);
+    let refused = plausible(&background, &Segmentation::Mask).unwrap_err();
+    assert!(
+        matches!(refused, DistanceError::MostlyInside { percent, .. } if percent > 95.0),
+        "{refused:?}"
+    );
+    assert!(
+        refused.to_string().contains("of the grid is inside"),
+        "{refused}"
+    );
+    // The signed distance itself needs only a boundary.
+    assert!(signed_distance(&background, &Segmentation::Mask).is_ok());
+}
