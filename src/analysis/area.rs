@@ -107,6 +107,19 @@ pub enum SectionStatus {
     NonFinite,
 }
 
+impl std::fmt::Display for SectionStatus {
+    /// As tables and panels show it: `outside the lumen`, `no wall`, ...
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SectionStatus::Valid => "valid",
+            SectionStatus::OutsideLumen => "outside the lumen",
+            SectionStatus::NoWall => "no wall",
+            SectionStatus::NotClosed => "not closed",
+            SectionStatus::NonFinite => "not finite",
+        })
+    }
+}
+
 /// One cross-section in plane coordinates (origin S(s), axes e1, e2).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CrossSection {
@@ -441,8 +454,9 @@ pub struct AreaCurve {
 pub enum AreaError {
     #[error("branch {branch} does not exist (the scene has {count})")]
     NoBranch { branch: usize, count: usize },
+    /// Not a `source`: the message already includes it, and would say it twice.
     #[error("branch centreline: {0}")]
-    Centerline(#[from] CenterlineError),
+    Centerline(CenterlineError),
     #[error("sample step {0} is not a positive finite length")]
     Step(f64),
     #[error("{0} samples are too many")]
@@ -456,7 +470,7 @@ pub fn branch_centerline(scene: &Scene, branch: usize) -> Result<Centerline, Are
         count: scene.branches.len(),
     })?;
     let points: Vec<DVec3> = b.centerline.iter().map(|&p| DVec3::from(p)).collect();
-    Ok(Centerline::new(&points)?)
+    Centerline::new(&points).map_err(AreaError::Centerline)
 }
 
 /// The arc lengths s = 0, step, 2 step, ... below `length`, then `length`.

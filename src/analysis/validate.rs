@@ -90,7 +90,7 @@ impl ReferenceFrame {
 pub enum ValidateError {
     #[error(transparent)]
     Surface(#[from] SurfaceError),
-    #[error("{0}")]
+    #[error(transparent)]
     Skeleton(#[from] AreaError),
 }
 

@@ -395,7 +395,7 @@ fn section_view(ui: &mut egui::Ui, explorer: &Explorer) {
             };
             let cross = &readout.section;
             let (Some(plane), true) = (cross.plane, cross.is_valid()) else {
-                ui.label(format!("no section here ({:?})", cross.status));
+                ui.label(format!("no section here ({})", cross.status));
                 return;
             };
             let pose = explorer.navigator.pose;

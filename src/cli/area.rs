@@ -193,7 +193,7 @@ pub fn table(areas: &[BranchArea]) -> String {
         let every = (TABLE_STEP / c.step).round().max(1.0) as usize;
         for p in c.samples.iter().step_by(every) {
             let note = if !p.valid {
-                format!("  {:?}", p.status)
+                format!("  {}", p.status)
             } else if p.junction {
                 "  junction".into()
             } else {

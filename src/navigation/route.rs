@@ -202,6 +202,28 @@ impl Route {
         }
     }
 
+    /// The route from its first point to its last `inside` accepts (the lumen: F above the
+    /// navigator's margin), its distances and stops measured from there; empty where no point
+    /// is inside. A route may begin or end on an open end whose cap comes within the margin
+    /// of the skeleton: flown as built, the autopilot would press against the cap for ever.
+    pub fn trimmed(&self, inside: impl Fn(DVec3) -> bool) -> Route {
+        let Some(first) = self.points.iter().position(|p| inside(p.position)) else {
+            return Route::default();
+        };
+        let last = self
+            .points
+            .iter()
+            .rposition(|p| inside(p.position))
+            .unwrap_or(first);
+        let mut route = self.from_point(first);
+        let keep = last - first + 1;
+        route.points.truncate(keep);
+        route.distance.truncate(keep);
+        let length = route.length();
+        route.stops.retain(|&d| d < length);
+        route
+    }
+
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
     }

@@ -8,7 +8,7 @@
 //! tangent plane at its centre ([`cube_fraction`]): within a subcell a sixth of a 0.5 mm
 //! voxel wide, a wall of 1 mm radius departs from its plane by a thousandth of a millimetre.
 //! On the carotid phantom's partial voxels the fractions are 0.0013 from a count on 24 x 24 x
-//! 24 points on average (tests/phantom_image.rs). A count of 27 samples, which this replaced,
+//! 24 points on average (tests/cpu/phantom_image.rs). A count of 27 samples, which this replaced,
 //! was 0.028 out on average and 0.15 at worst: steps of 1/27 that follow the grid, which
 //! the reconstruction's edge fit then read as wall (the carotid's throat came out 3.3% large
 //! in area; 2.3% from this integral with nothing else changed).

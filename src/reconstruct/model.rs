@@ -93,7 +93,7 @@ impl ModelOptions {
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("{0}")]
+    #[error(transparent)]
     Probe(#[from] ProbeError),
     #[error("the distance map has no voxel inside the lumen")]
     Empty,

@@ -21,7 +21,7 @@
 //! point-spread needs to be known, and the fit reads voxel values, not an interpolation of
 //! them. A mask or a level set (vmtk's), whose values are not fractions, is not refined.
 //!
-//! Measured (tests/partial_volume.rs, tests/reconstruct.rs): a contour 0.04 mm inside a 1 mm
+//! Measured (tests/cpu/partial_volume.rs, tests/cpu/reconstruct.rs): a contour 0.04 mm inside a 1 mm
 //! oblique cylinder's wall is fitted back to 0.002 mm on average, 0.005 mm at worst per
 //! plane (the grid's phase under each plane differs); contours on the wall of a waist of the
 //! carotid phantom's lesion shape, 1.75 voxels in radius at its throat, stay within 0.007 mm

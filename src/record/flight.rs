@@ -150,8 +150,8 @@ pub struct FlightOptions {
 
 /// The camera path of the autopilot flying `route` from its start, one sample every 1 / fps
 /// simulated seconds: frame 0 at the route's first point with F above the navigator's margin,
-/// looking along the route; the last where the autopilot arrives (or the last before
-/// `duration`). Errors for impossible options, a route with no point in the lumen, a flight
+/// looking along the route; the last where the autopilot arrives at the route's last such point
+/// ([`Route::trimmed`]), or the last before `duration`. Errors for impossible options, a route with no point in the lumen, a flight
 /// longer than [`MAX_FRAMES`], or an autopilot stuck against the wall.
 pub fn flight(
     field: &VesselField,
@@ -182,15 +182,13 @@ pub fn flight(
             route.length()
         ));
     }
-    // A route may begin on an open end where the lumen's cap is within the margin: the
-    // flight starts at its first point properly inside.
-    let first = route
+    // A route may begin or end on an open end where the lumen's cap is within the margin:
+    // the flight runs from its first point properly inside to its last.
+    let route = route.trimmed(|p| field.value(p) > MARGIN);
+    let start = route
         .points
-        .iter()
-        .position(|p| field.value(p.position) > MARGIN)
+        .first()
         .ok_or("no point of the route is inside the lumen")?;
-    let route = route.from_point(first);
-    let start = route.points.first().ok_or("the route is empty")?;
     let heading = route
         .heading(0.0, 1.0, crate::navigation::autopilot::DEFAULT_LOOKAHEAD)
         .ok_or("the route has no direction")?;

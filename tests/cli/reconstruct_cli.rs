@@ -941,6 +941,26 @@ fn headers_that_would_be_read_wrongly_are_refused() {
         &metaimage(&[("TransformMatrix", "1 0 0 0.6 0.8 0 0 0 1")], &ball),
     );
     refused(&dir, &sheared, &[], &["not orthogonal", "sheared"]);
+    let flat = dir.file(
+        "flat.mha",
+        &metaimage(&[("ElementSpacing", "0.001 0.001 100")], &ball),
+    );
+    refused(
+        &dir,
+        &flat,
+        &[],
+        &["100000 times another", "is the spacing right?"],
+    );
+    let tiny = dir.file(
+        "tiny.mha",
+        &metaimage(&[("ElementSpacing", "1e-30 1e-30 1e-30")], &ball),
+    );
+    refused(
+        &dir,
+        &tiny,
+        &[],
+        &["voxel side is 1e-30 mm, less than 1e-4 mm"],
+    );
     let mut twice = metaimage(&[], &ball);
     let at = twice.windows(7).position(|w| w == b"DimSize").unwrap();
     twice.splice(at..at, b"DimSize = 4 4 4\n".iter().copied());

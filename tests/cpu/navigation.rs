@@ -367,3 +367,57 @@ fn switching_modes_keeps_the_camera_and_guided_eases_back() {
     nav.set_mode(Mode::Free, &skeleton);
     assert_eq!(nav.pose.position, here);
 }
+
+#[test]
+fn a_route_that_ends_outside_the_lumen_is_flown_to_its_last_point_inside() {
+    use angioscope::record::{FlightOptions, flight};
+    // A tube whose centreline runs 6 mm past its last section: the route's end is outside
+    // the lumen, where the autopilot would press against the cap.
+    let mut tube = common::tube("tube", DVec3::ZERO, DVec3::Z, 2.0, 1.0, 21);
+    tube.centerline[1] = [0.0, 0.0, 26.0];
+    let scene = Scene {
+        format: 1,
+        name: "overlong".into(),
+        field: common::crossing(0.2, 1.0).field,
+        branches: vec![tube],
+        camera: None,
+        notes: None,
+    };
+    let field = VesselField::new(&scene).unwrap();
+    let skeleton = Skeleton::new(&scene);
+    let length = skeleton.branches[0].as_ref().unwrap().centerline.length();
+    let route = Route::between(
+        &skeleton,
+        Place { branch: 0, s: 0.0 },
+        Place {
+            branch: 0,
+            s: length,
+        },
+    )
+    .unwrap();
+    let end = route.points.last().unwrap().position;
+    assert!(
+        field.value(end) <= MARGIN,
+        "the route's end is outside: F = {}",
+        field.value(end)
+    );
+    let inside = |p: DVec3| field.value(p) > MARGIN;
+    let trimmed = route.trimmed(inside);
+    let last = trimmed.points.last().unwrap().position;
+    assert!(
+        inside(last) && last.z > 18.0 && last.z < 24.0,
+        "trimmed to {last}"
+    );
+    assert!(trimmed.length() < route.length());
+    let options = FlightOptions {
+        speed: 10.0,
+        fps: 30.0,
+        duration: None,
+    };
+    let samples = flight(&field, &skeleton, route, &options).unwrap();
+    let arrived = samples.last().unwrap().pose.position;
+    assert!(
+        arrived.distance(last) < 1e-6,
+        "arrived at {arrived}, not {last}"
+    );
+}

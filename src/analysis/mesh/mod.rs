@@ -40,10 +40,11 @@ pub struct TriangleMesh {
 /// A mesh file that could not be read or written: the file, and what is wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum MeshError {
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {cause}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        /// Not a `source`: the message already includes it, and would say it twice.
+        cause: std::io::Error,
     },
     #[error("{}: {message}", path.display())]
     Format { path: PathBuf, message: String },
@@ -59,10 +60,10 @@ impl MeshError {
     }
 
     /// An I/O error on `path`.
-    pub fn io(path: &Path, source: std::io::Error) -> MeshError {
+    pub fn io(path: &Path, cause: std::io::Error) -> MeshError {
         MeshError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         }
     }
 }

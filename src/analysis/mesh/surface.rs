@@ -103,8 +103,15 @@ pub enum SurfaceError {
     },
     #[error("no grid around the field has at most {0} samples")]
     TooFewSamples(usize),
+    /// Not a `source`: the message already includes it, and would say it twice.
     #[error("the surface F = 0: {0}")]
-    Grid(#[from] GridError),
+    Grid(GridError),
+}
+
+impl From<GridError> for SurfaceError {
+    fn from(e: GridError) -> SurfaceError {
+        SurfaceError::Grid(e)
+    }
 }
 
 /// The grid chosen, and what was asked for when it had to be coarsened.

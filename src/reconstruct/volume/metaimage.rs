@@ -501,9 +501,10 @@ pub fn write_metaimage(volume: &Volume, path: &Path) -> Result<(), VolumeError> 
     if !(volume.origin.is_finite() && volume.direction.is_finite()) {
         return Err(invalid("the origin and direction must be finite"));
     }
-    let io = |source| VolumeError::Io {
+    let io = |cause| VolumeError::Io {
         path: path.to_path_buf(),
-        source,
+        action: "write",
+        cause,
     };
     let mut encoder = ZlibEncoder::new(Vec::new(), Compression::fast());
     let mut buffer = Vec::with_capacity(4 << 16);

@@ -171,12 +171,13 @@ impl Volume {
 /// Why a volume could not be read. Every message starts with the file it is about.
 #[derive(Debug, thiserror::Error)]
 pub enum VolumeError {
-    /// The file could not be read at all.
-    #[error("{}: cannot read: {source}", path.display())]
+    /// The file could not be read at all, or written.
+    #[error("{}: cannot {action}: {cause}", path.display())]
     Io {
         path: PathBuf,
-        #[source]
-        source: io::Error,
+        action: &'static str,
+        /// Not a `source`: the message already includes it, and would say it twice.
+        cause: io::Error,
     },
     /// A header field (at `line`, counted from 1) is malformed or not supported.
     #[error("{}:{line}: {message}", path.display())]
@@ -240,6 +241,16 @@ const MAX_VOXELS: u64 = 1 << 31;
 /// The largest voxel side read, mm (a kilometre): a larger one is a broken header, and the
 /// distance map's squared distances would overflow.
 pub const MAX_SPACING: f64 = 1e6;
+
+/// The smallest voxel side read, mm (0.1 micrometre, a tenth of the finest micro-CT's): a
+/// smaller one is a broken header (`ElementSpacing 1e-30`), whose world would collapse to a
+/// point.
+pub const MIN_SPACING: f64 = 1e-4;
+
+/// The most one voxel side may exceed another: a CT's or MR's thickest slices are about 20
+/// times its finest in-plane spacing. Beyond, every step the reconstruction takes in the finest
+/// voxel crosses a slice by a tiny fraction, and its work grows without a result worth it.
+pub const MAX_ANISOTROPY: f64 = 50.0;
 
 /// The stored type of a voxel value.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -369,9 +380,10 @@ fn decode_voxels(
 
 /// The whole file at `path`; an empty file is an error.
 fn read_file(path: &Path) -> Result<Vec<u8>, VolumeError> {
-    let bytes = crate::files::read_input(path, 1).map_err(|source| VolumeError::Io {
+    let bytes = crate::files::read_input(path, 1).map_err(|cause| VolumeError::Io {
         path: path.to_path_buf(),
-        source,
+        action: "read",
+        cause,
     })?;
     if bytes.is_empty() {
         return Err(VolumeError::invalid(path, "the file is empty"));
@@ -451,10 +463,24 @@ fn axes_geometry(axes: DMat3) -> Result<(DVec3, DMat3), String> {
     if let Some(axis) = (0..3).find(|&a| spacing[a] <= 0.0) {
         return Err(format!("axis {axis} has zero length (spacing 0)"));
     }
+    if let Some(axis) = (0..3).find(|&a| spacing[a] < MIN_SPACING) {
+        return Err(format!(
+            "axis {axis}'s voxel side is {:e} mm, less than {MIN_SPACING:e} mm",
+            spacing[axis]
+        ));
+    }
     if let Some(axis) = (0..3).find(|&a| spacing[a] > MAX_SPACING) {
         return Err(format!(
             "axis {axis}'s voxel side is {:e} mm, more than {MAX_SPACING:e} mm",
             spacing[axis]
+        ));
+    }
+    let ratio = spacing.max_element() / spacing.min_element();
+    if ratio > MAX_ANISOTROPY {
+        return Err(format!(
+            "the voxel is {:.4} x {:.4} x {:.4} mm: one side is {ratio:.0} times another, more than \
+             the {MAX_ANISOTROPY} a scan's slices may be; is the spacing right?",
+            spacing.x, spacing.y, spacing.z
         ));
     }
     let direction = DMat3::from_cols(
