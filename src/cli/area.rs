@@ -12,6 +12,7 @@ use angioscope::files::{Output, check_outputs, write_atomically};
 use angioscope::scene::Scene;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
 use serde::Serialize;
 
 #[derive(clap::Args)]
@@ -68,17 +69,21 @@ pub fn measure(
             .progress_chars("=> "),
     );
     bar.set_message("area curves");
-    let mut out = Vec::with_capacity(ids.len());
-    for b in ids {
-        let name = &scene.branches[b].name;
-        let curve =
-            area_curve(field, scene, b, step).with_context(|| format!("branch {b} \"{name}\""))?;
-        let lesions = find_lesions(&curve, &LesionConfig::default());
-        out.push(BranchArea { curve, lesions });
-        bar.inc(1);
-    }
+    // Branches in parallel: a tree of many short branches keeps every core busy, a few long
+    // ones parallelise inside area_curve as well.
+    let out = ids
+        .into_par_iter()
+        .map(|b| {
+            let name = &scene.branches[b].name;
+            let curve = area_curve(field, scene, b, step)
+                .with_context(|| format!("branch {b} \"{name}\""))?;
+            let lesions = find_lesions(&curve, &LesionConfig::default());
+            bar.inc(1);
+            Ok(BranchArea { curve, lesions })
+        })
+        .collect::<Result<Vec<_>>>();
     bar.finish_and_clear();
-    Ok(out)
+    out
 }
 
 pub fn run(args: Args) -> Result<()> {

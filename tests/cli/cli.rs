@@ -373,3 +373,66 @@ fn bench_reports_json_with_every_field() {
     assert_eq!(v["size"], serde_json::json!([32, 18]));
     assert!(v["evals_per_pixel"].as_f64().unwrap() >= 1.0);
 }
+
+#[test]
+fn check_accepts_exactly_what_info_accepts_on_truncated_and_flipped_scenes() {
+    let dir = scratch("scene-corpus");
+    let valid = std::fs::read("scenes/tube.ron").unwrap();
+    let mut next = common::xorshift(0x9e37_79b9_7f4a_7c15u64);
+    let mut cases: Vec<(String, Vec<u8>)> = [0, 1, 100, valid.len() / 3, valid.len() - 2]
+        .into_iter()
+        .map(|n| (format!("cut at {n}"), valid[..n].to_vec()))
+        .collect();
+    // A UTF-8 byte-order mark, as Windows editors write, is not an error.
+    cases.push(("with a BOM".into(), [&b"\xef\xbb\xbf"[..], &valid].concat()));
+    for k in 0..30 {
+        let mut bytes = valid.clone();
+        let at = (next() as usize) % bytes.len();
+        bytes[at] = match next() % 3 {
+            0 => bytes[at] ^ (1 << (next() % 8)),
+            1 => b"0123456789-.e"[(next() % 13) as usize],
+            _ => b"9"[0],
+        };
+        cases.push((format!("change {k} at byte {at}"), bytes));
+    }
+    let mut accepted = 0;
+    for (name, bytes) in &cases {
+        let path = dir.join("case.ron");
+        std::fs::write(&path, bytes).unwrap();
+        let check = angioscope(&["check", path.to_str().unwrap()]);
+        let info = angioscope(&["info", path.to_str().unwrap()]);
+        for (what, out) in [("check", &check), ("info", &info)] {
+            assert!(
+                matches!(out.status.code(), Some(0 | 1)),
+                "{name}: {what} exited {:?}: {}",
+                out.status.code(),
+                stderr(out)
+            );
+        }
+        assert_eq!(
+            check.status.code(),
+            info.status.code(),
+            "{name}: check and info disagree:\ncheck: {}\ninfo: {}",
+            stderr(&check),
+            stderr(&info)
+        );
+        if check.status.success() {
+            accepted += 1;
+        } else {
+            assert!(
+                stderr(&check).contains("case.ron:"),
+                "{name}: the message does not name the file: {}",
+                stderr(&check)
+            );
+        }
+        assert_eq!(
+            &std::fs::read(&path).unwrap(),
+            bytes,
+            "{name}: input changed"
+        );
+    }
+    assert!(
+        accepted > 1,
+        "only {accepted} cases accepted: the corpus tells little"
+    );
+}

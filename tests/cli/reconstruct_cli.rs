@@ -1027,13 +1027,7 @@ fn truncated_and_flipped_volumes_exit_cleanly_and_what_is_written_passes_check()
     let dir = Scratch::new("corpus");
     let valid = small_tube();
     let output = dir.path("out.ron");
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    };
+    let mut next = common::xorshift(0x2545_f491_4f6c_dd1du64);
     let mut cases: Vec<(String, Vec<u8>)> = vec![("the valid volume".into(), valid.clone())];
     cases.extend(
         [0, 1, 40, 150, valid.len() / 2, valid.len() - 1]

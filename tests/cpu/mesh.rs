@@ -919,3 +919,31 @@ fn export_mesh_refuses_bad_arguments() {
     assert!(stderr(&huge).contains("256^3"), "{}", stderr(&huge));
     assert!(!Path::new(out).exists());
 }
+
+#[test]
+fn a_compressed_array_that_declares_more_than_its_bytes_can_hold_is_refused_unread() {
+    // One block of 1 KiB of zeros whose header says it inflates to 775 MB: refused from the
+    // header, before anything is inflated or allocated.
+    let bomb = sample_vtp(
+        "header_type=\"UInt32\" compressor=\"vtkZLibDataCompressor\"",
+        &mut |name, ty, c, _| {
+            let (_, block) = zlib_blocks(&vec![0u8; 1024], 1024, false);
+            let declared = 775_000_000;
+            let mut head = header(1, false);
+            head.extend(header(declared, false));
+            head.extend(header(declared, false));
+            head.extend(header(block.len(), false));
+            element(
+                name,
+                ty,
+                c,
+                "format=\"binary\"",
+                &format!("{}{}", b64(&head), b64(&block)),
+            )
+        },
+    );
+    let err = parse_vtp(&bomb, Path::new("bomb.vtp"))
+        .expect_err("a bomb")
+        .to_string();
+    assert!(err.contains("inflate to at most"), "{err}");
+}

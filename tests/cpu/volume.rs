@@ -1,6 +1,8 @@
 //! Reading image volumes: vmtk's real level set in its LPS place, round trips through every
 //! format with an oblique, anisotropic grid, and clear errors (never a panic) on bad files.
 
+use crate::common;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -857,13 +859,7 @@ fn empty_files_and_unknown_extensions() {
 fn bad_bytes_never_panic() {
     let dir = scratch("garbage");
     let v = truth(rotation());
-    let mut seed = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        seed
-    };
+    let mut next = common::xorshift(0x2545_f491_4f6c_dd1du64);
     let good = |name: &str, write: &dyn Fn(&Path)| {
         let path = dir.join(name);
         write(&path);
