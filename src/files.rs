@@ -166,9 +166,6 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[Output<'_>]) -> Result<(), Out
 }
 
 fn check_extension(output: &Output<'_>) -> Result<(), OutputError> {
-    if output.extensions.is_empty() {
-        return Ok(());
-    }
     let extension = output
         .path
         .extension()
@@ -180,10 +177,10 @@ fn check_extension(output: &Output<'_>) -> Result<(), OutputError> {
         return Ok(());
     }
     let names: Vec<String> = output.extensions.iter().map(|e| format!(".{e}")).collect();
-    let expected = match names.as_slice() {
-        [one] => one.clone(),
-        [rest @ .., last] => format!("{} or {last}", rest.join(", ")),
-        [] => unreachable!("checked above"),
+    let expected = match names.split_last() {
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => return Ok(()),
     };
     Err(OutputError::Extension {
         flag: output.flag.into(),

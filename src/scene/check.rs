@@ -140,7 +140,7 @@ fn short(x: f64) -> String {
 
 /// The first number that is not finite or exceeds `bound` in size ([`MAX_LENGTH`] for lengths
 /// and coordinates, infinity for the field's dimensionless parameters).
-fn first_non_finite(
+fn first_out_of_range(
     numbers: impl IntoIterator<Item = (String, f64)>,
     prefix: &str,
     place: impl Fn() -> Place,
@@ -172,21 +172,21 @@ fn check_finite(scene: &Scene) -> Result<(), Finding> {
         ("level".to_owned(), scene.field.level),
         ("blend".to_owned(), scene.field.blend),
     ];
-    first_non_finite(field, "field.", || Place::Field, f64::INFINITY)?;
+    first_out_of_range(field, "field.", || Place::Field, f64::INFINITY)?;
     for (b, branch) in scene.branches.iter().enumerate() {
         let points = branch.centerline.iter().enumerate().flat_map(|(i, p)| {
             p.iter()
                 .enumerate()
                 .map(move |(k, &x)| (format!("centerline[{i}][{k}]"), x))
         });
-        first_non_finite(
+        first_out_of_range(
             points,
             &format!("branches[{b}]."),
             || branch_place(branch, b),
             MAX_LENGTH,
         )?;
         for (i, section) in branch.sections.iter().enumerate() {
-            first_non_finite(
+            first_out_of_range(
                 section_numbers(section),
                 &format!("branches[{b}].sections[{i}]."),
                 || section_place(branch, b, section, i),
@@ -202,7 +202,7 @@ fn check_finite(scene: &Scene) -> Result<(), Finding> {
                     .enumerate()
                     .map(move |(k, x)| (format!("{name}[{k}]"), x))
             });
-        first_non_finite(numbers, "camera.", || Place::Camera, MAX_LENGTH)?;
+        first_out_of_range(numbers, "camera.", || Place::Camera, MAX_LENGTH)?;
     }
     Ok(())
 }
