@@ -926,41 +926,32 @@ fn devices_fifos_and_zip_bombs_are_refused_before_they_are_read() {
 fn headers_that_would_be_read_wrongly_are_refused() {
     let dir = Scratch::new("headers");
     let ball = ball_bytes();
-    let scaled = dir.file(
-        "scaled.mha",
-        &metaimage(&[("TransformMatrix", "2 0 0 0 2 0 0 0 2")], &ball),
-    );
-    refused(
-        &dir,
-        &scaled,
-        &[],
-        &["has length 2.0000, not 1", "ElementSpacing"],
-    );
-    let sheared = dir.file(
-        "sheared.mha",
-        &metaimage(&[("TransformMatrix", "1 0 0 0.6 0.8 0 0 0 1")], &ball),
-    );
-    refused(&dir, &sheared, &[], &["not orthogonal", "sheared"]);
-    let flat = dir.file(
-        "flat.mha",
-        &metaimage(&[("ElementSpacing", "0.001 0.001 100")], &ball),
-    );
-    refused(
-        &dir,
-        &flat,
-        &[],
-        &["100000 times another", "is the spacing right?"],
-    );
-    let tiny = dir.file(
-        "tiny.mha",
-        &metaimage(&[("ElementSpacing", "1e-30 1e-30 1e-30")], &ball),
-    );
-    refused(
-        &dir,
-        &tiny,
-        &[],
-        &["voxel side is 1e-30 mm, less than 1e-4 mm"],
-    );
+    let cases: [(&str, (&str, &str), &[&str]); 4] = [
+        (
+            "scaled.mha",
+            ("TransformMatrix", "2 0 0 0 2 0 0 0 2"),
+            &["has length 2.0000, not 1", "ElementSpacing"],
+        ),
+        (
+            "sheared.mha",
+            ("TransformMatrix", "1 0 0 0.6 0.8 0 0 0 1"),
+            &["not orthogonal", "sheared"],
+        ),
+        (
+            "flat.mha",
+            ("ElementSpacing", "0.001 0.001 100"),
+            &["100000 times another", "is the spacing right?"],
+        ),
+        (
+            "tiny.mha",
+            ("ElementSpacing", "1e-30 1e-30 1e-30"),
+            &["voxel side is 1e-30 mm, less than 1e-4 mm"],
+        ),
+    ];
+    for (name, change, says) in cases {
+        let path = dir.file(name, &metaimage(&[change], &ball));
+        refused(&dir, &path, &[], says);
+    }
     let mut twice = metaimage(&[], &ball);
     let at = twice.windows(7).position(|w| w == b"DimSize").unwrap();
     twice.splice(at..at, b"DimSize = 4 4 4\n".iter().copied());
