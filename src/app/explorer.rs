@@ -212,18 +212,18 @@ impl Explorer {
             branch: self.plot_branch,
             s,
         };
-        self.navigator.seek(&self.skeleton, place);
+        self.navigator.seek(&self.field, &self.skeleton, place);
     }
 
     /// Flies to the start of `branch` (the branch list).
     pub fn fly_to_branch(&mut self, branch: usize) {
         if self.skeleton.branch(branch).is_some() {
             self.navigator
-                .seek(&self.skeleton, Place { branch, s: 0.0 });
+                .seek(&self.field, &self.skeleton, Place { branch, s: 0.0 });
         }
     }
 
     pub fn set_mode(&mut self, mode: Mode) {
-        self.navigator.set_mode(mode, &self.skeleton);
+        self.navigator.set_mode(mode, &self.field, &self.skeleton);
     }
 }

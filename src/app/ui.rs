@@ -177,7 +177,7 @@ fn navigation_section(ui: &mut egui::Ui, explorer: &mut Explorer, state: &mut Ui
                     .on_hover_text("every branch, depth first, and back (T)")
                     .clicked()
                 {
-                    explorer.navigator.tour(&explorer.skeleton);
+                    explorer.navigator.tour(&explorer.field, &explorer.skeleton);
                 }
                 if let Some(a) = &mut explorer.navigator.autopilot {
                     if ui
@@ -205,7 +205,9 @@ fn navigation_section(ui: &mut egui::Ui, explorer: &mut Explorer, state: &mut Ui
                         };
                         if ui.selectable_label(picked, name).clicked() && !picked {
                             explorer.navigator.pick = Some(option);
-                            explorer.navigator.fly_ahead_if_flying(&explorer.skeleton);
+                            explorer
+                                .navigator
+                                .fly_ahead_if_flying(&explorer.field, &explorer.skeleton);
                         }
                     }
                 });

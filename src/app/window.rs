@@ -659,7 +659,10 @@ impl Shown {
             Command::ToggleOverview => self.ui.show_overview = !self.ui.show_overview,
             Command::ToggleCapture => self.capture(!self.input.captured),
             Command::SetMode(mode) => self.explorer.set_mode(mode),
-            Command::Tour => self.explorer.navigator.tour(&self.explorer.skeleton),
+            Command::Tour => self
+                .explorer
+                .navigator
+                .tour(&self.explorer.field, &self.explorer.skeleton),
             Command::ToggleRecording => {
                 let e = &self.explorer;
                 let message = if self.recorder.live.is_some() {

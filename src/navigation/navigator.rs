@@ -177,7 +177,7 @@ impl Navigator {
 
     /// Switches mode, keeping the camera where it is: the autopilot starts from the nearest
     /// skeleton point, onwards in the sense the camera faces.
-    pub fn set_mode(&mut self, mode: Mode, skeleton: &Skeleton) {
+    pub fn set_mode(&mut self, mode: Mode, field: &VesselField, skeleton: &Skeleton) {
         if mode == self.mode {
             return;
         }
@@ -190,7 +190,7 @@ impl Navigator {
             }
             Mode::Guided | Mode::Autopilot => {
                 if was_free || self.autopilot.is_none() {
-                    self.fly_ahead(skeleton);
+                    self.fly_ahead(field, skeleton);
                 }
                 self.path = Some(self.pose);
             }
@@ -198,41 +198,53 @@ impl Navigator {
     }
 
     /// The autopilot onwards from the camera's nearest skeleton point.
-    pub fn fly_ahead(&mut self, skeleton: &Skeleton) {
+    pub fn fly_ahead(&mut self, field: &VesselField, skeleton: &Skeleton) {
         let Some((place, _)) = skeleton.nearest(self.pose.position) else {
             return;
         };
         let forward = skeleton
             .tangent(place)
             .is_none_or(|t| t.dot(self.pose.forward) >= 0.0);
-        self.start_route(
-            Route::ahead(skeleton, place, forward, self.pick),
-            RouteKind::Ahead,
-        );
+        if let Some(route) =
+            self.in_lumen(field, &Route::ahead(skeleton, place, forward, self.pick))
+        {
+            self.start_autopilot(Autopilot::new(route), RouteKind::Ahead);
+        }
     }
 
     /// The autopilot on the tour of the whole tree, from where the route passes nearest.
-    pub fn tour(&mut self, skeleton: &Skeleton) {
-        if let Some(route) = Route::tour(skeleton) {
+    pub fn tour(&mut self, field: &VesselField, skeleton: &Skeleton) {
+        if let Some(route) = Route::tour(skeleton).and_then(|r| self.in_lumen(field, &r)) {
             let d = route.nearest(self.pose.position);
             self.start_autopilot(Autopilot::at(route, d), RouteKind::Tour);
         }
     }
 
     /// The autopilot to `place` (its s clamped to the branch).
-    pub fn seek(&mut self, skeleton: &Skeleton, place: Place) {
+    pub fn seek(&mut self, field: &VesselField, skeleton: &Skeleton, place: Place) {
         let Some(from) = self.place(skeleton) else {
             return;
         };
         if let Some(route) = Route::between(skeleton, from, place) {
-            self.start_route(route, RouteKind::Seek);
+            self.start_route(field, route, RouteKind::Seek);
         }
     }
 
     /// The autopilot on `route` from its start, at the navigator's speed; free flight
-    /// becomes autopilot.
-    pub fn start_route(&mut self, route: Route, kind: RouteKind) {
-        self.start_autopilot(Autopilot::new(route), kind);
+    /// becomes autopilot. The route is trimmed to the lumen first ([`Route::trimmed`]), so
+    /// the autopilot never presses against a cap; nothing changes where no point of it is in
+    /// the lumen.
+    pub fn start_route(&mut self, field: &VesselField, route: Route, kind: RouteKind) {
+        if let Some(route) = self.in_lumen(field, &route) {
+            self.start_autopilot(Autopilot::new(route), kind);
+        }
+    }
+
+    /// `route` from its first point in the lumen (F above the margin) to its last; none
+    /// where no point is in the lumen.
+    fn in_lumen(&self, field: &VesselField, route: &Route) -> Option<Route> {
+        let route = route.trimmed(|p| field.value(p) > self.margin);
+        (!route.is_empty()).then_some(route)
     }
 
     fn start_autopilot(&mut self, mut autopilot: Autopilot, kind: RouteKind) {
@@ -273,7 +285,7 @@ impl Navigator {
         };
         self.pose = pose;
         if self.mode != Mode::Free {
-            self.fly_ahead(skeleton);
+            self.fly_ahead(field, skeleton);
         }
         true
     }
@@ -301,10 +313,10 @@ impl Navigator {
             } else {
                 Mode::Free
             };
-            self.set_mode(mode, skeleton);
+            self.set_mode(mode, field, skeleton);
         }
         if intents.pick != 0 {
-            self.cycle_pick(skeleton, intents.pick);
+            self.cycle_pick(field, skeleton, intents.pick);
         }
         match self.mode {
             Mode::Free => self.fly_free(field, intents, dt),
@@ -340,7 +352,7 @@ impl Navigator {
             .collect()
     }
 
-    fn cycle_pick(&mut self, skeleton: &Skeleton, by: i32) {
+    fn cycle_pick(&mut self, field: &VesselField, skeleton: &Skeleton, by: i32) {
         let options = self.options_ahead(skeleton);
         if options.is_empty() {
             return;
@@ -349,20 +361,23 @@ impl Navigator {
         let n = options.len() as i64;
         let next = (current + i64::from(by)).rem_euclid(n) as usize;
         self.pick = Some(options[next].0);
-        self.fly_ahead_if_flying(skeleton);
+        self.fly_ahead_if_flying(field, skeleton);
     }
 
     /// Rebuilds the autopilot's onward route from where it is with the current pick, where
     /// it flies one forwards.
-    pub fn fly_ahead_if_flying(&mut self, skeleton: &Skeleton) {
+    pub fn fly_ahead_if_flying(&mut self, field: &VesselField, skeleton: &Skeleton) {
         let forwards = self.autopilot.as_ref().is_some_and(|a| a.sense > 0.0);
         if self.mode == Mode::Free || self.route_kind != RouteKind::Ahead || !forwards {
             return;
         }
         if let Some(place) = self.place(skeleton) {
-            let mut autopilot = Autopilot::new(Route::ahead(skeleton, place, true, self.pick));
-            autopilot.phase = Phase::Flying;
-            self.start_autopilot(autopilot, RouteKind::Ahead);
+            let ahead = Route::ahead(skeleton, place, true, self.pick);
+            if let Some(route) = self.in_lumen(field, &ahead) {
+                let mut autopilot = Autopilot::new(route);
+                autopilot.phase = Phase::Flying;
+                self.start_autopilot(autopilot, RouteKind::Ahead);
+            }
         }
     }
 

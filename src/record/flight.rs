@@ -202,7 +202,7 @@ pub fn flight(
         return Err("cannot place the camera at the route's start".into());
     };
     navigator.speed = speed;
-    navigator.start_route(route, RouteKind::Seek);
+    navigator.start_route(field, route, RouteKind::Seek);
     if let Some(autopilot) = &mut navigator.autopilot {
         // The camera already faces the route's heading: no turn in place first.
         autopilot.phase = Phase::Flying;

@@ -504,6 +504,17 @@ fn truncated_and_corrupt_nifti_and_nrrd() {
     crc[at] ^= 1;
     let path = dir.file("crc.nrrd", &nrrd("sizes: 8 8 8\nencoding: gzip\n", &crc));
     refused(&dir, &path, &[], &["cannot decompress", "checksum"]);
+    let fields = "sizes: 8 8 8\nencoding: raw\nbyte skip: 0\nbyteskip: 4\n";
+    let path = dir.file("synonym.nrrd", &nrrd(fields, &ball));
+    refused(
+        &dir,
+        &path,
+        &[],
+        &[
+            "synonym.nrrd:9: ",
+            "'byteskip' is given a second time (as 'byte skip' on line 8)",
+        ],
+    );
 }
 
 #[test]
@@ -957,6 +968,14 @@ fn headers_that_would_be_read_wrongly_are_refused() {
     twice.splice(at..at, b"DimSize = 4 4 4\n".iter().copied());
     let twice = dir.file("twice.mha", &twice);
     refused(&dir, &twice, &[], &["DimSize is given a second time"]);
+    let synonym = metaimage(&[("Offset", "0 0 0"), ("Origin", "1 0 0")], &ball);
+    let synonym = dir.file("synonym.mha", &synonym);
+    refused(
+        &dir,
+        &synonym,
+        &[],
+        &["Origin is given a second time (as Offset on line 7)"],
+    );
     let mut long = ball.clone();
     long.extend(&ball);
     let long = dir.file("long.mha", &metaimage(&[], &long));
@@ -1084,4 +1103,66 @@ fn truncated_and_flipped_volumes_exit_cleanly_and_what_is_written_passes_check()
 
 fn run_check(dir: &Scratch, scene: &Path) -> Run {
     run(dir, &["check", text(scene)])
+}
+
+/// Like vmtk's fast-marching initial level set (`vmtkimageinitialization`): negative inside,
+/// a wide region around the tree reached, and every voxel the front never reached at 1.7e38.
+/// Whatever reconstruct makes of it must pass `check`, with each refused section said.
+#[test]
+fn a_fast_marching_level_set_of_a_tree_reconstructs_to_a_scene_check_accepts() {
+    let dir = Scratch::new("fast-marching");
+    let field = VesselField::new(&common::scene("tree")).unwrap();
+    let fractions = voxelise(&field, &Imaging::default(), &|_, _| {}).unwrap();
+    let [nx, ny, nz] = fractions.dims;
+    let reach = 4usize;
+    let mut reached = vec![false; fractions.len()];
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                if fractions.data[i + nx * (j + ny * k)] <= 0.0 {
+                    continue;
+                }
+                for z in k.saturating_sub(reach)..(k + reach + 1).min(nz) {
+                    for y in j.saturating_sub(reach)..(j + reach + 1).min(ny) {
+                        for x in i.saturating_sub(reach)..(i + reach + 1).min(nx) {
+                            reached[x + nx * (y + ny * z)] = true;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut level_set = mapped(&fractions, |v| 0.5 - v);
+    for (v, &r) in level_set.data.iter_mut().zip(&reached) {
+        if !r {
+            *v = 1.7e38;
+        }
+    }
+    let unreached = reached.iter().filter(|r| !**r).count();
+    assert!(
+        unreached > fractions.len() / 4,
+        "{unreached} unreached voxels"
+    );
+    let path = mha(&dir, "initial-levelset.mha", &level_set);
+    let output = dir.path("tree.ron");
+    let args = [
+        "reconstruct",
+        text(&path),
+        "--inside",
+        "negative",
+        "-o",
+        text(&output),
+    ];
+    let made = run(&dir, &args);
+    assert_eq!(made.code, Some(0), "{}", made.stderr);
+    let check = run_check(&dir, &output);
+    assert_eq!(check.code, Some(0), "{}", check.stderr);
+    let scene = angioscope::scene::load_scene(&output).unwrap().scene;
+    let tree = common::scene("tree").branches.len();
+    assert_eq!(
+        scene.branches.len(),
+        tree,
+        "from a tree of {tree} branches: {}",
+        made.stderr
+    );
 }

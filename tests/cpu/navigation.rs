@@ -128,7 +128,7 @@ fn random_input_never_leaves_the_lumen() {
                 let (nav, _) = Navigator::new(&w.field, &w.skeleton, w.starts[start]);
                 let mut nav = nav.unwrap();
                 if guided {
-                    nav.set_mode(Mode::Guided, &w.skeleton);
+                    nav.set_mode(Mode::Guided, &w.field, &w.skeleton);
                 }
                 for (k, (intents, dt)) in frames.iter().enumerate() {
                     nav.step(&w.field, &w.skeleton, intents, *dt);
@@ -320,7 +320,7 @@ fn switching_modes_keeps_the_camera_and_guided_eases_back() {
     let (nav, _) = Navigator::new(&field, &skeleton, start);
     let mut nav = nav.unwrap();
     let before = nav.pose.position;
-    nav.set_mode(Mode::Autopilot, &skeleton);
+    nav.set_mode(Mode::Autopilot, &field, &skeleton);
     assert_eq!(
         nav.pose.position, before,
         "switching modes moved the camera"
@@ -335,7 +335,7 @@ fn switching_modes_keeps_the_camera_and_guided_eases_back() {
         "the autopilot flew {} mm in 2 s",
         a.distance
     );
-    nav.set_mode(Mode::Guided, &skeleton);
+    nav.set_mode(Mode::Guided, &field, &skeleton);
     let look = Intents {
         look: DVec2::new(0.5, 0.0),
         ..Intents::default()
@@ -364,7 +364,7 @@ fn switching_modes_keeps_the_camera_and_guided_eases_back() {
         "3 s after letting go the view is {off} degrees off the path"
     );
     let here = nav.pose.position;
-    nav.set_mode(Mode::Free, &skeleton);
+    nav.set_mode(Mode::Free, &field, &skeleton);
     assert_eq!(nav.pose.position, here);
 }
 
@@ -419,5 +419,21 @@ fn a_route_that_ends_outside_the_lumen_is_flown_to_its_last_point_inside() {
     assert!(
         arrived.distance(last) < 1e-6,
         "arrived at {arrived}, not {last}"
+    );
+    // The explorer's autopilot, switched on in the lumen, builds its route ahead the same way.
+    let start = Pose::new(DVec3::new(0.0, 0.0, 2.0), DVec3::Z, DVec3::X).unwrap();
+    let (nav, _) = Navigator::new(&field, &skeleton, start);
+    let mut nav = nav.unwrap();
+    nav.speed = 10.0;
+    nav.set_mode(Mode::Autopilot, &field, &skeleton);
+    for _ in 0..90 {
+        nav.step(&field, &skeleton, &Intents::default(), 1.0 / 30.0);
+    }
+    let a = nav.autopilot.as_ref().unwrap();
+    assert_eq!(a.phase, Phase::Arrived, "after 3 s at 10 mm/s over 20 mm");
+    assert!(
+        nav.pose.position.distance(last) < 0.5,
+        "the live autopilot stopped at {}, not at {last}",
+        nav.pose.position
     );
 }

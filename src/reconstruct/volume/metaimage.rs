@@ -122,16 +122,13 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
             ));
         };
         let key = key.trim().to_string();
-        if let Some(first) = fields
-            .iter()
-            .find(|f: &&Field| f.key.eq_ignore_ascii_case(&key))
-        {
+        if let Some(first) = fields.iter().find(|f: &&Field| same_key(&f.key, &key)) {
             return Err(VolumeError::header(
                 path,
                 line,
                 format!(
-                    "{key} is given a second time (first on line {}); which one holds?",
-                    first.line
+                    "{key} is given a second time (as {} on line {}); which one holds?",
+                    first.key, first.line
                 ),
             ));
         }
@@ -149,6 +146,22 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
         path,
         "no ElementDataFile line (it must end a MetaImage header)",
     ))
+}
+
+/// The names the MetaIO library reads as one field.
+const ORIGIN: &[&str] = &["Offset", "Position", "Origin"];
+const MATRIX: &[&str] = &["TransformMatrix", "Rotation", "Orientation"];
+const BYTE_ORDER: &[&str] = &["BinaryDataByteOrderMSB", "ElementByteOrderMSB"];
+const SYNONYMS: [&[&str]; 3] = [ORIGIN, MATRIX, BYTE_ORDER];
+
+/// Whether keys `a` and `b` name one field: equal but for case, or synonyms.
+fn same_key(a: &str, b: &str) -> bool {
+    let group = |k: &str| {
+        SYNONYMS
+            .iter()
+            .position(|names| names.iter().any(|n| n.eq_ignore_ascii_case(k)))
+    };
+    a.eq_ignore_ascii_case(b) || group(a).is_some_and(|g| group(b) == Some(g))
 }
 
 fn shorten(text: &str) -> String {
@@ -284,11 +297,11 @@ fn header(path: &Path, fields: &[Field], data_start: usize) -> Result<Header, Vo
         }
         None => DVec3::ONE,
     };
-    let origin = match find(fields, &["Offset", "Position", "Origin"]) {
+    let origin = match find(fields, ORIGIN) {
         Some(f) => DVec3::from_slice(&numbers(path, f, 3)?),
         None => DVec3::ZERO,
     };
-    let matrix_field = find(fields, &["TransformMatrix", "Rotation", "Orientation"]);
+    let matrix_field = find(fields, MATRIX);
     let matrix = match matrix_field {
         Some(f) => {
             let matrix = DMat3::from_cols_slice(&numbers(path, f, 9)?);
@@ -340,7 +353,7 @@ fn header(path: &Path, fields: &[Field], data_start: usize) -> Result<Header, Vo
             "BinaryData is False; text voxels are not read",
         ));
     }
-    let big_endian = match find(fields, &["BinaryDataByteOrderMSB", "ElementByteOrderMSB"]) {
+    let big_endian = match find(fields, BYTE_ORDER) {
         Some(f) => boolean(path, f)?,
         None => false,
     };

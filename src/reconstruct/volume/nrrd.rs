@@ -116,13 +116,13 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
             ));
         };
         let key = key.trim().to_ascii_lowercase();
-        if let Some(first) = fields.iter().find(|f: &&Field| f.key == key) {
+        if let Some(first) = fields.iter().find(|f: &&Field| same_key(&f.key, &key)) {
             return Err(VolumeError::header(
                 path,
                 line,
                 format!(
-                    "'{key}' is given a second time (first on line {}); which one holds?",
-                    first.line
+                    "'{key}' is given a second time (as '{}' on line {}); which one holds?",
+                    first.key, first.line
                 ),
             ));
         }
@@ -133,6 +133,25 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
         });
     }
     Ok((fields, start))
+}
+
+/// The names NRRD readers take for one field (lower case).
+const LINE_SKIP: &[&str] = &["line skip", "lineskip"];
+const BYTE_SKIP: &[&str] = &["byte skip", "byteskip"];
+const DATA_FILE: &[&str] = &["data file", "datafile"];
+const SYNONYMS: [&[&str]; 6] = [
+    LINE_SKIP,
+    BYTE_SKIP,
+    DATA_FILE,
+    &["centers", "centerings"],
+    &["old min", "oldmin"],
+    &["old max", "oldmax"],
+];
+
+/// Whether keys `a` and `b` (lower case) name one field: equal, or synonyms.
+fn same_key(a: &str, b: &str) -> bool {
+    let group = |k: &str| SYNONYMS.iter().position(|names| names.contains(&k));
+    a == b || group(a).is_some_and(|g| group(b) == Some(g))
 }
 
 /// The field named any of `keys` (lower case).
@@ -304,14 +323,14 @@ fn header(path: &Path, fields: &[Field]) -> Result<Header, VolumeError> {
         (None, None) => DMat3::IDENTITY,
     };
 
-    let line_skip = match find(fields, &["line skip", "lineskip"]) {
+    let line_skip = match find(fields, LINE_SKIP) {
         Some(f) => f
             .value
             .parse()
             .map_err(|_| at(f, format!("'{}' is not a count of lines", f.value)))?,
         None => 0,
     };
-    let byte_skip = match find(fields, &["byte skip", "byteskip"]) {
+    let byte_skip = match find(fields, BYTE_SKIP) {
         Some(f) => match f.value.parse::<i64>() {
             Ok(-1) if gzip => return Err(at(f, "-1 is only for raw data".into())),
             Ok(n) if n >= -1 => n,
@@ -324,7 +343,7 @@ fn header(path: &Path, fields: &[Field]) -> Result<Header, VolumeError> {
         },
         None => 0,
     };
-    let data_file = match find(fields, &["data file", "datafile"]) {
+    let data_file = match find(fields, DATA_FILE) {
         Some(f) if f.value.starts_with("LIST") || f.value.split_whitespace().count() > 1 => {
             return Err(at(
                 f,
