@@ -139,6 +139,8 @@ fn tetra(k: u32) -> vec3<f32> {
 
 // Step of the normal's differences, mm.
 const NORMAL_STEP: f32 = 2e-3;
+// The fraction of the tent's longest step under a linear g that march tries.
+const OVER_RELAX: f32 = 0.9;
 // Most regula falsi steps in a bracket.
 const REFINE_STEPS: u32 = 6u;
 
@@ -153,7 +155,13 @@ const DONE: u32 = 5u;
 // view.rs: the marching contract. Let g = side F, side the sign of F at the camera, so that
 // g > 0 up to the wall. A step s from t (g = g0 > 0) to t + s (g = g1) is accepted only when
 // g0 + g1 > L s: then g > 0 on the whole step, as the two cones of slope L from its ends
-// cannot reach 0. Accepted steps double, rejected ones halve. A step that ends at g <= 0 and
+// cannot reach 0. The step tried is over-relaxed (Keinert et al. 2014): with m the slope of
+// g over the last accepted step, the longest step the tent would accept were g linear,
+// 2 g0 / (L - m), times OVER_RELAX, and never less than the sphere step g0 / L; where the
+// secant predicts the wall within view.bracket, the step tries just past it instead, to
+// bracket the wall (no step within the tent ever reaches it). A rejected step falls back to
+// the sphere step, which the tent always accepts (g1 >= g0 - L s = 0), so a rejection costs
+// one evaluation and no more. A step that ends at g <= 0 and
 // is no longer than view.bracket holds the first wall (up to a lumen thinner than the
 // bracket behind a wall thinner than it) and is refined by regula falsi. Where the tent keeps
 // rejecting because L far exceeds the slope along the ray (grazing rays), the secant through
@@ -178,7 +186,8 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
     var t = 0.0;
     var g = 0.0;
     var known = false;
-    var trial = 0.0;
+    var relax = false;
+    var slope = 0.0;
     var lipschitz = view.global_lipschitz;
     var step = 0.0;
     var b = Bracket(0.0, 0.0, 0.0, 0.0, 0);
@@ -217,10 +226,16 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
             if evaluate {
                 step = 0.0;
                 if known {
-                    if trial == 0.0 {
-                        trial = g / lipschitz;
+                    var s = g / lipschitz;
+                    if relax {
+                        let m = min(slope, 0.5 * lipschitz);
+                        s = max(s, OVER_RELAX * 2.0 * g / (lipschitz - m));
+                        let past = g / max(-slope, 1e-30) * 1.02 + view.resolution;
+                        if slope < 0.0 && past <= view.bracket {
+                            s = max(s, past);
+                        }
                     }
-                    step = min(trial, limit);
+                    step = min(s, limit);
                 }
                 at = t + step;
                 p = o + d * at;
@@ -267,15 +282,16 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
             if step == 0.0 {
                 g = gv;
                 known = true;
-                trial = 0.0;
+                relax = false;
                 if g <= 0.0 {
                     result.t = t;
                     phase = NORMAL;
                 }
             } else if g + gv > lipschitz * step {
+                slope = (gv - g) / step;
+                relax = true;
                 t += step;
                 g = gv;
-                trial = max(2.0 * step, g / lipschitz);
                 if g <= 0.0 {
                     result.t = t;
                     phase = NORMAL;
@@ -285,7 +301,7 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
                 refined = 0u;
                 phase = REFINE;
             } else {
-                trial = 0.5 * step;
+                relax = false;
                 if gv > 0.0 && gv < g {
                     let sx = step * g / (g - gv) * 1.02 + view.resolution;
                     if sx <= view.bracket {
@@ -301,9 +317,10 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
                 refined = 0u;
                 phase = REFINE;
             } else if g + gv > lipschitz * step {
+                slope = (gv - g) / step;
+                relax = true;
                 t += step;
                 g = gv;
-                trial = step;
             }
         } else if phase == REFINE {
             b = illinois(b, at, gv);

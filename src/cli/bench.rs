@@ -7,16 +7,20 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use angioscope::analysis::area::branch_centerline;
+use angioscope::field::VesselField;
 use angioscope::navigation::Skeleton;
 use angioscope::record::{
     FlightOptions, PathSample, RecordOptions, RecordScene, RouteSpec, flight, record,
 };
+use angioscope::render::accel::{Acceleration, MIXED};
 use angioscope::render::{
     Camera, Frame, Gpu, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind,
 };
 use angioscope::scene::Scene;
 use anyhow::{Result, ensure};
+use glam::{DVec3, IVec3};
 use indicatif::ProgressBar;
+use rayon::prelude::*;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -81,6 +85,50 @@ struct Timing {
     ms: Vec<f64>,
     evaluations: f64,
     unfinished: f64,
+    /// Each pose's evaluations per pixel (the frame is the same every time it is drawn).
+    per_pose: Vec<Vec<u32>>,
+}
+
+/// The median over mixed cells near the wall (F above -0.3 somewhere in them) of a cell's
+/// bound L over the largest |grad F| sampled in it (4 x 4 x 4 points, corners included): how
+/// far the certified steps are from the field's own slope. Every 7th such cell is sampled.
+fn bound_ratio(field: &VesselField, accel: &Acceleration) -> Option<f64> {
+    let dims = accel.dims;
+    let mut ratios: Vec<f64> = (0..accel.cells.len())
+        .into_par_iter()
+        .filter(|&c| accel.cells[c].side == MIXED && c % 7 == 0)
+        .filter_map(|c| {
+            let c = c as i32;
+            let index = IVec3::new(c % dims.x, (c / dims.x) % dims.y, c / (dims.x * dims.y));
+            let lo = accel.origin + index.as_dvec3() * accel.cell;
+            let (mut slope, mut high) = (0.0f64, f64::NEG_INFINITY);
+            for k in 0..64 {
+                let at = DVec3::new((k % 4) as f64, ((k / 4) % 4) as f64, (k / 16) as f64);
+                let (f, grad) = field.value_grad(lo + at / 3.0 * accel.cell);
+                slope = slope.max(grad.length());
+                high = high.max(f);
+            }
+            (high > -0.3 && slope > 0.0)
+                .then(|| f64::from(accel.cells[c as usize].lipschitz) / slope)
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    ratios.get(ratios.len() / 2).copied()
+}
+
+/// How the evaluations of F per pixel are spread: the mean, the fraction of pixels done in at
+/// most two (the floor a hint aims at) and the 99th percentile.
+fn spread(evaluations: &[u32]) -> serde_json::Value {
+    let mut sorted = evaluations.to_vec();
+    sorted.sort_unstable();
+    let n = sorted.len().max(1) as f64;
+    let mean = sorted.iter().map(|&e| f64::from(e)).sum::<f64>() / n;
+    let within_two = sorted.iter().filter(|&&e| e <= 2).count() as f64 / n;
+    let p99 = sorted
+        .get(((0.99 * n).ceil() as usize).saturating_sub(1))
+        .copied()
+        .unwrap_or(0);
+    serde_json::json!({ "mean": mean, "within_two": within_two, "p99": p99 })
 }
 
 fn time_frames(
@@ -94,6 +142,7 @@ fn time_frames(
     let mut ms = Vec::with_capacity(frames);
     let mut evaluations = 0.0;
     let mut unfinished = 0.0;
+    let mut per_pose = Vec::with_capacity(shots.len());
     for i in 0..frames {
         let shot = &shots[i % shots.len()];
         let start = Instant::now();
@@ -106,12 +155,16 @@ fn time_frames(
         let pixels = frame.depth.len() as f64;
         evaluations += frame.evaluations.iter().map(|&e| e as f64).sum::<f64>() / pixels;
         unfinished += frame.depth.iter().filter(|&&d| d == UNFINISHED).count() as f64 / pixels;
+        if i < shots.len() {
+            per_pose.push(frame.evaluations);
+        }
         progress.inc(1);
     }
     Ok(Timing {
         ms,
         evaluations: evaluations / frames as f64,
         unfinished: unfinished / frames as f64,
+        per_pose,
     })
 }
 
@@ -275,6 +328,7 @@ pub fn run(args: Args) -> Result<()> {
         "inside": inside,
         "outside": outside,
         "mixed": mixed,
+        "bound_ratio_median": bound_ratio(&field, accel),
     });
     let fast_ms = summary(&mut fast.ms);
     let slow_ms = slow.as_ref().map(|s| summary(&mut s.ms.clone()));
@@ -289,6 +343,8 @@ pub fn run(args: Args) -> Result<()> {
         "load_ms": load_ms,
         "renderer_ms": renderer_ms,
         "evals_per_pixel": fast.evaluations,
+        "evals_spread": spread(&fast.per_pose.concat()),
+        "evals_per_pose": fast.per_pose.iter().map(|e| spread(e)).collect::<Vec<_>>(),
         "naive_evals_per_pixel": slow.as_ref().map(|s| s.evaluations),
         "unfinished_fraction": fast.unfinished,
         "naive_unfinished_fraction": slow.as_ref().map(|s| s.unfinished),
@@ -306,14 +362,17 @@ pub fn run(args: Args) -> Result<()> {
         cameras.len(),
         field.sections().len()
     );
+    let spread = &report["evals_spread"];
     println!(
         "accelerated: median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.1} evaluations \
-         of F per pixel; {:.2}% of rays unfinished",
+         of F per pixel ({:.1}% of pixels in at most 2, p99 {}); {:.2}% of rays unfinished",
         median(&fast_ms),
         at(&fast_ms, "min"),
         at(&fast_ms, "max"),
         args.frames,
         fast.evaluations,
+        100.0 * at(spread, "within_two"),
+        spread["p99"],
         100.0 * fast.unfinished
     );
     if let (Some(slow), Some(slow_ms)) = (&slow, &slow_ms) {
@@ -330,8 +389,10 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     println!(
-        "grid: {:.3} mm cells, {inside} inside, {outside} outside, {mixed} mixed",
-        accel.cell
+        "grid: {:.3} mm cells, {inside} inside, {outside} outside, {mixed} mixed; median bound \
+         over sampled |grad F| in mixed cells near the wall {:.1}",
+        accel.cell,
+        at(&grid, "bound_ratio_median")
     );
     println!(
         "load to first frame {first_frame_ms:.0} ms (reading and the field {load_ms:.0} ms, \

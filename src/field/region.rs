@@ -10,10 +10,13 @@
 //!   value at the point of the t-range nearest the extent's centre (W_i is unimodal);
 //! - S_i is exactly constant on R when no polygon edge meets the (u, v) range dilated by
 //!   delta_i (the kernel's support): then grad S_i = 0 there, and S_i is 0 or 1 by whether
-//!   the range's centre is inside the polygon. Otherwise |grad S_i| <= 2 sqrt(2) c_m / delta_i.
+//!   the range's centre is inside the polygon. Otherwise |grad S_i| <= sqrt(2) c_m / delta_i
+//!   ([`section_slope_bound`]), half of section 7's constant.
 //!
-//! |grad (W_i S_i)| <= |W_i'| |T_i| max S_i + max W_i |grad S_i| gain_i, summed per branch;
-//! L(R) is the largest branch sum (smax is 1-Lipschitz jointly), as in section 7.
+//! |grad (W_i S_i)| <= |W_i'| |T_i| max S_i + max W_i |grad S_i| gain_i, summed per branch,
+//! the second terms of a run of consecutive sections bounded together by W's partition of
+//! unity ([`WeightRun`]); L(R) is the largest branch sum (smax is 1-Lipschitz jointly), as in
+//! section 7.
 //!
 //! Where one branch alone reaches R and every one of its sections has S_i constant there, F
 //! is the smooth function sum_i S_i W_i(t_i) - h on R, whose Hessian is
@@ -85,6 +88,38 @@ fn constant_section_field(polygon: &[DVec2], delta: f64, lo: DVec2, hi: DVec2) -
     Some(if inside { 1.0 } else { 0.0 })
 }
 
+/// A bound on |grad S_i| over the (u, v) box `lo..=hi`: sqrt(2) c_m / delta, half of
+/// sis-math.md section 7's constant, and c_m / delta where the boundary near the box moves
+/// along one axis only. With the kernel separable, dS/du is the integral over y of
+/// K_delta(v - y) sum_c +-K_delta(u - x_c(y)), the x_c being where the line at height y crosses
+/// the polygon's boundary. Along a line the crossings alternate in sign (in, out, ...), and an
+/// alternating sum of a unimodal function's values at sorted points is at most its peak c_m /
+/// delta (the rising part's pairs are <= 0, the falling part's telescope to at most its first
+/// value), so |dS/du| <= c_m / delta, and dS/du = 0 where no edge within delta of the box moves
+/// along v (no line at such a height crosses the boundary within the kernel's reach).
+fn section_slope_bound(
+    kernel: &Kernel,
+    polygon: &[DVec2],
+    delta: f64,
+    lo: DVec2,
+    hi: DVec2,
+) -> f64 {
+    let (wide_lo, wide_hi) = (lo - delta * 1.000_001, hi + delta * 1.000_001);
+    let last = polygon.last().copied().unwrap_or_default();
+    let previous = std::iter::once(last).chain(polygon.iter().copied());
+    let (mut along_u, mut along_v) = (false, false);
+    for (a, b) in previous.zip(polygon.iter().copied()) {
+        if (a.x != b.x && !along_u || a.y != b.y && !along_v)
+            && segment_meets_box(a, b, wide_lo, wide_hi)
+        {
+            along_u |= a.x != b.x;
+            along_v |= a.y != b.y;
+        }
+    }
+    let axes = f64::from(u8::from(along_u) + u8::from(along_v));
+    kernel.peak() / delta * axes.sqrt()
+}
+
 /// max |K_m'| over [lo, hi]: at the ends, or at the extrema +-1/sqrt(2m - 1) inside.
 fn kernel_slope_max(kernel: &Kernel, lo: f64, hi: f64) -> f64 {
     let peak = 1.0 / (2.0 * f64::from(kernel.smoothness()) - 1.0).sqrt();
@@ -98,8 +133,14 @@ fn kernel_slope_max(kernel: &Kernel, lo: f64, hi: f64) -> f64 {
 /// One section's bounds over a region.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SectionBound {
-    /// Bound on |grad (W_i S_i)|.
+    /// Bound on |grad (W_i S_i)|: `ramp + weight * section_slope`.
     pub lipschitz: f64,
+    /// Bound on |grad W_i| max S_i, the ramps' share.
+    pub ramp: f64,
+    /// max W_i over the region.
+    pub weight: f64,
+    /// Bound on |grad S_i| over the region (0 where S_i is constant).
+    pub section_slope: f64,
     /// The largest slopes of W_i's two ramps, max K_m((b - t)/delta_t) / delta_t and the same
     /// for a, over the region.
     pub ramps: (f64, f64),
@@ -134,27 +175,58 @@ pub fn section_bound(field: &VesselField, id: usize, region: &Aabb) -> Option<Se
     let constant = constant_section_field(polygon, s.smoothing, lo.xy(), hi.xy());
     let (s_max, s_grad) = match constant {
         Some(v) => (v, 0.0),
-        None => (
-            1.0,
-            section_field_lipschitz(kernel, s.smoothing) * s.placement.plane_gain(),
-        ),
+        None => {
+            let chains = section_slope_bound(kernel, polygon, s.smoothing, lo.xy(), hi.xy());
+            let everywhere = section_field_lipschitz(kernel, s.smoothing);
+            (1.0, chains.min(everywhere) * s.placement.plane_gain())
+        }
     };
     let tangent = s.placement.tangent.length();
     Some(SectionBound {
         lipschitz: slope * tangent * s_max + w_max * s_grad,
+        ramp: slope * tangent * s_max,
+        weight: w_max,
+        section_slope: s_grad,
         ramps,
         constant,
         weight_curvature: curvature * tangent * tangent,
     })
 }
 
+/// Where the far ramp of section i meets the near ramp of its successor j over a region:
+/// z_b,i = (b_i - t_i)/delta_i and z_a,j = (a_j - t_j)/delta_j, both within `lo..=hi`, and
+/// |z_a,j - z_b,i| <= `gap` (the difference is linear in p).
+struct RampJoin {
+    gap: f64,
+    lo: f64,
+    hi: f64,
+}
+
+fn ramp_join(field: &VesselField, i: usize, j: usize, region: &Aabb) -> RampJoin {
+    let (si, sj) = (&field.sections()[i], &field.sections()[j]);
+    let centre = region.center();
+    let half = 0.5 * region.size();
+    let (ti, tj) = (si.placement.tangent, sj.placement.tangent);
+    let zb = (si.extent.1 - si.placement.local(centre).z) / si.falloff;
+    let za = (sj.extent.0 - sj.placement.local(centre).z) / sj.falloff;
+    let slope = ti / si.falloff - tj / sj.falloff;
+    let z_reach = (ti / si.falloff)
+        .abs()
+        .dot(half)
+        .max((tj / sj.falloff).abs().dot(half));
+    RampJoin {
+        gap: (za - zb).abs() + slope.abs().dot(half),
+        lo: zb.min(za) - z_reach,
+        hi: zb.max(za) + z_reach,
+    }
+}
+
 /// A bound over `region` on |grad (H_m(z_b,i) - H_m(z_a,j))|, the far ramp of section i and
-/// the near ramp of its successor j (z_b,i = (b_i - t_i)/delta_i, z_a,j = (a_j - t_j)/delta_j).
-/// Where i and j abut (the same plane, the same falloff) the two ramps cancel exactly, which
-/// is what makes W's partition of unity visible to the bound: with A = K(z_b,i)/delta_i and
-/// B = K(z_a,j)/delta_j the gradient is B T_j - A T_i, at most
-/// max B |T_j - T_i| + max |B - A| |T_i|, and |B - A| <= max |K'| |z_a,j - z_b,i| / delta_j
-/// + max K(z_b,i) |1/delta_j - 1/delta_i|, z_a,j - z_b,i being linear in p.
+/// the near ramp of its successor j ([`RampJoin`]). Where i and j abut (the same plane, the
+/// same falloff) the two ramps cancel exactly, which is what makes W's partition of unity
+/// visible to the bound: with A = K(z_b,i)/delta_i and B = K(z_a,j)/delta_j the gradient is
+/// B T_j - A T_i, at most max B |T_j - T_i| + max |B - A| |T_i|, and |B - A| <= max |K'|
+/// |z_a,j - z_b,i| / delta_j + max K(z_b,i) |1/delta_j - 1/delta_i|.
 fn ramp_pair_bound(
     field: &VesselField,
     i: usize,
@@ -164,25 +236,66 @@ fn ramp_pair_bound(
     bj: &SectionBound,
 ) -> f64 {
     let (si, sj) = (&field.sections()[i], &field.sections()[j]);
-    let kernel = field.kernel();
-    let centre = region.center();
-    let half = 0.5 * region.size();
     let (ti, tj) = (si.placement.tangent, sj.placement.tangent);
-    let zb = (si.extent.1 - si.placement.local(centre).z) / si.falloff;
-    let za = (sj.extent.0 - sj.placement.local(centre).z) / sj.falloff;
-    let slope = ti / si.falloff - tj / sj.falloff;
-    let reach = slope.abs().dot(half);
-    let gap = (za - zb).abs() + reach;
-    let z_reach = (ti / si.falloff)
-        .abs()
-        .dot(half)
-        .max((tj / sj.falloff).abs().dot(half));
-    let lo = zb.min(za) - z_reach;
-    let hi = zb.max(za) + z_reach;
-    let kernel_slope = kernel_slope_max(kernel, lo, hi);
-    let difference = kernel_slope * gap / sj.falloff
+    let join = ramp_join(field, i, j, region);
+    let kernel_slope = kernel_slope_max(field.kernel(), join.lo, join.hi);
+    let difference = kernel_slope * join.gap / sj.falloff
         + bi.ramps.0 * si.falloff * (1.0 / sj.falloff - 1.0 / si.falloff).abs();
     bj.ramps.1 * (tj - ti).length() + difference * ti.length()
+}
+
+/// A bound over `region` on |H_m(z_b,i) - H_m(z_a,j)| ([`RampJoin`]): H_m' = K_m, so it is
+/// at most max K_m over the two arguments' range times their largest difference. Summing W
+/// over a run of consecutive sections telescopes to H_m(z_b,last) - H_m(z_a,first), at most
+/// 1, plus these terms: the partition of unity, bounded.
+fn ramp_value_gap(field: &VesselField, i: usize, j: usize, region: &Aabb) -> f64 {
+    let join = ramp_join(field, i, j, region);
+    (kernel_max(field.kernel(), join.lo, join.hi) * join.gap).min(1.0)
+}
+
+/// A run of consecutive sections of one branch, for the share sum_i W_i |grad S_i| of its
+/// gradient: at most sum_i max W_i |grad S_i|, and at most max_i |grad S_i| times a bound on
+/// sum_i W_i, which telescopes ([`ramp_value_gap`]) to 1 plus the gaps between abutting ramps.
+struct WeightRun {
+    branch: usize,
+    last: usize,
+    /// sum_i max W_i.
+    weights: f64,
+    /// 1 + the sum of the ramp gaps between consecutive sections.
+    partition: f64,
+    /// max_i |grad S_i|.
+    steepest: f64,
+    /// sum_i max W_i |grad S_i|.
+    separate: f64,
+}
+
+impl WeightRun {
+    fn new(branch: usize, id: usize, bound: &SectionBound) -> WeightRun {
+        WeightRun {
+            branch,
+            last: id,
+            weights: bound.weight,
+            partition: 1.0,
+            steepest: bound.section_slope,
+            separate: bound.weight * bound.section_slope,
+        }
+    }
+
+    fn extended(self, id: usize, bound: &SectionBound, gap: f64) -> WeightRun {
+        WeightRun {
+            branch: self.branch,
+            last: id,
+            weights: self.weights + bound.weight,
+            partition: self.partition + gap,
+            steepest: self.steepest.max(bound.section_slope),
+            separate: self.separate + bound.weight * bound.section_slope,
+        }
+    }
+
+    fn bound(&self) -> f64 {
+        self.separate
+            .min(self.steepest * self.weights.min(self.partition))
+    }
 }
 
 /// Bounds of F over a region.
@@ -217,6 +330,7 @@ pub fn region_bound(
     // The open chain of consecutive sections with S = 1 constant: its first id and bound, the
     // last id and bound, the sum of the chain's single bounds and the chain's paired bound.
     let mut chain: Option<(usize, SectionBound, usize, SectionBound, f64, f64)> = None;
+    let mut run: Option<WeightRun> = None;
     let close = |chain: Option<(usize, SectionBound, usize, SectionBound, f64, f64)>,
                  per_branch: &mut Vec<f64>| {
         if let Some((first, fb, last, lb, singles, pairs)) = chain {
@@ -241,9 +355,21 @@ pub fn region_bound(
             Some(s) => hessian += s * bound.weight_curvature,
             None => smooth = false,
         }
+        run = match run.take() {
+            Some(r) if r.last + 1 == id && r.branch == b => {
+                let gap = ramp_value_gap(field, r.last, id, region);
+                Some(r.extended(id, &bound, gap))
+            }
+            open => {
+                if let Some(r) = open {
+                    per_branch[r.branch] += r.bound();
+                }
+                Some(WeightRun::new(b, id, &bound))
+            }
+        };
         if bound.constant != Some(1.0) {
             close(chain.take(), per_branch);
-            per_branch[b] += bound.lipschitz;
+            per_branch[b] += bound.ramp;
             continue;
         }
         chain = match chain.take() {
@@ -267,6 +393,9 @@ pub fn region_bound(
         };
     }
     close(chain, per_branch);
+    if let Some(r) = run {
+        per_branch[r.branch] += r.bound();
+    }
     RegionBound {
         lipschitz: per_branch.iter().copied().fold(0.0, f64::max),
         hessian: (single && smooth && branch.is_some()).then_some(hessian),

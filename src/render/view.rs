@@ -79,7 +79,7 @@ impl Default for Marching {
             accelerated: true,
             far: 250.0,
             bracket: 0.2,
-            resolution: 1e-4,
+            resolution: 1e-3,
             max_steps: 4096,
             light_falloff: 12.0,
             fog_distance: 80.0,

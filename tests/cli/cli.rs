@@ -371,7 +371,19 @@ fn bench_reports_json_with_every_field() {
         }
     }
     assert_eq!(v["size"], serde_json::json!([32, 18]));
-    assert!(v["evals_per_pixel"].as_f64().unwrap() >= 1.0);
+    let mean = v["evals_per_pixel"].as_f64().unwrap();
+    assert!(mean >= 1.0);
+    // The spread is of the same pixels: the poses' mean is the frames' mean (2 frames, the
+    // first two poses), within two is a fraction, p99 at least the mean's floor.
+    let spread = &v["evals_spread"];
+    assert!(
+        (spread["mean"].as_f64().unwrap() - mean).abs() < 1e-9 * mean,
+        "{v}"
+    );
+    let within_two = spread["within_two"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&within_two), "{v}");
+    assert!(spread["p99"].as_f64().unwrap() >= mean.floor(), "{v}");
+    assert_eq!(v["evals_per_pose"].as_array().unwrap().len(), 2, "{v}");
 }
 
 #[test]

@@ -7,6 +7,7 @@ use angioscope::field::{
     Aabb, Kernel, VesselField, psp_weight, region_bound, section_field, section_field_grad,
     smooth_max,
 };
+use angioscope::scene::Scene;
 use glam::{DVec2, DVec3};
 use proptest::prelude::*;
 
@@ -338,12 +339,13 @@ fn index_is_exact_for_far_and_vast_scenes() {
     }
 }
 
-/// field::region_bound never exceeds the section 7 bound and is never exceeded by F, on boxes
-/// of the acceleration grid's size and larger, uniform and near the wall; and it is much tighter
-/// than section 7 inside the lumen.
+/// field::region_bound never exceeds the section 7 bound and is never exceeded by F, neither
+/// by a difference quotient nor by |grad F| at a point, on boxes of the acceleration grid's
+/// size and larger, uniform and near the wall, on convex, concave and crescent-shaped sections
+/// and junctions; and it is much tighter than section 7 inside the lumen.
 #[test]
 fn region_bound_holds() {
-    let phantoms = ["stenosis", "carotid"].map(|name| {
+    let phantoms = ["stenosis", "carotid", "crescent", "aneurysm", "tree"].map(|name| {
         (
             name.to_string(),
             VesselField::new(&common::scene(name)).unwrap(),
@@ -377,6 +379,16 @@ fn region_bound_holds() {
             region_sum += l;
             section7_sum += l7;
             let pts = uniform_points(&region, 40, 100 + i as u64);
+            for &p in &pts {
+                let slope = field.value_grad(p).1.length();
+                assert!(
+                    slope <= l * (1.0 + 1e-9) + 1e-12,
+                    "{name}: |grad F({p})| = {slope} > {l} in {region:?}"
+                );
+                if slope > 1e-9 {
+                    tight = tight.max(slope / l);
+                }
+            }
             for pair in pts.chunks(2) {
                 let (p, q) = (pair[0], pair[1]);
                 if active(p) != active(q) {
@@ -405,5 +417,57 @@ fn region_bound_holds() {
             region_sum < 0.8 * section7_sum,
             "{name}: no tighter than section 7"
         );
+    }
+}
+
+/// field::region_bound holds on sections whose boundary zigzags: random star polygons (each
+/// vertex at its own radius, so a line meets the boundary many times), sharp and smooth, at
+/// every scale of box: |grad F| at random points of a box never exceeds its bound.
+#[test]
+fn region_bound_holds_on_zigzag_sections() {
+    let mut next = common::xorshift(0x9e37_79b9_7f4a_7c15);
+    let mut unit = move || (next() >> 11) as f64 / (1u64 << 53) as f64;
+    for case in 0..12 {
+        let mut tube = common::tube("star", DVec3::ZERO, DVec3::Z, 2.0, 1.0, 9);
+        let vertices = 6 + (unit() * 42.0) as usize;
+        let smoothing = 0.05 + unit() * 0.5;
+        for section in &mut tube.sections {
+            section.polygon = (0..vertices)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / vertices as f64;
+                    let r = 2.0 * (0.35 + 0.65 * unit());
+                    [r * a.cos(), r * a.sin()]
+                })
+                .collect();
+            section.smoothing = smoothing;
+        }
+        let scene = Scene {
+            format: 1,
+            name: "stars".into(),
+            field: common::crossing(0.2, 1.0).field,
+            branches: vec![tube],
+            camera: None,
+            notes: None,
+        };
+        let field = VesselField::new(&scene).unwrap();
+        let mut scratch = Vec::new();
+        let centres = uniform_points(&field.bounds(), 200, 31 + case);
+        for (i, c) in centres.iter().enumerate() {
+            let half = [0.02, 0.125, 0.25, 1.0][i % 4];
+            let region = Aabb {
+                min: *c - DVec3::splat(half),
+                max: *c + DVec3::splat(half),
+            };
+            let candidates = field.index().meeting(&region);
+            let l = region_bound(&field, &region, &candidates, &mut scratch).lipschitz;
+            for p in uniform_points(&region, 30, 1000 + i as u64) {
+                let slope = field.value_grad(p).1.length();
+                assert!(
+                    slope <= l * (1.0 + 1e-9) + 1e-12,
+                    "case {case} ({vertices} vertices, smoothing {smoothing}): |grad F({p})| = \
+                     {slope} > {l} in {region:?}"
+                );
+            }
+        }
     }
 }
