@@ -140,7 +140,7 @@ fn tetra(k: u32) -> vec3<f32> {
 // Step of the normal's differences, mm.
 const NORMAL_STEP: f32 = 2e-3;
 // The fraction of the tent's longest step under a linear g that march tries.
-const OVER_RELAX: f32 = 0.9;
+const OVER_RELAX: f32 = 0.95;
 // Most regula falsi steps in a bracket.
 const REFINE_STEPS: u32 = 6u;
 
