@@ -205,11 +205,8 @@ impl Navigator {
         let forward = skeleton
             .tangent(place)
             .is_none_or(|t| t.dot(self.pose.forward) >= 0.0);
-        if let Some(route) =
-            self.in_lumen(field, &Route::ahead(skeleton, place, forward, self.pick))
-        {
-            self.start_autopilot(Autopilot::new(route), RouteKind::Ahead);
-        }
+        let route = Route::ahead(skeleton, place, forward, self.pick);
+        self.start_route(field, route, RouteKind::Ahead);
     }
 
     /// The autopilot on the tour of the whole tree, from where the route passes nearest.
