@@ -274,7 +274,10 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
                 let span = grid_span(o, d);
                 far = min(far, span.y);
                 if span.x > 0.0 {
-                    t = span.x;
+                    // Into the grid by more than float32's error in o + d t, which puts a
+                    // point on the face on either side of it: outside, the ray would end
+                    // there. No wall is that close to the grid's faces (F = -h on them).
+                    t = span.x + STEP_PAST + 1e-6 * (length(o) + span.x);
                     known = false;
                 }
             }

@@ -161,6 +161,65 @@ fn ray_parity_carotid_and_tree() {
     check_parity("tree", &tree, Camera::new(c, c + t * 10.0 + DVec3::X * 3.0));
 }
 
+/// The overview from the default orbit against the float64 reference, on every committed
+/// scene, including the vmtk aorta 200 mm from the origin: the rays enter the grid from
+/// outside, where float32 places a ray's entry point on either side of the grid's face. The
+/// reference steps only inside the field's bounds (F = -h beyond them).
+#[test]
+fn overview_parity_on_every_scene() {
+    for name in ["tube", "stenosis", "carotid", "tree", "vmtk-aorta"] {
+        let scene = common::scene(name);
+        let field = VesselField::new(&scene).unwrap();
+        let gpu = Gpu::headless().unwrap();
+        let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
+        let orbit = Camera::orbit(&field.bounds(), -60.0, 20.0);
+        let s = shot(ViewKind::Overview, orbit, &field);
+        let frame = renderer.render(&gpu, &s).unwrap();
+        let bounds = field.bounds();
+        let basis = orbit.basis().unwrap();
+        let cpu: Vec<f32> = (0..SIZE * SIZE)
+            .into_par_iter()
+            .map(|i| {
+                let d = basis.ray(i % SIZE, i / SIZE, SIZE, SIZE, orbit.fov_y);
+                let (lo, hi) = (
+                    (bounds.min - orbit.position) / d,
+                    (bounds.max - orbit.position) / d,
+                );
+                let near = lo.min(hi).max_element().max(0.0);
+                let far = lo.max(hi).min_element();
+                if near >= far {
+                    return MISS;
+                }
+                let o = orbit.position + d * near;
+                reference_hit(&field, o, d, far - near, REFERENCE_STEP)
+                    .map_or(MISS, |t| (t + near) as f32)
+            })
+            .collect();
+        let a = agreement(&frame.depth, &cpu);
+        let walls = cpu.iter().filter(|&&c| c >= 0.0).count();
+        eprintln!(
+            "{name} overview: {walls} wall pixels, {:.2}% within 0.01 mm or 0.1%, {} missed, {} \
+             unfinished",
+            100.0 * a.within,
+            a.skipped,
+            a.unfinished
+        );
+        assert!(
+            walls > 100,
+            "{name}: the overview shows {walls} wall pixels"
+        );
+        assert_eq!(
+            a.skipped, 0,
+            "{name}: the overview missed walls the CPU found"
+        );
+        assert!(
+            a.within >= 0.995,
+            "{name}: only {:.2}% agree",
+            100.0 * a.within
+        );
+    }
+}
+
 /// Two parallel lumens (A and C of `common::crossing`) whose walls are 0.25 mm apart, hard
 /// union: from inside A, looking across at C, every ray must stop at A's wall.
 #[test]
