@@ -251,32 +251,37 @@ fn grid_cell(p: vec3<f32>) -> i32 {
     return (i.z * field.grid_dims.y + i.y) * field.grid_dims.x + i.x;
 }
 
-// ---- vessel.rs: VesselField::section_term and fold ----
-
-fn section_term(s: PlacedSection, local: vec3<f32>) -> f32 {
-    let w = psp_weight(s.extent_a, s.extent_b, s.falloff, local.z);
-    if w == 0.0 {
-        return 0.0;
-    }
-    return w * section_field(s, local.xy);
-}
+// ---- vessel.rs: VesselField::fold ----
 
 // vessel.rs: VesselField::fold, as a state that takes the sections one at a time (ascending,
-// so each branch's sections come together) and is finished once.
+// so each branch's sections come together) and is finished once. It also keeps the dominant
+// section at p, for the wall's colouring by area: of the branch with the largest f_j, the
+// section with the largest weight W_i(t_i(p)).
 struct Fold {
     have_union: bool,
     union_value: f32,
     open: bool,
     open_branch: u32,
     sum: f32,
+    open_section: u32,
+    open_weight: f32,
+    best_value: f32,
+    best_section: u32,
 }
 
+// No section is active at the point.
+const NO_SECTION: u32 = 0xffffffffu;
+
 fn fold_start() -> Fold {
-    return Fold(false, 0.0, false, 0u, 0.0);
+    return Fold(false, 0.0, false, 0u, 0.0, NO_SECTION, 0.0, 0.0, NO_SECTION);
 }
 
 fn fold_unite(fold: ptr<function, Fold>, f: f32) {
     (*fold).union_value = select(f, smooth_max((*fold).union_value, f), (*fold).have_union);
+    if !(*fold).have_union || f > (*fold).best_value {
+        (*fold).best_value = f;
+        (*fold).best_section = (*fold).open_section;
+    }
     (*fold).have_union = true;
 }
 
@@ -286,9 +291,17 @@ fn fold_section(fold: ptr<function, Fold>, id: u32, p: vec3<f32>) {
     if !supports(s, local) {
         return;
     }
-    let term = section_term(s, local);
+    let w = psp_weight(s.extent_a, s.extent_b, s.falloff, local.z);
+    var term = 0.0;
+    if w != 0.0 {
+        term = w * section_field(s, local.xy);
+    }
     if (*fold).open && s.branch == (*fold).open_branch {
         (*fold).sum += term;
+        if w > (*fold).open_weight {
+            (*fold).open_section = id;
+            (*fold).open_weight = w;
+        }
         return;
     }
     if (*fold).open {
@@ -297,19 +310,30 @@ fn fold_section(fold: ptr<function, Fold>, id: u32, p: vec3<f32>) {
     (*fold).open = true;
     (*fold).open_branch = s.branch;
     (*fold).sum = term;
+    (*fold).open_section = id;
+    (*fold).open_weight = w;
 }
 
-fn fold_finish(fold: ptr<function, Fold>) -> f32 {
+// F at a point, and its dominant section (NO_SECTION where no section is active).
+struct Sample {
+    value: f32,
+    section: u32,
+}
+
+fn fold_finish(fold: ptr<function, Fold>) -> Sample {
     if (*fold).open {
         fold_unite(fold, (*fold).sum - field.level);
     }
-    return select(-field.level, (*fold).union_value, (*fold).have_union);
+    if !(*fold).have_union {
+        return Sample(-field.level, NO_SECTION);
+    }
+    return Sample((*fold).union_value, (*fold).best_section);
 }
 
 // VesselField::fold over a range of sections: ids first..end, or, when `indexed`, the ids
 // cell_ids[first..end] of an index cell. One loop serves both, so that a shader calling F
 // once holds one copy of the fold.
-fn fold_range(p: vec3<f32>, first: u32, end: u32, indexed: bool) -> f32 {
+fn fold_range(p: vec3<f32>, first: u32, end: u32, indexed: bool) -> Sample {
     var fold = fold_start();
     for (var c = first; c < end; c++) {
         var id = c;
@@ -327,10 +351,5 @@ fn vessel_value(p: vec3<f32>) -> f32 {
     if cell < 0 {
         return -field.level;
     }
-    return fold_range(p, cell_starts[cell], cell_starts[cell + 1], true);
-}
-
-// VesselField::value_brute_force: F(p) testing every section's box.
-fn vessel_value_brute_force(p: vec3<f32>) -> f32 {
-    return fold_range(p, 0u, field.section_count, false);
+    return fold_range(p, cell_starts[cell], cell_starts[cell + 1], true).value;
 }

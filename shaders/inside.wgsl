@@ -29,13 +29,23 @@ struct View {
     fog_distance: f32,
     overview: u32,
     bracket: f32,
-    _pad0: f32,
+    wall_colour: u32,
     _pad1: f32,
     _pad2: f32,
 }
 
+// tint.rs: TintSection, one per section.
+struct TintSection {
+    arc: f32,
+    first: u32,
+    count: u32,
+    step: f32,
+}
+
 @group(0) @binding(5) var<uniform> view: View;
 @group(0) @binding(6) var<storage, read> cell_bounds: array<CellBound>;
+@group(0) @binding(7) var<storage, read> tint_sections: array<TintSection>;
+@group(0) @binding(8) var<storage, read> tint_values: array<f32>;
 
 // accel.rs: INSIDE, OUTSIDE.
 const INSIDE: i32 = 1;
@@ -71,16 +81,16 @@ fn grid_span(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(near, far);
 }
 
-// F at p: over the candidates of p's acceleration cell (VesselField::value, with the grid
+// F and the dominant section at p: over the candidates of p's acceleration cell (VesselField::value, with the grid
 // of accel.rs as the index: the renderer packs it in place of the support-box index), or over
 // every section (VesselField::value_brute_force) when unaccelerated. march calls it from one
 // place only, so that the shader holds one copy of the field: compile time grows with every
 // copy.
-fn field_at(p: vec3<f32>) -> f32 {
+fn field_at(p: vec3<f32>) -> Sample {
     if view.accelerated == 1u {
         let cell = grid_cell(p);
         if cell < 0 {
-            return -field.level;
+            return Sample(-field.level, NO_SECTION);
         }
         return fold_range(p, cell_starts[cell], cell_starts[cell + 1], true);
     }
@@ -93,6 +103,9 @@ struct Hit {
     finished: bool,
     evaluations: u32,
     normal: vec3<f32>,
+    // The dominant section at the first of the normal's samples, within NORMAL_STEP of the
+    // wall.
+    section: u32,
 }
 
 // The bracket (t_a, g_a > 0) .. (t_b, g_b <= 0) of the wall; `kept` is 1 when t_a moved last,
@@ -179,7 +192,7 @@ const DONE: u32 = 5u;
 // left the model (view.max_steps, or lavapipe's limit of about 65,535 loop iterations in all)
 // returns finished = false.
 fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
-    var result = Hit(0.0, false, false, 0u, vec3<f32>(0.0));
+    var result = Hit(0.0, false, false, 0u, vec3<f32>(0.0), NO_SECTION);
     var phase = START;
     var side = 1.0;
     var far = view.far;
@@ -259,7 +272,8 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
             continue;
         }
 
-        let value = field_at(p);
+        let sample = field_at(p);
+        let value = sample.value;
         result.evaluations += 1u;
 
         let gv = side * value;
@@ -329,6 +343,9 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
             b = illinois(b, at, gv);
             refined += 1u;
         } else if phase == NORMAL {
+            if corner == 0u {
+                result.section = sample.section;
+            }
             grad += tetra(corner) * value;
             corner += 1u;
             if corner == 4u {
@@ -350,19 +367,61 @@ const FOG: vec3<f32> = vec3<f32>(0.03, 0.01, 0.01);
 // A ray that ran out of steps before it found a wall or left the model.
 const UNFINISHED: vec3<f32> = vec3<f32>(0.25, 0.0, 0.3);
 
+// tint.rs: WallColour::Area, and NO_STENOSIS.
+const AREA: u32 = 1u;
+const NO_STENOSIS: f32 = 3.4028235e38;
+
+// tint.rs: tint_colour, the ramp of TINT_STOPS and TINT_COUNT (prepended) at a local area stenosis.
+fn tint_colour(stenosis: f32) -> vec3<f32> {
+    let count = i32(TINT_COUNT);
+    if stenosis <= TINT_STOPS[0].w {
+        return TINT_STOPS[0].xyz;
+    }
+    for (var k = 1; k < count; k++) {
+        let a = TINT_STOPS[k - 1];
+        let b = TINT_STOPS[k];
+        if stenosis <= b.w {
+            return a.xyz + (b.xyz - a.xyz) * ((stenosis - a.w) / (b.w - a.w));
+        }
+    }
+    return TINT_STOPS[count - 1].xyz;
+}
+
+// tint.rs: the wall's colour at p, a point of the wall whose dominant section is `id`:
+// `plain` where the stenosis there is not known.
+fn wall_tint(p: vec3<f32>, id: u32, plain: vec3<f32>) -> vec3<f32> {
+    if view.wall_colour != AREA || id == NO_SECTION {
+        return plain;
+    }
+    let table = tint_sections[id];
+    if table.count == 0u {
+        return plain;
+    }
+    let s = table.arc + placement_local(sections[id], p).z;
+    let x = clamp(s / table.step, 0.0, f32(table.count - 1u));
+    let k = min(u32(x), table.count - 1u);
+    let a = tint_values[table.first + k];
+    let b = tint_values[table.first + min(k + 1u, table.count - 1u)];
+    if a == NO_STENOSIS || b == NO_STENOSIS {
+        return plain;
+    }
+    return tint_colour(a + (b - a) * (x - f32(k)));
+}
+
 // An endoscope's look, with n the wall's normal (grad F by central differences on a
-// tetrahedron, from march): a headlight at the camera with distance falloff, diffuse plus a wet
-// specular highlight (light and eye coincide, so the half vector is -d), fog with depth. The
-// overview lights the outer wall the same way, without falloff or fog.
-fn shade(n: vec3<f32>, d: vec3<f32>, t: f32) -> vec3<f32> {
+// tetrahedron, from march) and `base` its colour: a headlight at the camera with distance
+// falloff, diffuse plus a wet specular highlight (light and eye coincide, so the half vector
+// is -d), fog with depth. The overview lights the outer wall the same way, without falloff
+// or fog.
+fn shade(n: vec3<f32>, d: vec3<f32>, t: f32, base: vec3<f32>) -> vec3<f32> {
     let facing = abs(dot(n, d));
     if view.overview == 1u {
         let specular = 0.25 * pow(facing, 24.0);
-        return OUTER_WALL * (0.18 + 0.82 * facing) + vec3<f32>(specular);
+        return base * (0.18 + 0.82 * facing) + vec3<f32>(specular);
     }
     let light = 1.0 / (1.0 + (t / view.light_falloff) * (t / view.light_falloff));
     let specular = 0.55 * pow(facing, 40.0);
-    let lit = WALL * (0.05 + 0.95 * facing * light) + vec3<f32>(specular * light);
+    let lit = base * (0.05 + 0.95 * facing * light) + vec3<f32>(specular * light);
     return mix(FOG, lit, exp(-t / view.fog_distance));
 }
 
@@ -391,7 +450,9 @@ fn march_pixel(@builtin(position) at: vec4<f32>) -> Pixel {
     var colour = select(INSIDE_BACKGROUND, OVERVIEW_BACKGROUND, view.overview == 1u);
     var depth = -1.0;
     if hit.hit {
-        colour = shade(hit.normal, d, hit.t);
+        let plain = select(WALL, OUTER_WALL, view.overview == 1u);
+        let base = wall_tint(view.position + d * hit.t, hit.section, plain);
+        colour = shade(hit.normal, d, hit.t, base);
         depth = hit.t;
     } else if !hit.finished {
         colour = UNFINISHED;

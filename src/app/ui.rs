@@ -10,13 +10,26 @@ use super::profile_plot::{LESION, MARKER, Quantity, profile_plot};
 use super::recorder::Recorder;
 use crate::navigation::{Mode, SPEED_RANGE};
 use crate::record::OutputKind;
+use crate::render::{TINT_STOPS, WallColour, tint_colour};
 
 /// The panels' own state.
 #[derive(Clone, Debug)]
 pub struct UiState {
     pub show_help: bool,
     pub show_overview: bool,
+    /// The wall coloured by the local area stenosis ([`WallColour::Area`]).
+    pub colour_by_area: bool,
     pub quantity: Quantity,
+}
+
+impl UiState {
+    pub fn wall_colour(&self) -> WallColour {
+        if self.colour_by_area {
+            WallColour::Area
+        } else {
+            WallColour::Plain
+        }
+    }
 }
 
 impl Default for UiState {
@@ -24,6 +37,7 @@ impl Default for UiState {
         UiState {
             show_help: false,
             show_overview: true,
+            colour_by_area: false,
             quantity: Quantity::Area,
         }
     }
@@ -225,7 +239,52 @@ fn navigation_section(ui: &mut egui::Ui, explorer: &mut Explorer, state: &mut Ui
                 ui.add(egui::Slider::new(&mut scale.scale, 0.05..=1.0).text("scale"));
             }
             ui.checkbox(&mut state.show_overview, "overview (O)");
+            ui.checkbox(&mut state.colour_by_area, "colour by lumen area (K)");
+            if state.colour_by_area {
+                area_legend(ui);
+            }
         });
+}
+
+/// The ramp of [`WallColour::Area`] as a strip, labelled with the local area stenosis.
+fn area_legend(ui: &mut egui::Ui) {
+    let width = ui.available_width().min(220.0);
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(width, 14.0), egui::Sense::hover());
+    let (lo, hi) = (TINT_STOPS[0].0, TINT_STOPS[TINT_STOPS.len() - 1].0);
+    let steps = 64;
+    for k in 0..steps {
+        let at = |k: usize| rect.left() + rect.width() * k as f32 / steps as f32;
+        let stenosis = lo + (hi - lo) * (k as f32 + 0.5) / steps as f32;
+        let [r, g, b] = tint_colour(stenosis);
+        let strip = egui::Rect::from_x_y_ranges(at(k)..=at(k + 1), rect.y_range());
+        ui.painter().rect_filled(
+            strip,
+            0.0,
+            egui::Color32::from(egui::Rgba::from_rgb(r, g, b)),
+        );
+    }
+    ui.horizontal(|ui| {
+        ui.spacing_mut().item_spacing.x = 0.0;
+        let label = |ui: &mut egui::Ui, text: &str, stenosis: f32| {
+            let x = rect.left() + rect.width() * (stenosis - lo) / (hi - lo);
+            let galley = ui.painter().layout_no_wrap(
+                text.into(),
+                egui::FontId::proportional(10.0),
+                ui.visuals().text_color(),
+            );
+            let at = egui::pos2(
+                (x - 0.5 * galley.size().x).clamp(rect.left(), rect.right() - galley.size().x),
+                rect.bottom() + 1.0,
+            );
+            ui.painter().galley(at, galley, ui.visuals().text_color());
+        };
+        label(ui, "wider", lo);
+        label(ui, "0", 0.0);
+        label(ui, "40%", 0.4);
+        label(ui, "70%", 0.7);
+    });
+    ui.add_space(12.0);
+    ui.label("local area stenosis against the healthy trend");
 }
 
 fn readout_section(

@@ -26,7 +26,10 @@ use super::script::Script;
 use super::ui::{FrameStats, UiAction, UiState, panels};
 use crate::navigation::Mode;
 use crate::record::PathSample;
-use crate::render::{Camera, Gpu, Renderer, Shot, Targets, ViewKind, colour_pass, save_png};
+use crate::render::{
+    Camera, Gpu, GpuError, Marching, Renderer, Shot, Targets, ViewKind, WallColour, area_tint,
+    colour_pass, save_png,
+};
 
 /// Simulated seconds per frame under a script.
 pub const SCRIPT_DT: f64 = 1.0 / 30.0;
@@ -167,8 +170,19 @@ struct App {
 
 /// The overview inset: its march (drawn once), what is shown (the march with the lines of
 /// this frame) and the egui texture showing it.
+/// The renderer of the explorer's scene, with the tables of the wall's colouring by area
+/// from its profiles.
+fn scene_renderer(gpu: &Gpu, explorer: &Explorer) -> Result<Renderer, GpuError> {
+    let mut renderer = Renderer::new(gpu, &explorer.field, &explorer.scene)?;
+    let tint = area_tint(&explorer.scene, &explorer.field, &explorer.profiles);
+    renderer.set_tint(gpu, &tint);
+    Ok(renderer)
+}
+
 struct Overview {
+    /// The overview's march, drawn with this wall colour.
     base: Targets,
+    colour: WallColour,
     shown: Targets,
     id: egui::TextureId,
 }
@@ -341,7 +355,7 @@ impl App {
             .explorer
             .take()
             .ok_or_else(|| anyhow!("the window was opened twice"))?;
-        let renderer = Renderer::new(&gpu, &explorer.field, &explorer.scene)?;
+        let renderer = scene_renderer(&gpu, &explorer)?;
         let ctx = egui::Context::default();
         let egui = egui_winit::State::new(
             ctx,
@@ -573,7 +587,10 @@ impl Shown {
             orbit: Camera::orbit(&bounds, -60.0, 20.0),
             width,
             height,
-            marching: Default::default(),
+            marching: Marching {
+                wall_colour: self.ui.wall_colour(),
+                ..Marching::default()
+            },
         };
         let started = Instant::now();
         if let Some(inside) = &self.inside {
@@ -588,6 +605,12 @@ impl Shown {
         self.stats.inside_size = (w, h);
         if self.ui.show_overview {
             let overview = shot(ViewKind::Overview, OVERVIEW_SIZE.0, OVERVIEW_SIZE.1);
+            if let Some(o) = &mut self.overview
+                && o.colour != overview.marching.wall_colour
+            {
+                self.renderer.draw_march(&self.gpu, &overview, &o.base)?;
+                o.colour = overview.marching.wall_colour;
+            }
             if self.overview.is_none() {
                 let base = Targets::new(&self.gpu, OVERVIEW_SIZE.0, OVERVIEW_SIZE.1);
                 self.renderer.draw_march(&self.gpu, &overview, &base)?;
@@ -598,7 +621,12 @@ impl Shown {
                     &view,
                     wgpu::FilterMode::Linear,
                 );
-                self.overview = Some(Overview { base, shown, id });
+                self.overview = Some(Overview {
+                    base,
+                    colour: overview.marching.wall_colour,
+                    shown,
+                    id,
+                });
             }
             let route: Vec<glam::DVec3> = match &self.explorer.navigator.autopilot {
                 Some(a) if self.explorer.navigator.mode != Mode::Free => {
@@ -657,6 +685,7 @@ impl Shown {
             Command::Screenshot => self.screenshot_wanted = true,
             Command::ToggleHelp => self.ui.show_help = !self.ui.show_help,
             Command::ToggleOverview => self.ui.show_overview = !self.ui.show_overview,
+            Command::ToggleAreaColour => self.ui.colour_by_area = !self.ui.colour_by_area,
             Command::ToggleCapture => self.capture(!self.input.captured),
             Command::SetMode(mode) => self.explorer.set_mode(mode),
             Command::Tour => self
@@ -755,8 +784,7 @@ impl Shown {
     fn open_scene(&mut self, path: PathBuf) {
         let name = path.display().to_string();
         let opened = Explorer::load(&path).and_then(|explorer| {
-            let renderer = Renderer::new(&self.gpu, &explorer.field, &explorer.scene)
-                .map_err(|e| e.to_string())?;
+            let renderer = scene_renderer(&self.gpu, &explorer).map_err(|e| e.to_string())?;
             Ok((renderer, explorer))
         });
         match opened {
@@ -846,6 +874,7 @@ fn key_of(key: PhysicalKey) -> Option<Key> {
         KeyCode::KeyC => Key::C,
         KeyCode::KeyT => Key::T,
         KeyCode::KeyO => Key::O,
+        KeyCode::KeyK => Key::K,
         KeyCode::KeyM => Key::M,
         KeyCode::Space => Key::Space,
         KeyCode::ShiftLeft | KeyCode::ShiftRight => Key::Shift,

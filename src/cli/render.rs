@@ -1,12 +1,15 @@
 //! `angioscope render FILE [--view inside|overview] [--camera X,Y,Z:LX,LY,LZ] [--size WxH]
-//! [--orbit AZ,EL] [--naive] -o OUT.png`
+//! [--orbit AZ,EL] [--colour plain|area] [--naive] -o OUT.png`
 
 use std::path::PathBuf;
 use std::time::Instant;
 
+use angioscope::analysis::BranchProfile;
 use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs};
-use angioscope::render::{Camera, Gpu, Marching, Renderer, Shot, ViewKind, save_png};
+use angioscope::render::{
+    Camera, Gpu, Marching, Renderer, Shot, ViewKind, WallColour, area_tint, save_png,
+};
 use angioscope::scene::Scene;
 use anyhow::{Context, Result, bail, ensure};
 use glam::DVec3;
@@ -17,6 +20,12 @@ pub enum ViewArg {
     Inside,
     /// The whole tree from outside, with the skeleton and the camera's arrow.
     Overview,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ColourArg {
+    Plain,
+    Area,
 }
 
 #[derive(clap::Args)]
@@ -35,6 +44,11 @@ pub struct Args {
     /// The overview's orbit: azimuth and elevation of the viewing direction, degrees.
     #[arg(long, value_name = "AZ,EL", value_parser = parse_orbit, default_value = "-60,20", allow_hyphen_values = true)]
     orbit: (f64, f64),
+    /// The wall's colour: the tissue's own, or by the local area stenosis against the
+    /// branch's healthy trend (the lesion detector's reference): the own colour within 15%,
+    /// amber at 40% narrower, yellow at 70%, white beyond; blue where wider.
+    #[arg(long, value_enum, default_value = "plain")]
+    colour: ColourArg,
     /// March without the acceleration grid (every section at every step, one global bound).
     #[arg(long)]
     naive: bool,
@@ -130,7 +144,17 @@ pub fn run(args: Args) -> Result<()> {
     );
     let gpu = Gpu::headless()?;
     let start = Instant::now();
-    let renderer = Renderer::new(&gpu, &field, &scene)?;
+    let mut renderer = Renderer::new(&gpu, &field, &scene)?;
+    let wall_colour = match args.colour {
+        ColourArg::Plain => WallColour::Plain,
+        ColourArg::Area => {
+            let profiles: Vec<_> = (0..scene.branches.len())
+                .map(|b| BranchProfile::new(&field, &scene, b))
+                .collect();
+            renderer.set_tint(&gpu, &area_tint(&scene, &field, &profiles));
+            WallColour::Area
+        }
+    };
     let shot = Shot {
         kind: match args.view {
             ViewArg::Inside => ViewKind::Inside,
@@ -142,6 +166,7 @@ pub fn run(args: Args) -> Result<()> {
         height: args.size.1,
         marching: Marching {
             accelerated: !args.naive,
+            wall_colour,
             ..Marching::default()
         },
     };

@@ -11,7 +11,8 @@
 //! - S_i is exactly constant on R when no polygon edge meets the (u, v) range dilated by
 //!   delta_i (the kernel's support): then grad S_i = 0 there, and S_i is 0 or 1 by whether
 //!   the range's centre is inside the polygon. Otherwise |grad S_i| <= sqrt(2) c_m / delta_i
-//!   ([`section_slope_bound`]), half of section 7's constant.
+//!   ([`section_slope_bound`]), half of section 7's constant, and less by the kernel's decay
+//!   where the polygon's edges keep away from the range.
 //!
 //! |grad (W_i S_i)| <= |W_i'| |T_i| max S_i + max W_i |grad S_i| gain_i, summed per branch,
 //! the second terms of a run of consecutive sections bounded together by W's partition of
@@ -48,14 +49,15 @@ fn kernel_max(kernel: &Kernel, lo: f64, hi: f64) -> f64 {
     kernel.k(0f64.clamp(lo, hi))
 }
 
-/// Whether the segment a-b meets the closed box lo..=hi (Liang-Barsky clipping).
-fn segment_meets_box(a: DVec2, b: DVec2, lo: DVec2, hi: DVec2) -> bool {
+/// The part of the segment a-b in the closed box lo..=hi (Liang-Barsky clipping); `None`
+/// when they do not meet.
+fn clip_segment(a: DVec2, b: DVec2, lo: DVec2, hi: DVec2) -> Option<(DVec2, DVec2)> {
     let d = b - a;
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
     for k in 0..2 {
         if d[k] == 0.0 {
             if a[k] < lo[k] || a[k] > hi[k] {
-                return false;
+                return None;
             }
             continue;
         }
@@ -66,10 +68,18 @@ fn segment_meets_box(a: DVec2, b: DVec2, lo: DVec2, hi: DVec2) -> bool {
         t0 = t0.max(e0);
         t1 = t1.min(e1);
         if t0 > t1 {
-            return false;
+            return None;
         }
     }
-    true
+    Some((a + d * t0, a + d * t1))
+}
+
+/// The gap between the intervals [a0, a1] and [b0, b1] (either may be given reversed); 0
+/// where they overlap.
+fn interval_gap(a0: f64, a1: f64, b0: f64, b1: f64) -> f64 {
+    (a0.min(a1) - b0.max(b1))
+        .max(b0.min(b1) - a0.max(a1))
+        .max(0.0)
 }
 
 /// The value of S_i on the whole (u, v) box `lo..=hi` when it is constant there (no edge
@@ -80,7 +90,7 @@ fn constant_section_field(polygon: &[DVec2], delta: f64, lo: DVec2, hi: DVec2) -
     let previous = std::iter::once(last).chain(polygon.iter().copied());
     if previous
         .zip(polygon.iter().copied())
-        .any(|(a, b)| segment_meets_box(a, b, wide_lo, wide_hi))
+        .any(|(a, b)| clip_segment(a, b, wide_lo, wide_hi).is_some())
     {
         return None;
     }
@@ -88,15 +98,17 @@ fn constant_section_field(polygon: &[DVec2], delta: f64, lo: DVec2, hi: DVec2) -
     Some(if inside { 1.0 } else { 0.0 })
 }
 
-/// A bound on |grad S_i| over the (u, v) box `lo..=hi`: sqrt(2) c_m / delta, half of
-/// sis-math.md section 7's constant, and c_m / delta where the boundary near the box moves
-/// along one axis only. With the kernel separable, dS/du is the integral over y of
-/// K_delta(v - y) sum_c +-K_delta(u - x_c(y)), the x_c being where the line at height y crosses
-/// the polygon's boundary. Along a line the crossings alternate in sign (in, out, ...), and an
-/// alternating sum of a unimodal function's values at sorted points is at most its peak c_m /
-/// delta (the rising part's pairs are <= 0, the falling part's telescope to at most its first
-/// value), so |dS/du| <= c_m / delta, and dS/du = 0 where no edge within delta of the box moves
-/// along v (no line at such a height crosses the boundary within the kernel's reach).
+/// A bound on |grad S_i| over the (u, v) box `lo..=hi`: at most sqrt(2) c_m / delta, half
+/// of sis-math.md section 7's constant, and less where the boundary keeps away from the box.
+/// With the kernel separable, dS/du is the integral over y of K_delta(v - y) sum_c
+/// +-K_delta(u - x_c(y)), the x_c being where the line at height y crosses the polygon's
+/// boundary. Along a line the crossings alternate in sign (in, out, ...), and an alternating
+/// sum of a unimodal function's values at sorted points is at most the largest of them (the
+/// rising part's pairs are <= 0, the falling part's telescope to at most its first value).
+/// Only crossings within delta of the box count (K_delta vanishes beyond), so |dS/du| <=
+/// K_m(g_u / delta) / delta, g_u the least u-distance from the box to a point of an edge that
+/// moves along v (such edges hold the crossings) within the box dilated by delta; 0 where
+/// there is none. dS/dv likewise, with the edges that move along u.
 fn section_slope_bound(
     kernel: &Kernel,
     polygon: &[DVec2],
@@ -107,17 +119,26 @@ fn section_slope_bound(
     let (wide_lo, wide_hi) = (lo - delta * 1.000_001, hi + delta * 1.000_001);
     let last = polygon.last().copied().unwrap_or_default();
     let previous = std::iter::once(last).chain(polygon.iter().copied());
-    let (mut along_u, mut along_v) = (false, false);
+    let (mut gap_u, mut gap_v) = (f64::INFINITY, f64::INFINITY);
     for (a, b) in previous.zip(polygon.iter().copied()) {
-        if (a.x != b.x && !along_u || a.y != b.y && !along_v)
-            && segment_meets_box(a, b, wide_lo, wide_hi)
-        {
-            along_u |= a.x != b.x;
-            along_v |= a.y != b.y;
+        let Some((p, q)) = clip_segment(a, b, wide_lo, wide_hi) else {
+            continue;
+        };
+        if a.y != b.y {
+            gap_u = gap_u.min(interval_gap(p.x, q.x, lo.x, hi.x));
+        }
+        if a.x != b.x {
+            gap_v = gap_v.min(interval_gap(p.y, q.y, lo.y, hi.y));
         }
     }
-    let axes = f64::from(u8::from(along_u) + u8::from(along_v));
-    kernel.peak() / delta * axes.sqrt()
+    let slope = |gap: f64| {
+        if gap.is_finite() {
+            kernel.k(gap / delta) / delta
+        } else {
+            0.0
+        }
+    };
+    slope(gap_u).hypot(slope(gap_v))
 }
 
 /// max |K_m'| over [lo, hi]: at the ends, or at the extrema +-1/sqrt(2m - 1) inside.

@@ -11,6 +11,7 @@ mod image;
 mod lines;
 mod pack;
 mod reference;
+mod tint;
 mod view;
 
 pub use camera::{Camera, CameraBasis, DEFAULT_FOV_Y};
@@ -20,6 +21,9 @@ pub use image::{encode_png, save_png};
 pub use lines::{ARROW, ROUTE, SKELETON};
 pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField, kernel_wgsl};
 pub use reference::{REFERENCE_STEP, reference_hit};
+pub use tint::{
+    AreaTint, NO_STENOSIS, TINT_STOPS, TintSection, WallColour, area_tint, tint_colour, tint_wgsl,
+};
 pub use view::{
     Frame, MISS, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind, inside_source,
 };

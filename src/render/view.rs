@@ -9,6 +9,7 @@ use wgpu::util::DeviceExt;
 
 use super::accel::{Acceleration, bake};
 use super::lines::{GpuLineView, Segment, camera_arrow, route_segments, skeleton_segments};
+use super::tint::{AreaTint, WallColour, tint_wgsl};
 use super::{
     Camera, FieldBuffers, Gpu, GpuError, PackedField, field_bind_group_entries,
     field_layout_entries, storage_buffer,
@@ -37,7 +38,8 @@ struct GpuView {
     fog_distance: f32,
     overview: u32,
     bracket: f32,
-    pad: [f32; 3],
+    wall_colour: u32,
+    pad: [f32; 2],
 }
 
 /// Which view a [`Shot`] renders.
@@ -71,6 +73,9 @@ pub struct Marching {
     pub light_falloff: f64,
     /// Fog reaches 1/e at this distance, mm.
     pub fog_distance: f64,
+    /// The wall's colour; [`WallColour::Area`] needs the renderer's tables
+    /// ([`Renderer::set_tint`]), and keeps the plain colour where it has none.
+    pub wall_colour: WallColour,
 }
 
 impl Default for Marching {
@@ -83,6 +88,7 @@ impl Default for Marching {
             max_steps: 4096,
             light_falloff: 12.0,
             fog_distance: 80.0,
+            wall_colour: WallColour::Plain,
         }
     }
 }
@@ -176,6 +182,9 @@ pub struct Renderer {
     lines_layout: wgpu::BindGroupLayout,
     buffers: FieldBuffers,
     cells: wgpu::Buffer,
+    /// [`AreaTint`]'s tables (empty until [`Renderer::set_tint`]).
+    tint_sections: wgpu::Buffer,
+    tint_values: wgpu::Buffer,
     accel: Acceleration,
     packed: PackedField,
     skeleton: Vec<Segment>,
@@ -185,11 +194,12 @@ pub struct Renderer {
     arrow_length: f64,
 }
 
-/// The march shader's source: the packed field's source followed by inside.wgsl.
+/// The march shader's source: the packed field's source, the tint's constants, inside.wgsl.
 pub fn inside_source(packed: &PackedField) -> String {
     format!(
-        "{}\n{}",
+        "{}\n{}\n{}",
         packed.source,
+        tint_wgsl(),
         include_str!("../../shaders/inside.wgsl")
     )
 }
@@ -279,11 +289,13 @@ impl Renderer {
         let stages = wgpu::ShaderStages::FRAGMENT;
         let mut entries = field_layout_entries(stages);
         entries.push(layout_entry(5, stages, wgpu::BufferBindingType::Uniform));
-        entries.push(layout_entry(
-            6,
-            stages,
-            wgpu::BufferBindingType::Storage { read_only: true },
-        ));
+        for binding in 6..=8 {
+            entries.push(layout_entry(
+                binding,
+                stages,
+                wgpu::BufferBindingType::Storage { read_only: true },
+            ));
+        }
         let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("march"),
             entries: &entries,
@@ -333,6 +345,8 @@ impl Renderer {
             lines_layout,
             buffers: FieldBuffers::new(device, &packed),
             cells,
+            tint_sections: storage_buffer(device, "tint_sections", &[]),
+            tint_values: storage_buffer(device, "tint_values", &[]),
             skeleton: skeleton_segments(scene, &packed),
             route: Vec::new(),
             arrow_length: if bounds.is_empty() {
@@ -349,6 +363,18 @@ impl Renderer {
     /// `points`; empty for none. At most about 2,000 segments are kept.
     pub fn set_route(&mut self, points: &[glam::DVec3]) {
         self.route = route_segments(points, points.len().div_ceil(2000), &self.packed);
+    }
+
+    /// The tables that [`WallColour::Area`] colours the wall by, from now on.
+    pub fn set_tint(&mut self, gpu: &Gpu, tint: &AreaTint) {
+        let device = &gpu.device;
+        self.tint_sections = storage_buffer(
+            device,
+            "tint_sections",
+            bytemuck::cast_slice(&tint.sections),
+        );
+        self.tint_values =
+            storage_buffer(device, "tint_values", bytemuck::cast_slice(&tint.values));
     }
 
     /// The acceleration grid this renderer baked.
@@ -385,7 +411,11 @@ impl Renderer {
             fog_distance: m.fog_distance as f32,
             overview: u32::from(overview),
             bracket: m.bracket as f32,
-            pad: [0.0; 3],
+            wall_colour: match m.wall_colour {
+                WallColour::Plain => 0,
+                WallColour::Area => 1,
+            },
+            pad: [0.0; 2],
         })
     }
 
@@ -432,6 +462,14 @@ impl Renderer {
         entries.push(wgpu::BindGroupEntry {
             binding: 6,
             resource: self.cells.as_entire_binding(),
+        });
+        entries.push(wgpu::BindGroupEntry {
+            binding: 7,
+            resource: self.tint_sections.as_entire_binding(),
+        });
+        entries.push(wgpu::BindGroupEntry {
+            binding: 8,
+            resource: self.tint_values.as_entire_binding(),
         });
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("march"),

@@ -470,3 +470,49 @@ fn curved_tube_area_is_steady() {
         );
     }
 }
+
+/// The tables of the wall's colouring by area: each section's arc length is its place along
+/// the branch, and the table holds the lesion detector's local stenosis, 70% at the
+/// stenosis phantom's narrowest point and none in the healthy tube; the colour ramp passes
+/// through its stops and keeps the wall's own colour around 0.
+#[test]
+fn area_tint_tables_follow_the_profile() {
+    use angioscope::analysis::BranchProfile;
+    use angioscope::render::{NO_STENOSIS, TINT_STOPS, area_tint, tint_colour};
+    let scene = common::scene("stenosis");
+    let field = VesselField::new(&scene).unwrap();
+    let profile = BranchProfile::new(&field, &scene, 0).unwrap();
+    let tint = area_tint(&scene, &field, &[Some(profile.clone())]);
+    assert_eq!(tint.sections.len(), field.sections().len());
+    for (t, s) in tint.sections.iter().zip(field.sections()) {
+        assert!(
+            (f64::from(t.arc) - s.placement.center.z).abs() < 1e-3,
+            "section at z = {} has arc {}",
+            s.placement.center.z,
+            t.arc
+        );
+    }
+    let table = &tint.values[..tint.sections[0].count as usize];
+    let step = f64::from(tint.sections[0].step);
+    let (k, worst) = table
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| **v != NO_STENOSIS)
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .unwrap();
+    let lesion = &profile.lesions[0];
+    assert!((f64::from(*worst) - lesion.area_stenosis).abs() < 0.02);
+    assert!((k as f64 * step - lesion.s).abs() < 0.5);
+    let healthy = table[(10.0 / step) as usize];
+    assert!(healthy.abs() < 0.02, "healthy tube at s = 10: {healthy}");
+    for (s, colour) in TINT_STOPS {
+        let got = tint_colour(s);
+        assert!(
+            (0..3).all(|k| (got[k] - colour[k]).abs() < 1e-6),
+            "{got:?} at the stop {s}, {colour:?}"
+        );
+    }
+    assert_eq!(tint_colour(0.0), tint_colour(0.1));
+    assert_eq!(tint_colour(-5.0), TINT_STOPS[0].1);
+    assert_eq!(tint_colour(5.0), TINT_STOPS[TINT_STOPS.len() - 1].1);
+}

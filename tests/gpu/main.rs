@@ -8,4 +8,5 @@ mod common;
 mod gpu_parity;
 mod record;
 mod render;
+mod tint;
 mod window;
