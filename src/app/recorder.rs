@@ -17,7 +17,7 @@ use crate::record::{
     FlightOptions, OutputKind, PathSample, RecordOptions, RecordScene, Recorded, flight, record,
     resample,
 };
-use crate::render::Gpu;
+use crate::render::{Gpu, WallColour};
 use crate::scene::Scene;
 
 /// How the explorer's recordings are made; the panel edits it.
@@ -27,6 +27,8 @@ pub struct RecordSettings {
     pub size: (u32, u32),
     pub fps: f64,
     pub overlay: bool,
+    /// Walls coloured by lumen area ([`WallColour::Area`]).
+    pub colour_by_area: bool,
     /// Recordings are written here as `SCENE-recording-N.mp4` (or `.webm`, or a directory).
     pub folder: PathBuf,
 }
@@ -38,6 +40,7 @@ impl Default for RecordSettings {
             size: (1280, 720),
             fps: 30.0,
             overlay: true,
+            colour_by_area: false,
             folder: PathBuf::from("."),
         }
     }
@@ -335,6 +338,11 @@ fn render(task: Task, gpu: &mut Option<Gpu>) -> Result<Recorded, String> {
         height: settings.size.1,
         fps: settings.fps,
         overlay: settings.overlay,
+        wall_colour: if settings.colour_by_area {
+            WallColour::Area
+        } else {
+            WallColour::Plain
+        },
     };
     let scene = RecordScene {
         scene: &scene,

@@ -385,6 +385,7 @@ fn recording_section(
                 &mut settings.overlay,
                 "overlay: branch, s, area, stenosis, plot",
             );
+            ui.checkbox(&mut settings.colour_by_area, "walls coloured by lumen area");
             ui.horizontal(|ui| {
                 ui.label("into");
                 let mut folder = settings.folder.display().to_string();

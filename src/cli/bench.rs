@@ -14,7 +14,7 @@ use angioscope::record::{
 };
 use angioscope::render::accel::{Acceleration, MIXED};
 use angioscope::render::{
-    Camera, Frame, Gpu, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind,
+    Camera, Frame, Gpu, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind, WallColour,
 };
 use angioscope::scene::Scene;
 use anyhow::{Result, ensure};
@@ -207,6 +207,7 @@ fn bench_recording(args: &Args) -> Result<()> {
             height,
             fps: 30.0,
             overlay: true,
+            wall_colour: WallColour::Plain,
         },
         &dir,
         &mut |_, _| {

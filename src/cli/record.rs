@@ -15,7 +15,7 @@ use angioscope::record::{
 use angioscope::render::Gpu;
 use anyhow::{Result, anyhow};
 
-use super::render::parse_size;
+use super::render::{ColourArg, parse_size};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -46,6 +46,9 @@ pub struct Args {
     /// Draw the branch, s, area, local % stenosis and the branch's area plot into the frames.
     #[arg(long)]
     overlay: bool,
+    /// The wall's colour, as `render --colour`.
+    #[arg(long, value_enum, default_value = "plain")]
+    colour: ColourArg,
     /// Replay a camera path (CSV, as recordings and the viewer write) instead of flying a
     /// route; it is resampled at --fps.
     #[arg(long, value_name = "PATH.csv")]
@@ -127,6 +130,7 @@ pub fn run(args: Args) -> Result<()> {
         height: args.size.1,
         fps: args.fps,
         overlay: args.overlay,
+        wall_colour: args.colour.wall_colour(),
     };
     let recorded = record(
         &gpu,

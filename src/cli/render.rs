@@ -28,6 +28,15 @@ pub enum ColourArg {
     Area,
 }
 
+impl ColourArg {
+    pub fn wall_colour(self) -> WallColour {
+        match self {
+            ColourArg::Plain => WallColour::Plain,
+            ColourArg::Area => WallColour::Area,
+        }
+    }
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// Scene file (.ron).
@@ -145,16 +154,13 @@ pub fn run(args: Args) -> Result<()> {
     let gpu = Gpu::headless()?;
     let start = Instant::now();
     let mut renderer = Renderer::new(&gpu, &field, &scene)?;
-    let wall_colour = match args.colour {
-        ColourArg::Plain => WallColour::Plain,
-        ColourArg::Area => {
-            let profiles: Vec<_> = (0..scene.branches.len())
-                .map(|b| BranchProfile::new(&field, &scene, b))
-                .collect();
-            renderer.set_tint(&gpu, &area_tint(&scene, &field, &profiles));
-            WallColour::Area
-        }
-    };
+    let wall_colour = args.colour.wall_colour();
+    if wall_colour == WallColour::Area {
+        let profiles: Vec<_> = (0..scene.branches.len())
+            .map(|b| BranchProfile::new(&field, &scene, b))
+            .collect();
+        renderer.set_tint(&gpu, &area_tint(&scene, &field, &profiles));
+    }
     let shot = Shot {
         kind: match args.view {
             ViewArg::Inside => ViewKind::Inside,

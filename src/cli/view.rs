@@ -76,6 +76,7 @@ impl Args {
             size: self.record_size.unwrap_or(default.size),
             fps,
             overlay: !self.record_no_overlay,
+            colour_by_area: default.colour_by_area,
             folder,
         })
     }

@@ -30,7 +30,9 @@ use rayon::prelude::*;
 use crate::analysis::BranchProfile;
 use crate::field::VesselField;
 use crate::navigation::Skeleton;
-use crate::render::{Gpu, Marching, Renderer, Shot, Targets, ViewKind, read_texture};
+use crate::render::{
+    Gpu, Marching, Renderer, Shot, Targets, ViewKind, WallColour, area_tint, read_texture,
+};
 use crate::scene::Scene;
 
 /// How frames are rendered.
@@ -41,6 +43,8 @@ pub struct RecordOptions {
     /// Frames per second of the video (the path is already sampled at this rate).
     pub fps: f64,
     pub overlay: bool,
+    /// The wall's colour; by area, every branch's profile is computed first.
+    pub wall_colour: WallColour,
 }
 
 /// What a finished recording wrote.
@@ -77,14 +81,26 @@ pub fn record(
     let (width, height) = (options.width, options.height);
     let mut out = Output::open(output, width, height, options.fps)?;
     let csv_location = path_csv_location(output, out.kind());
-    let renderer = Renderer::new(gpu, scene.field, scene.scene)?;
+    let mut renderer = Renderer::new(gpu, scene.field, scene.scene)?;
     let targets = gpu.checked("allocate the frame", || Targets::new(gpu, width, height))?;
     let mut overlay = options.overlay.then(|| Overlay::new(gpu));
-    let profiles = if options.overlay {
-        profiles_on(scene, samples)
-    } else {
-        BTreeMap::new()
+    let branches = scene.scene.branches.len();
+    let mut wanted: Vec<usize> = match options.wall_colour {
+        WallColour::Area => (0..branches).collect(),
+        WallColour::Plain if options.overlay => samples
+            .iter()
+            .filter_map(|s| s.place.map(|p| p.branch))
+            .collect(),
+        WallColour::Plain => Vec::new(),
     };
+    wanted.sort_unstable();
+    wanted.dedup();
+    let profiles = profiles_of(scene, wanted);
+    if options.wall_colour == WallColour::Area {
+        let all: Vec<Option<BranchProfile>> =
+            (0..branches).map(|b| profiles.get(&b).cloned()).collect();
+        renderer.set_tint(gpu, &area_tint(scene.scene, scene.field, &all));
+    }
     let total = samples.len() as u64;
     for (done, sample) in samples.iter().enumerate() {
         let shot = Shot {
@@ -93,7 +109,10 @@ pub fn record(
             orbit: sample.pose.camera(),
             width,
             height,
-            marching: Marching::default(),
+            marching: Marching {
+                wall_colour: options.wall_colour,
+                ..Marching::default()
+            },
         };
         renderer.draw(gpu, &shot, &targets)?;
         if let Some(overlay) = &mut overlay {
@@ -127,14 +146,8 @@ pub fn record(
     })
 }
 
-/// The profiles of the branches the path passes through, computed in parallel.
-fn profiles_on(scene: &RecordScene<'_>, samples: &[PathSample]) -> BTreeMap<usize, BranchProfile> {
-    let mut branches: Vec<usize> = samples
-        .iter()
-        .filter_map(|s| s.place.map(|p| p.branch))
-        .collect();
-    branches.sort_unstable();
-    branches.dedup();
+/// The profiles of `branches`, computed in parallel.
+fn profiles_of(scene: &RecordScene<'_>, branches: Vec<usize>) -> BTreeMap<usize, BranchProfile> {
     branches
         .into_par_iter()
         .filter_map(|b| Some((b, BranchProfile::new(scene.field, scene.scene, b)?)))
