@@ -255,6 +255,7 @@ fn the_recorder_captures_at_increasing_times_and_refuses_a_flight_too_short() {
         size: (64, 36),
         fps: 10.0,
         overlay: false,
+        colour_by_area: false,
         folder: std::env::temp_dir(),
     });
     let sample = PathSample {
