@@ -1,6 +1,6 @@
 //! `angioscope bench FILE [--size WxH] [--frames N] [--naive-frames N] [--record] [--json]`:
 //! GPU frame times of the inside view at a fixed set of poses, with the acceleration grid and
-//! without; with `--record`, frames of a recording (the inside view, the overlay, the read
+//! without, and the cost of a second set (the start camera, across every bifurcation); with `--record`, frames of a recording (the inside view, the overlay, the read
 //! back and the PNG encoding) against the inside view alone at the same poses, in one run.
 
 use std::path::PathBuf;
@@ -12,7 +12,7 @@ use angioscope::navigation::Skeleton;
 use angioscope::record::{
     FlightOptions, PathSample, RecordOptions, RecordScene, RouteSpec, flight, record,
 };
-use angioscope::render::accel::{Acceleration, MIXED};
+use angioscope::render::accel::{Acceleration, MIXED, bake};
 use angioscope::render::{
     Camera, Frame, Gpu, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind, WallColour,
 };
@@ -279,6 +279,39 @@ fn bench_recording(args: &Args) -> Result<()> {
     Ok(())
 }
 
+/// The second set of poses, views a user lingers on: the scene's start camera, and at every
+/// bifurcation a camera on the parent's centreline 8 mm before the child's first point,
+/// looking across the bifurcation at the child's centreline 5 mm in. Each is labelled.
+fn views(scene: &Scene) -> Vec<(String, Camera)> {
+    let mut views: Vec<(String, Camera)> = Camera::start(scene)
+        .map(|c| ("start camera".to_string(), c))
+        .into_iter()
+        .collect();
+    for (b, branch) in scene.branches.iter().enumerate() {
+        let Some(parent) = branch.parent else {
+            continue;
+        };
+        let (Ok(line), Ok(child)) = (
+            branch_centerline(scene, parent),
+            branch_centerline(scene, b),
+        ) else {
+            continue;
+        };
+        let (s, _) = line.nearest(child.point(0.0));
+        let target = child.point(5f64.min(0.5 * child.length()));
+        let camera = Camera::new(line.point((s - 8.0).max(0.0)), target);
+        if camera.basis().is_some() {
+            let name = if branch.name.is_empty() {
+                format!("branch {b}")
+            } else {
+                branch.name.clone()
+            };
+            views.push((format!("across the bifurcation into {name}"), camera));
+        }
+    }
+    views
+}
+
 pub fn run(args: Args) -> Result<()> {
     if args.record {
         return bench_recording(&args);
@@ -305,7 +338,8 @@ pub fn run(args: Args) -> Result<()> {
     };
     renderer.render(&gpu, &shot(cameras[0], true))?;
     let first_frame_ms = start.elapsed().as_secs_f64() * 1e3;
-    let progress = ProgressBar::new((args.frames + args.naive_frames) as u64);
+    let second_views = views(&scene);
+    let progress = ProgressBar::new((args.frames + args.naive_frames + second_views.len()) as u64);
     let accelerated: Vec<Shot> = cameras.iter().map(|&c| shot(c, true)).collect();
     let naive: Vec<Shot> = cameras.iter().map(|&c| shot(c, false)).collect();
     let mut fast = time_frames(&gpu, &renderer, &accelerated, args.frames, &progress)?;
@@ -320,7 +354,24 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         None
     };
+    let second: Vec<(String, Shot)> = second_views
+        .into_iter()
+        .map(|(label, c)| (label, shot(c, true)))
+        .collect();
+    let mut second_report = Vec::with_capacity(second.len());
+    for (label, s) in &second {
+        let timed = time_frames(&gpu, &renderer, std::slice::from_ref(s), 1, &progress)?;
+        second_report.push(serde_json::json!({
+            "pose": label,
+            "ms": timed.ms[0],
+            "evals": spread(&timed.per_pose[0]),
+            "unfinished_fraction": timed.unfinished,
+        }));
+    }
     progress.finish_and_clear();
+    let bake_started = Instant::now();
+    bake(&field);
+    let bake_ms = bake_started.elapsed().as_secs_f64() * 1e3;
     let accel = renderer.acceleration();
     let (inside, outside, mixed) = accel.census();
     let grid = serde_json::json!({
@@ -330,6 +381,7 @@ pub fn run(args: Args) -> Result<()> {
         "outside": outside,
         "mixed": mixed,
         "bound_ratio_median": bound_ratio(&field, accel),
+        "bake_ms": bake_ms,
     });
     let fast_ms = summary(&mut fast.ms);
     let slow_ms = slow.as_ref().map(|s| summary(&mut s.ms.clone()));
@@ -349,6 +401,7 @@ pub fn run(args: Args) -> Result<()> {
         "naive_evals_per_pixel": slow.as_ref().map(|s| s.evaluations),
         "unfinished_fraction": fast.unfinished,
         "naive_unfinished_fraction": slow.as_ref().map(|s| s.unfinished),
+        "second_poses": second_report,
         "sections": field.sections().len(),
         "grid": grid,
     });
@@ -389,9 +442,19 @@ pub fn run(args: Args) -> Result<()> {
             median(slow_ms) / median(&fast_ms)
         );
     }
+    for pose in &second_report {
+        println!(
+            "{}: {:.1} ms; {:.1} evaluations of F per pixel ({:.1}% in at most 2, p99 {})",
+            pose["pose"].as_str().unwrap_or_default(),
+            at(pose, "ms"),
+            at(&pose["evals"], "mean"),
+            100.0 * at(&pose["evals"], "within_two"),
+            pose["evals"]["p99"]
+        );
+    }
     println!(
-        "grid: {:.3} mm cells, {inside} inside, {outside} outside, {mixed} mixed; median bound \
-         over sampled |grad F| in mixed cells near the wall {:.1}",
+        "grid: {:.3} mm cells baked in {bake_ms:.0} ms, {inside} inside, {outside} outside, \
+         {mixed} mixed; median bound over sampled |grad F| in mixed cells near the wall {:.1}",
         accel.cell,
         at(&grid, "bound_ratio_median")
     );
