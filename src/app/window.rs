@@ -168,8 +168,6 @@ struct App {
     ending: Option<Ending>,
 }
 
-/// The overview inset: its march (drawn once), what is shown (the march with the lines of
-/// this frame) and the egui texture showing it.
 /// The renderer of the explorer's scene, with the tables of the wall's colouring by area
 /// from its profiles.
 fn scene_renderer(gpu: &Gpu, explorer: &Explorer) -> Result<Renderer, GpuError> {
@@ -179,6 +177,8 @@ fn scene_renderer(gpu: &Gpu, explorer: &Explorer) -> Result<Renderer, GpuError> 
     Ok(renderer)
 }
 
+/// The overview inset: its march (drawn once per wall colour), what is shown (the march with
+/// the lines of this frame) and the egui texture showing it.
 struct Overview {
     /// The overview's march, drawn with this wall colour.
     base: Targets,
