@@ -148,7 +148,8 @@ pub fn healthy_trend(curve: &AreaCurve, config: &LesionConfig) -> Option<Trend> 
     Some(Trend { intercept, slope })
 }
 
-fn median(mut values: Vec<f64>) -> Option<f64> {
+/// The median of the finite `values`; `None` where there is none.
+pub fn median(mut values: Vec<f64>) -> Option<f64> {
     values.retain(|v| v.is_finite());
     if values.is_empty() {
         return None;

@@ -15,7 +15,7 @@ pub use area::{
     AreaCurve, AreaError, AreaSample, CrossSection, SectionPlane, SectionStatus, area_curve,
     branch_centerline, cross_section, sample_positions, section_in_plane,
 };
-pub use lesions::{Lesion, LesionConfig, LesionKind, Trend, find_lesions, healthy_trend};
+pub use lesions::{Lesion, LesionConfig, LesionKind, Trend, find_lesions, healthy_trend, median};
 pub use plot::{PlotCurve, plot_area};
 pub use profile::{BranchProfile, MAX_PROFILE_SAMPLES, PROFILE_STEP};
 pub use wall::nearest_wall;

@@ -11,6 +11,17 @@ pub struct Blit {
     sampler: wgpu::Sampler,
 }
 
+/// What a copy does to the rest of its target.
+#[derive(Clone, Copy)]
+enum Over {
+    /// Cleared to this colour first.
+    Cleared(wgpu::Color),
+    /// Kept.
+    Kept,
+    /// Kept, and only the pixels in this rectangle (x, y, width, height) are written.
+    Clipped([u32; 4]),
+}
+
 impl Blit {
     /// A blit into `format`; `decode` turns the source's sRGB-encoded values linear, for an
     /// sRGB target that encodes them again.
@@ -94,6 +105,44 @@ impl Blit {
         viewport: [f32; 4],
         clear: Option<wgpu::Color>,
     ) {
+        let over = clear.map_or(Over::Kept, Over::Cleared);
+        self.copy(device, encoder, source, target, viewport, over);
+    }
+
+    /// As [`Blit::draw`] over the kept target, writing only its pixels in `clip` (x, y,
+    /// width, height, clipped to the target).
+    pub fn draw_clipped(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        source: &wgpu::TextureView,
+        target: &wgpu::TextureView,
+        viewport: [f32; 4],
+        clip: [u32; 4],
+    ) {
+        self.copy(
+            device,
+            encoder,
+            source,
+            target,
+            viewport,
+            Over::Clipped(clip),
+        );
+    }
+
+    fn copy(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        source: &wgpu::TextureView,
+        target: &wgpu::TextureView,
+        viewport: [f32; 4],
+        over: Over,
+    ) {
+        let clear = match over {
+            Over::Cleared(colour) => Some(colour),
+            Over::Kept | Over::Clipped(_) => None,
+        };
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("blit"),
             layout: &self.layout,
@@ -111,6 +160,15 @@ impl Blit {
         let mut pass = colour_pass(encoder, "blit", target, clear);
         let [x, y, w, h] = viewport;
         if w >= 1.0 && h >= 1.0 {
+            if let Over::Clipped([cx, cy, cw, ch]) = over {
+                let size = target.texture().size();
+                let (cx, cy) = (cx.min(size.width), cy.min(size.height));
+                let (cw, ch) = (cw.min(size.width - cx), ch.min(size.height - cy));
+                if cw == 0 || ch == 0 {
+                    return;
+                }
+                pass.set_scissor_rect(cx, cy, cw, ch);
+            }
             pass.set_viewport(x, y, w, h, 0.0, 1.0);
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &bind_group, &[]);

@@ -77,9 +77,19 @@ impl RenderScale {
 
     /// The inside view's size for a window of `width` x `height` pixels, at least 1 x 1.
     pub fn size(&self, width: u32, height: u32) -> (u32, u32) {
-        let f = |n: u32| ((f64::from(n) * self.scale).round() as u32).max(1);
-        (f(width), f(height))
+        scaled(width, height, self.scale)
     }
+
+    /// The size at the largest scale: what a still view is refined to
+    /// ([`crate::app::refine`]).
+    pub fn full_size(&self, width: u32, height: u32) -> (u32, u32) {
+        scaled(width, height, self.max.clamp(Self::MIN, 1.0))
+    }
+}
+
+fn scaled(width: u32, height: u32, scale: f64) -> (u32, u32) {
+    let f = |n: u32| ((f64::from(n) * scale).round() as u32).max(1);
+    (f(width), f(height))
 }
 
 /// Everything the explorer shows, and the camera.

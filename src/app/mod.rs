@@ -7,6 +7,7 @@ pub mod explorer;
 pub mod input;
 pub mod profile_plot;
 pub mod recorder;
+pub mod refine;
 pub mod script;
 pub mod ui;
 pub mod window;

@@ -52,6 +52,8 @@ pub struct FrameStats {
     /// The inside view's last draw, ms, and its size in pixels.
     pub inside_ms: f64,
     pub inside_size: (u32, u32),
+    /// The fraction of the still view refined to full scale, while there is one.
+    pub refined: Option<f64>,
     pub adapter: String,
 }
 
@@ -304,6 +306,9 @@ fn readout_section(
                 "inside view {}x{} at scale {:.2}: {:.1} ms",
                 stats.inside_size.0, stats.inside_size.1, explorer.scale.scale, stats.inside_ms
             ));
+            if let Some(f) = stats.refined {
+                ui.label(format!("still: refined to full scale {:.0}%", 100.0 * f));
+            }
             ui.label(egui::RichText::new(&stats.adapter).small());
             ui.label(format!("F at the camera: {:.4}", explorer.camera_value));
             match explorer.wall_distance {

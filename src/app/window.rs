@@ -22,6 +22,7 @@ use super::blit::Blit;
 use super::explorer::Explorer;
 use super::input::{Command, GamepadAxis, GamepadButton, InputEvent, InputState, Key, MouseButton};
 use super::recorder::{RecordSettings, Recorder};
+use super::refine::Refinement;
 use super::script::Script;
 use super::ui::{FrameStats, UiAction, UiState, panels};
 use crate::navigation::Mode;
@@ -64,6 +65,11 @@ pub struct Ending {
     pub screenshot: Option<String>,
     /// The recordings made, finished before the program ends.
     pub recordings: Vec<String>,
+    /// The median time between frames, ms, the first frame (which waits for the set-up) left
+    /// out; `None` with fewer than two frames.
+    pub median_frame_ms: Option<f64>,
+    /// The inside view's size at the last frame, pixels.
+    pub inside_size: [u32; 2],
 }
 
 /// Opens the window on `explorer` and runs until it is closed (or `exit_after` frames).
@@ -209,6 +215,19 @@ struct Shown {
     last_frame: Instant,
     fps_window: (Instant, u32),
     frames: u64,
+    /// The last inside shot drawn at the render scale: the view holds still while it repeats.
+    last_live: Option<Shot>,
+    /// The still view being refined to full scale.
+    refinement: Option<Refinement>,
+    /// The inside view's last measured cost, ms per pixel, and the last frame's time spent
+    /// on it (live or refining), ms.
+    ms_per_pixel: f64,
+    view_ms: f64,
+    /// The last frame drew the inside view at the render scale, so its time is what the
+    /// auto render scale adapts to (refinement frames are sized to the target instead).
+    live_frame: bool,
+    /// Every frame's time since the one before, ms, from the second frame on.
+    frame_times: Vec<f64>,
     script: Option<Script>,
     script_next: usize,
     screenshot_to: Option<PathBuf>,
@@ -401,6 +420,12 @@ impl App {
             last_frame: Instant::now(),
             fps_window: (Instant::now(), 0),
             frames: 0,
+            last_live: None,
+            refinement: None,
+            ms_per_pixel: 0.0,
+            view_ms: 0.0,
+            live_frame: true,
+            frame_times: Vec::new(),
             script: self.options.script.take(),
             script_next: 0,
             screenshot_to: self.options.screenshot.clone(),
@@ -424,7 +449,10 @@ impl Shown {
         };
         if self.frames > 0 {
             self.stats.frame_ms = wall_ms;
-            self.explorer.scale.update(wall_ms);
+            self.frame_times.push(wall_ms);
+            if self.live_frame {
+                self.explorer.scale.update(wall_ms);
+            }
         }
         self.fps_window.1 += 1;
         let since = now.duration_since(self.fps_window.0).as_secs_f64();
@@ -509,6 +537,20 @@ impl Shown {
                 Some(BACKGROUND),
             );
         }
+        if let Some(r) = self.refinement.as_ref().filter(|r| r.rows > 0) {
+            let source = r.targets.colour().create_view(&Default::default());
+            let [x, y, w, h] = viewport;
+            let done = (h * r.fraction() as f32).ceil();
+            let clip = [x, y, w, done].map(|v| v.max(0.0) as u32);
+            self.to_window.draw_clipped(
+                device,
+                &mut encoder,
+                &source,
+                &composed_view,
+                viewport,
+                clip,
+            );
+        }
         let screen = egui_wgpu::ScreenDescriptor {
             size_in_pixels: [width, height],
             pixels_per_point: ppp,
@@ -563,12 +605,11 @@ impl Shown {
         Ok(())
     }
 
-    /// The inside view into its targets at the render scale, and the overview's lines.
+    /// The inside view into its targets at the render scale, or, while it holds still, the
+    /// next band of its refinement to full scale; and the overview's lines.
     fn draw_views(&mut self, viewport: [f32; 4]) -> Result<()> {
-        let (w, h) = self
-            .explorer
-            .scale
-            .size(viewport[2].max(1.0) as u32, viewport[3].max(1.0) as u32);
+        let (vw, vh) = (viewport[2].max(1.0) as u32, viewport[3].max(1.0) as u32);
+        let (w, h) = self.explorer.scale.size(vw, vh);
         if self
             .inside
             .as_ref()
@@ -578,6 +619,7 @@ impl Shown {
                 self.gpu
                     .checked("allocate the inside view", || Targets::new(&self.gpu, w, h))?,
             );
+            self.last_live = None;
         }
         let camera = self.explorer.navigator.pose.camera();
         let bounds = self.explorer.field.bounds();
@@ -592,17 +634,61 @@ impl Shown {
                 ..Marching::default()
             },
         };
+        let live = shot(ViewKind::Inside, w, h);
+        let (fw, fh) = self.explorer.scale.full_size(vw, vh);
+        let still = self.last_live == Some(live) && (fw, fh) != (w, h);
+        self.live_frame = !still;
+        // The queue runs in order: wait for the last frame's composition first, so that the
+        // time measured is the inside view's own.
+        self.gpu
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| anyhow!("the GPU did not finish the last frame: {e}"))?;
         let started = Instant::now();
-        if let Some(inside) = &self.inside {
-            self.renderer
-                .draw(&self.gpu, &shot(ViewKind::Inside, w, h), inside)?;
-            self.gpu
-                .device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| anyhow!("the GPU did not finish the inside view: {e}"))?;
+        if still {
+            let full = shot(ViewKind::Inside, fw, fh);
+            if self.refinement.as_ref().is_none_or(|r| r.shot != full) {
+                let targets = self.gpu.checked("allocate the refined view", || {
+                    Targets::new(&self.gpu, fw, fh)
+                })?;
+                self.refinement = Some(Refinement::new(full, targets));
+            }
+            if let Some(r) = &mut self.refinement
+                && !r.done()
+            {
+                // The band may take as long as the rest of the frame does, where that
+                // alone exceeds the target: the refinement then at most halves the frame
+                // rate, instead of crawling at a row a frame.
+                let rest_ms = self.stats.frame_ms - self.view_ms;
+                let budget = self.explorer.scale.target_ms.max(rest_ms);
+                let band = r.next_band(budget, self.ms_per_pixel);
+                let pixels = f64::from(fw * (band.end - band.start));
+                self.renderer
+                    .draw_rows(&self.gpu, &full, &r.targets, band.clone())?;
+                self.gpu
+                    .device
+                    .poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| anyhow!("the GPU did not finish the inside view: {e}"))?;
+                r.rows = band.end;
+                self.ms_per_pixel = started.elapsed().as_secs_f64() * 1e3 / pixels;
+            }
+            self.view_ms = started.elapsed().as_secs_f64() * 1e3;
+        } else {
+            self.refinement = None;
+            if let Some(inside) = &self.inside {
+                self.renderer.draw(&self.gpu, &live, inside)?;
+                self.gpu
+                    .device
+                    .poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| anyhow!("the GPU did not finish the inside view: {e}"))?;
+            }
+            self.last_live = Some(live);
+            self.stats.inside_ms = started.elapsed().as_secs_f64() * 1e3;
+            self.stats.inside_size = (w, h);
+            self.ms_per_pixel = self.stats.inside_ms / f64::from(w * h);
+            self.view_ms = self.stats.inside_ms;
         }
-        self.stats.inside_ms = started.elapsed().as_secs_f64() * 1e3;
-        self.stats.inside_size = (w, h);
+        self.stats.refined = self.refinement.as_ref().map(Refinement::fraction);
         if self.ui.show_overview {
             let overview = shot(ViewKind::Overview, OVERVIEW_SIZE.0, OVERVIEW_SIZE.1);
             if let Some(o) = &mut self.overview
@@ -824,6 +910,8 @@ impl Shown {
             mode: format!("{:?}", self.explorer.navigator.mode).to_lowercase(),
             screenshot: screenshot.map(|p| p.display().to_string()),
             recordings: Vec::new(),
+            median_frame_ms: crate::analysis::median(self.frame_times.clone()),
+            inside_size: self.stats.inside_size.into(),
         })
     }
 }

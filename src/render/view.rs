@@ -422,7 +422,7 @@ impl Renderer {
     /// Records and submits `shot` into `targets` (of the shot's size); returns at once.
     pub fn draw(&self, gpu: &Gpu, shot: &Shot, targets: &Targets) -> Result<(), GpuError> {
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        let view = self.encode_march(gpu, shot, targets, &mut encoder)?;
+        let view = self.encode_march(gpu, shot, targets, None, &mut encoder)?;
         if shot.kind == ViewKind::Overview {
             let colour = targets.colour.create_view(&Default::default());
             self.draw_lines(gpu, shot, &view, &colour, &mut encoder);
@@ -435,7 +435,23 @@ impl Renderer {
     /// [`Renderer::redraw_lines`] draws them over.
     pub fn draw_march(&self, gpu: &Gpu, shot: &Shot, targets: &Targets) -> Result<(), GpuError> {
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        self.encode_march(gpu, shot, targets, &mut encoder)?;
+        self.encode_march(gpu, shot, targets, None, &mut encoder)?;
+        gpu.queue.submit([encoder.finish()]);
+        Ok(())
+    }
+
+    /// Marches only the pixel rows `rows` of `shot` (clipped to its height) into `targets`,
+    /// keeping the others as they were: a frame drawn a band at a time, the same pixels as
+    /// [`Renderer::draw_march`] draws.
+    pub fn draw_rows(
+        &self,
+        gpu: &Gpu,
+        shot: &Shot,
+        targets: &Targets,
+        rows: std::ops::Range<u32>,
+    ) -> Result<(), GpuError> {
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        self.encode_march(gpu, shot, targets, Some(rows), &mut encoder)?;
         gpu.queue.submit([encoder.finish()]);
         Ok(())
     }
@@ -445,6 +461,7 @@ impl Renderer {
         gpu: &Gpu,
         shot: &Shot,
         targets: &Targets,
+        rows: Option<std::ops::Range<u32>>,
         encoder: &mut wgpu::CommandEncoder,
     ) -> Result<GpuView, GpuError> {
         let device = &gpu.device;
@@ -484,7 +501,10 @@ impl Renderer {
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    load: match rows {
+                        Some(_) => wgpu::LoadOp::Load,
+                        None => wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    },
                     store: wgpu::StoreOp::Store,
                 },
             })
@@ -499,6 +519,14 @@ impl Renderer {
                 ],
                 ..Default::default()
             });
+            if let Some(rows) = &rows {
+                let top = rows.start.min(targets.height);
+                let bottom = rows.end.clamp(top, targets.height);
+                if bottom == top {
+                    return Ok(view);
+                }
+                pass.set_scissor_rect(0, top, targets.width, bottom - top);
+            }
             pass.set_pipeline(&self.march);
             pass.set_bind_group(0, &bind_group, &[]);
             pass.draw(0..3, 0..1);

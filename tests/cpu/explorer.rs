@@ -289,3 +289,28 @@ fn the_recorder_captures_at_increasing_times_and_refuses_a_flight_too_short() {
     assert!(message.contains("too short"), "{message}");
     assert!(recorder.live.is_none() && recorder.jobs.is_empty());
 }
+
+/// A still view's refinement takes bands that fit the budget at the measured cost, at least
+/// a row and never past the bottom.
+#[test]
+fn refinement_bands_fit_the_budget() {
+    use angioscope::app::refine::band;
+    assert_eq!(band(0, 100, 40, 30.0, 0.01), 0..30, "30 ms at 1 ms a row");
+    assert_eq!(band(0, 100, 40, 0.001, 0.01), 0..1, "at least a row");
+    assert_eq!(
+        band(0, 100, 40, 30.0, 0.0),
+        0..40,
+        "no cost measured: all of it"
+    );
+    assert_eq!(
+        band(0, 100, 40, 30.0, f64::NAN),
+        0..40,
+        "no cost measured: all of it"
+    );
+    assert_eq!(
+        band(35, 100, 40, 30.0, 0.01),
+        35..40,
+        "never past the bottom"
+    );
+    assert_eq!(band(40, 100, 40, 30.0, 0.01), 40..40, "nothing left");
+}

@@ -279,6 +279,20 @@ fn images_are_not_blank_and_the_overview_shows_the_camera() {
         .unwrap();
     let hits = inside.depth.iter().filter(|&&d| d >= 0.0).count();
     assert!(hits as f64 > 0.9 * inside.depth.len() as f64);
+    // Marched a band of rows at a time, as the explorer refines a still view, the frame is
+    // the same, pixel for pixel.
+    let banded = Targets::new(&gpu, SIZE, SIZE);
+    let still = shot(ViewKind::Inside, camera, &field);
+    for top in (0..SIZE).step_by(7) {
+        renderer
+            .draw_rows(&gpu, &still, &banded, top..top + 7)
+            .unwrap();
+    }
+    assert_eq!(
+        renderer.read(&gpu, &banded).unwrap(),
+        inside,
+        "banded frame differs"
+    );
     assert!(
         distinct_colours(&inside) > 200,
         "the inside view is nearly uniform"

@@ -104,6 +104,13 @@ fn scripted_flight_under_xvfb_ends_inside_with_a_screenshot() {
     let ending: serde_json::Value =
         serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"));
     assert_eq!(ending["frames"], 36);
+    let median_ms = ending["median_frame_ms"].as_f64().unwrap();
+    assert!(median_ms > 0.0, "median frame {median_ms} ms");
+    let inside = &ending["inside_size"];
+    assert!(
+        inside[0].as_u64().unwrap() >= 1 && inside[1].as_u64().unwrap() >= 1,
+        "inside view {inside}"
+    );
     let p = &ending["position"];
     let position = DVec3::new(
         p[0].as_f64().unwrap(),
