@@ -1,8 +1,9 @@
-// F at a list of points (scene-local), for parity with the float64 CPU path.
+// F at a list of points (scene-local), for parity with the float64 CPU path: (F, 0, 0, 0) for
+// a point whose w is 0, (F, grad F) for one whose w is 1 (evaluate.rs: FieldEvaluator).
 // Appended to field.wgsl.
 
 @group(0) @binding(5) var<storage, read> points: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> values: array<f32>;
+@group(0) @binding(6) var<storage, read_write> values: array<vec4<f32>>;
 
 @compute @workgroup_size(64)
 fn evaluate(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -10,5 +11,6 @@ fn evaluate(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= arrayLength(&values) {
         return;
     }
-    values[i] = vessel_value(points[i].xyz);
+    let sample = vessel_sample(points[i].xyz, points[i].w != 0.0);
+    values[i] = vec4<f32>(sample.value, sample.grad);
 }

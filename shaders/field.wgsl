@@ -61,6 +61,18 @@ fn kernel_k(u: f32) -> f32 {
     return KERNEL_PEAK * p;
 }
 
+fn kernel_dk(u: f32) -> f32 {
+    let q = 1.0 - u * u;
+    if q <= 0.0 {
+        return 0.0;
+    }
+    var p = 1.0;
+    for (var i = 1u; i < SMOOTHNESS; i++) {
+        p *= q;
+    }
+    return -2.0 * f32(SMOOTHNESS) * KERNEL_PEAK * u * p;
+}
+
 fn odd_poly(u: f32) -> f32 {
     let u2 = u * u;
     var acc = 0.0;
@@ -99,6 +111,12 @@ fn psp_weight(a: f32, b: f32, falloff: f32, t: f32) -> f32 {
     return kernel_h((b - t) * inv) - kernel_h((a - t) * inv);
 }
 
+// psp_weight_grad's dW/dt.
+fn psp_weight_slope(a: f32, b: f32, falloff: f32, t: f32) -> f32 {
+    let inv = 1.0 / falloff;
+    return (kernel_k((a - t) * inv) - kernel_k((b - t) * inv)) * inv;
+}
+
 // ---- union.rs ----
 
 fn smooth_max(a: f32, b: f32) -> f32 {
@@ -106,6 +124,14 @@ fn smooth_max(a: f32, b: f32) -> f32 {
         return max(a, b);
     }
     return 0.5 * (a + b + field.blend * smooth_abs_unit(abs(a - b) / field.blend));
+}
+
+// smooth_max_grad's d/da (d/db is 1 minus it).
+fn smooth_max_slope(a: f32, b: f32) -> f32 {
+    if field.blend <= 0.0 {
+        return select(0.0, 1.0, a >= b);
+    }
+    return kernel_h((a - b) / field.blend);
 }
 
 // ---- section.rs ----
@@ -225,6 +251,55 @@ fn section_field(s: PlacedSection, at: vec2<f32>) -> f32 {
     return value;
 }
 
+// section_field_grad, one edge: edge_term's value and the integrals of K'(x) H(L(x)) and
+// K(x) K(L(x)) over its pieces, whose negatives over delta are dS/du and dS/dv. One edge at a
+// time, not eight: a ray evaluates the gradient once, at its hit.
+fn edge_term_grad(a: vec2<f32>, b: vec2<f32>) -> vec3<f32> {
+    var e: EdgePieces;
+    if !edge_pieces(a, b, &e) {
+        return vec3<f32>(0.0);
+    }
+    var sum = vec3<f32>(0.0);
+    for (var k = 0; k < 3; k++) {
+        let x1 = e.cuts[k];
+        let x2 = e.cuts[k + 1];
+        if x2 <= x1 {
+            continue;
+        }
+        let mid = edge_line(e, 0.5 * (x1 + x2));
+        if mid >= 1.0 {
+            sum += vec3<f32>(kernel_h(x2) - kernel_h(x1), kernel_k(x2) - kernel_k(x1), 0.0);
+        } else if mid > -1.0 {
+            let half = 0.5 * (x2 - x1);
+            let centre = 0.5 * (x2 + x1);
+            for (var i = 0u; i < GAUSS_COUNT; i++) {
+                let x = centre + half * GAUSS_NODES[i];
+                let line = edge_line(e, x);
+                let h = kernel_h(line);
+                let kx = kernel_k(x);
+                sum += GAUSS_WEIGHTS[i] * half * vec3<f32>(kx * h, kernel_dk(x) * h, kx * kernel_k(line));
+            }
+        }
+    }
+    return e.sigma * sum;
+}
+
+// section_field_grad: (S, dS/du, dS/dv) at `at`.
+fn section_field_grad(s: PlacedSection, at: vec2<f32>) -> vec3<f32> {
+    let inv = 1.0 / s.smoothing;
+    let reach = s.smoothing * (1.0 + 1e-6);
+    var sum = vec3<f32>(0.0);
+    var p = vertices[s.first_vertex + s.vertex_count - 1u];
+    for (var k = 0u; k < s.vertex_count; k++) {
+        let q = vertices[s.first_vertex + k];
+        if !outside_window(p.x, q.x, at.x - reach, at.x + reach) {
+            sum += edge_term_grad((p - at) * inv, (q - at) * inv);
+        }
+        p = q;
+    }
+    return vec3<f32>(sum.x, -sum.y * inv, -sum.z * inv);
+}
+
 // ---- placement.rs ----
 
 fn placement_local(s: PlacedSection, p: vec3<f32>) -> vec3<f32> {
@@ -260,9 +335,11 @@ fn grid_cell(p: vec3<f32>) -> i32 {
 struct Fold {
     have_union: bool,
     union_value: f32,
+    union_grad: vec3<f32>,
     open: bool,
     open_branch: u32,
     sum: f32,
+    sum_grad: vec3<f32>,
     open_section: u32,
     open_weight: f32,
     best_value: f32,
@@ -273,10 +350,28 @@ struct Fold {
 const NO_SECTION: u32 = 0xffffffffu;
 
 fn fold_start() -> Fold {
-    return Fold(false, 0.0, false, 0u, 0.0, NO_SECTION, 0.0, 0.0, NO_SECTION);
+    return Fold(
+        false,
+        0.0,
+        vec3<f32>(0.0),
+        false,
+        0u,
+        0.0,
+        vec3<f32>(0.0),
+        NO_SECTION,
+        0.0,
+        0.0,
+        NO_SECTION,
+    );
 }
 
-fn fold_unite(fold: ptr<function, Fold>, f: f32) {
+fn fold_unite(fold: ptr<function, Fold>, f: f32, g: vec3<f32>) {
+    if (*fold).have_union {
+        let da = smooth_max_slope((*fold).union_value, f);
+        (*fold).union_grad = da * (*fold).union_grad + (1.0 - da) * g;
+    } else {
+        (*fold).union_grad = g;
+    }
     (*fold).union_value = select(f, smooth_max((*fold).union_value, f), (*fold).have_union);
     if !(*fold).have_union || f > (*fold).best_value {
         (*fold).best_value = f;
@@ -285,19 +380,41 @@ fn fold_unite(fold: ptr<function, Fold>, f: f32) {
     (*fold).have_union = true;
 }
 
-fn fold_section(fold: ptr<function, Fold>, id: u32, p: vec3<f32>) {
+// VesselField::section_term: W_i S_i at a point of the section's box where W_i = w.
+fn section_term(s: PlacedSection, local: vec3<f32>, w: f32) -> f32 {
+    if w == 0.0 {
+        return 0.0;
+    }
+    return w * section_field(s, local.xy);
+}
+
+// VesselField::section_term with GRAD: W_i S_i and its world gradient.
+fn section_term_grad(s: PlacedSection, local: vec3<f32>, w: f32) -> vec4<f32> {
+    let dw = psp_weight_slope(s.extent_a, s.extent_b, s.falloff, local.z);
+    if w == 0.0 && dw == 0.0 {
+        return vec4<f32>(0.0);
+    }
+    let f = section_field_grad(s, local.xy);
+    let g = dw * f.x * s.tangent + w * (f.y * s.normal + f.z * s.binormal);
+    return vec4<f32>(w * f.x, g);
+}
+
+fn fold_section(fold: ptr<function, Fold>, id: u32, p: vec3<f32>, grad: bool) {
     let s = sections[id];
     let local = placement_local(s, p);
     if !supports(s, local) {
         return;
     }
     let w = psp_weight(s.extent_a, s.extent_b, s.falloff, local.z);
-    var term = 0.0;
-    if w != 0.0 {
-        term = w * section_field(s, local.xy);
+    var term = vec4<f32>(0.0);
+    if grad {
+        term = section_term_grad(s, local, w);
+    } else {
+        term.x = section_term(s, local, w);
     }
     if (*fold).open && s.branch == (*fold).open_branch {
-        (*fold).sum += term;
+        (*fold).sum += term.x;
+        (*fold).sum_grad += term.yzw;
         if w > (*fold).open_weight {
             (*fold).open_section = id;
             (*fold).open_weight = w;
@@ -305,51 +422,55 @@ fn fold_section(fold: ptr<function, Fold>, id: u32, p: vec3<f32>) {
         return;
     }
     if (*fold).open {
-        fold_unite(fold, (*fold).sum - field.level);
+        fold_unite(fold, (*fold).sum - field.level, (*fold).sum_grad);
     }
     (*fold).open = true;
     (*fold).open_branch = s.branch;
-    (*fold).sum = term;
+    (*fold).sum = term.x;
+    (*fold).sum_grad = term.yzw;
     (*fold).open_section = id;
     (*fold).open_weight = w;
 }
 
-// F at a point, and its dominant section (NO_SECTION where no section is active).
+// F at a point, grad F (zero unless asked for) and the dominant section (NO_SECTION where
+// no section is active).
 struct Sample {
     value: f32,
+    grad: vec3<f32>,
     section: u32,
 }
 
 fn fold_finish(fold: ptr<function, Fold>) -> Sample {
     if (*fold).open {
-        fold_unite(fold, (*fold).sum - field.level);
+        fold_unite(fold, (*fold).sum - field.level, (*fold).sum_grad);
     }
     if !(*fold).have_union {
-        return Sample(-field.level, NO_SECTION);
+        return Sample(-field.level, vec3<f32>(0.0), NO_SECTION);
     }
-    return Sample((*fold).union_value, (*fold).best_section);
+    return Sample((*fold).union_value, (*fold).union_grad, (*fold).best_section);
 }
 
 // VesselField::fold over a range of sections: ids first..end, or, when `indexed`, the ids
-// cell_ids[first..end] of an index cell. One loop serves both, so that a shader calling F
-// once holds one copy of the fold.
-fn fold_range(p: vec3<f32>, first: u32, end: u32, indexed: bool) -> Sample {
+// cell_ids[first..end] of an index cell; with `grad`, VesselField::value_grad. One loop
+// serves all, so that a shader calling F once holds one copy of the fold.
+fn fold_range(p: vec3<f32>, first: u32, end: u32, indexed: bool, grad: bool) -> Sample {
     var fold = fold_start();
     for (var c = first; c < end; c++) {
         var id = c;
         if indexed {
             id = cell_ids[c];
         }
-        fold_section(&fold, id, p);
+        fold_section(&fold, id, p, grad);
     }
     return fold_finish(&fold);
 }
 
-// VesselField::value: F(p) over the index cell's candidates.
-fn vessel_value(p: vec3<f32>) -> f32 {
+// VesselField::value_grad (VesselField::value without `grad`): F(p) and grad F(p) over the
+// index cell's candidates.
+fn vessel_sample(p: vec3<f32>, grad: bool) -> Sample {
     let cell = grid_cell(p);
     if cell < 0 {
-        return -field.level;
+        return Sample(-field.level, vec3<f32>(0.0), NO_SECTION);
     }
-    return fold_range(p, cell_starts[cell], cell_starts[cell + 1], true).value;
+    return fold_range(p, cell_starts[cell], cell_starts[cell + 1], true, grad);
 }

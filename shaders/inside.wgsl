@@ -81,20 +81,16 @@ fn grid_span(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(near, far);
 }
 
-// F and the dominant section at p: over the candidates of p's acceleration cell (VesselField::value, with the grid
+// F (and grad F with `grad`) and the dominant section at p: over the candidates of p's acceleration cell (VesselField::value, with the grid
 // of accel.rs as the index: the renderer packs it in place of the support-box index), or over
 // every section (VesselField::value_brute_force) when unaccelerated. march calls it from one
 // place only, so that the shader holds one copy of the field: compile time grows with every
 // copy.
-fn field_at(p: vec3<f32>) -> Sample {
+fn field_at(p: vec3<f32>, grad: bool) -> Sample {
     if view.accelerated == 1u {
-        let cell = grid_cell(p);
-        if cell < 0 {
-            return Sample(-field.level, NO_SECTION);
-        }
-        return fold_range(p, cell_starts[cell], cell_starts[cell + 1], true);
+        return vessel_sample(p, grad);
     }
-    return fold_range(p, 0u, field.section_count, false);
+    return fold_range(p, 0u, field.section_count, false, grad);
 }
 
 struct Hit {
@@ -103,8 +99,7 @@ struct Hit {
     finished: bool,
     evaluations: u32,
     normal: vec3<f32>,
-    // The dominant section at the first of the normal's samples, within NORMAL_STEP of the
-    // wall.
+    // The dominant section at the wall.
     section: u32,
 }
 
@@ -140,18 +135,6 @@ fn illinois(b: Bracket, tc: f32, gc: f32) -> Bracket {
     return n;
 }
 
-// The tetrahedron of the normal's central differences.
-fn tetra(k: u32) -> vec3<f32> {
-    switch k {
-        case 0u: { return vec3<f32>(1.0, -1.0, -1.0); }
-        case 1u: { return vec3<f32>(-1.0, -1.0, 1.0); }
-        case 2u: { return vec3<f32>(-1.0, 1.0, -1.0); }
-        default: { return vec3<f32>(1.0, 1.0, 1.0); }
-    }
-}
-
-// Step of the normal's differences, mm.
-const NORMAL_STEP: f32 = 2e-3;
 // The fraction of the tent's longest step under a linear g that march tries.
 const OVER_RELAX: f32 = 0.95;
 // Most regula falsi steps in a bracket.
@@ -187,8 +170,8 @@ const DONE: u32 = 5u;
 // every evaluation visits every section and L is one global bound.
 //
 // The march is a loop of phases with one evaluation of F per iteration (START at the camera,
-// STEP and PROBE along the ray, REFINE in the bracket, NORMAL on the tetrahedron around the
-// wall): one call site of F in the whole shader. A ray whose loop ends before it met a wall or
+// STEP and PROBE along the ray, REFINE in the bracket, NORMAL at the wall, the one with grad
+// F): one call site of F in the whole shader. A ray whose loop ends before it met a wall or
 // left the model (view.max_steps, or lavapipe's limit of about 65,535 loop iterations in all)
 // returns finished = false.
 fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
@@ -205,8 +188,6 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
     var step = 0.0;
     var b = Bracket(0.0, 0.0, 0.0, 0.0, 0);
     var refined = 0u;
-    var corner = 0u;
-    var grad = vec3<f32>(0.0);
     for (var i = 0u; i < view.max_steps && phase != DONE; i++) {
         // The sample: p, at ray parameter `at` (STEP, PROBE, REFINE).
         var p = o;
@@ -266,13 +247,13 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
             }
         }
         if phase == NORMAL {
-            p = o + d * result.t + tetra(corner) * NORMAL_STEP;
+            p = o + d * result.t;
         }
         if !evaluate {
             continue;
         }
 
-        let sample = field_at(p);
+        let sample = field_at(p, phase == NORMAL);
         let value = sample.value;
         result.evaluations += 1u;
 
@@ -343,17 +324,12 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
             b = illinois(b, at, gv);
             refined += 1u;
         } else if phase == NORMAL {
-            if corner == 0u {
-                result.section = sample.section;
-            }
-            grad += tetra(corner) * value;
-            corner += 1u;
-            if corner == 4u {
-                result.hit = true;
-                result.finished = true;
-                result.normal = select(vec3<f32>(0.0), normalize(grad), length(grad) > 0.0);
-                phase = DONE;
-            }
+            let n = sample.grad;
+            result.section = sample.section;
+            result.hit = true;
+            result.finished = true;
+            result.normal = select(vec3<f32>(0.0), normalize(n), length(n) > 0.0);
+            phase = DONE;
         }
     }
     return result;
@@ -408,8 +384,8 @@ fn wall_tint(p: vec3<f32>, id: u32, plain: vec3<f32>) -> vec3<f32> {
     return tint_colour(a + (b - a) * (x - f32(k)));
 }
 
-// An endoscope's look, with n the wall's normal (grad F by central differences on a
-// tetrahedron, from march) and `base` its colour: a headlight at the camera with distance
+// An endoscope's look, with n the wall's normal (grad F at the hit, from march) and `base`
+// its colour: a headlight at the camera with distance
 // falloff, diffuse plus a wet specular highlight (light and eye coincide, so the half vector
 // is -d), fog with depth. The overview lights the outer wall the same way, without falloff
 // or fog.

@@ -7,14 +7,17 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use angioscope::analysis::area::branch_centerline;
+use angioscope::analysis::median;
 use angioscope::field::VesselField;
+use angioscope::field::probes::near_wall_points;
 use angioscope::navigation::Skeleton;
 use angioscope::record::{
     FlightOptions, PathSample, RecordOptions, RecordScene, RouteSpec, flight, record,
 };
 use angioscope::render::accel::{Acceleration, MIXED, bake};
 use angioscope::render::{
-    Camera, Frame, Gpu, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind, WallColour,
+    Camera, FieldEvaluator, Frame, Gpu, Marching, PackedField, Renderer, Shot, Targets, UNFINISHED,
+    ViewKind, WallColour,
 };
 use angioscope::scene::Scene;
 use anyhow::{Result, ensure};
@@ -85,6 +88,8 @@ struct Timing {
     ms: Vec<f64>,
     evaluations: f64,
     unfinished: f64,
+    /// The fraction of pixels whose ray met a wall.
+    hits: f64,
     /// Each pose's evaluations per pixel (the frame is the same every time it is drawn).
     per_pose: Vec<Vec<u32>>,
 }
@@ -116,6 +121,37 @@ fn bound_ratio(field: &VesselField, accel: &Acceleration) -> Option<f64> {
     ratios.get(ratios.len() / 2).copied()
 }
 
+/// The cost of F with its gradient over F alone on the GPU, from the compute evaluator's times
+/// at 200,000 points within 0.5 mm of the wall (each the median of three runs): what one
+/// value-and-gradient evaluation counts as in value-equivalents.
+fn gradient_cost_ratio(gpu: &Gpu, field: &VesselField) -> Result<f64> {
+    let evaluator = FieldEvaluator::new(gpu, PackedField::new(field));
+    let points = near_wall_points(field, 200_000, 0.5, 1);
+    let time = |grad: bool| -> Result<f64> {
+        let mut ms = Vec::new();
+        for _ in 0..3 {
+            let start = Instant::now();
+            if grad {
+                evaluator.evaluate_grad(gpu, &points)?;
+            } else {
+                evaluator.evaluate(gpu, &points)?;
+            }
+            ms.push(start.elapsed().as_secs_f64());
+        }
+        Ok(median(ms).unwrap_or(f64::NAN))
+    };
+    time(false)?;
+    let value = time(false)?;
+    let with_grad = time(true)?;
+    eprintln!(
+        "F at {} points near the wall: {:.0} ms, with its gradient {:.0} ms",
+        points.len(),
+        value * 1e3,
+        with_grad * 1e3
+    );
+    Ok(with_grad / value)
+}
+
 /// How the evaluations of F per pixel are spread: the mean, the fraction of pixels done in at
 /// most two (the floor a hint aims at) and the 99th percentile.
 fn spread(evaluations: &[u32]) -> serde_json::Value {
@@ -142,6 +178,7 @@ fn time_frames(
     let mut ms = Vec::with_capacity(frames);
     let mut evaluations = 0.0;
     let mut unfinished = 0.0;
+    let mut hits = 0.0;
     let mut per_pose = Vec::with_capacity(shots.len());
     for i in 0..frames {
         let shot = &shots[i % shots.len()];
@@ -155,6 +192,7 @@ fn time_frames(
         let pixels = frame.depth.len() as f64;
         evaluations += frame.evaluations.iter().map(|&e| e as f64).sum::<f64>() / pixels;
         unfinished += frame.depth.iter().filter(|&&d| d == UNFINISHED).count() as f64 / pixels;
+        hits += frame.depth.iter().filter(|&&d| d >= 0.0).count() as f64 / pixels;
         if i < shots.len() {
             per_pose.push(frame.evaluations);
         }
@@ -164,6 +202,7 @@ fn time_frames(
         ms,
         evaluations: evaluations / frames as f64,
         unfinished: unfinished / frames as f64,
+        hits: hits / frames as f64,
         per_pose,
     })
 }
@@ -369,6 +408,9 @@ pub fn run(args: Args) -> Result<()> {
         }));
     }
     progress.finish_and_clear();
+    let grad_ratio = gradient_cost_ratio(&gpu, &field)?;
+    // Every ray that meets the wall evaluates F with its gradient once, for its normal.
+    let value_equivalent = fast.evaluations + (grad_ratio - 1.0) * fast.hits;
     let bake_started = Instant::now();
     bake(&field);
     let bake_ms = bake_started.elapsed().as_secs_f64() * 1e3;
@@ -396,6 +438,8 @@ pub fn run(args: Args) -> Result<()> {
         "load_ms": load_ms,
         "renderer_ms": renderer_ms,
         "evals_per_pixel": fast.evaluations,
+        "evals_value_equivalent": value_equivalent,
+        "gradient_cost_ratio": grad_ratio,
         "evals_spread": spread(&fast.per_pose.concat()),
         "evals_per_pose": fast.per_pose.iter().map(|e| spread(e)).collect::<Vec<_>>(),
         "naive_evals_per_pixel": slow.as_ref().map(|s| s.evaluations),
@@ -428,6 +472,10 @@ pub fn run(args: Args) -> Result<()> {
         100.0 * at(spread, "within_two"),
         spread["p99"],
         100.0 * fast.unfinished
+    );
+    println!(
+        "in value-equivalents {value_equivalent:.1} a pixel (F with its gradient, once a hit, \
+         costs {grad_ratio:.2} evaluations of F on this adapter)"
     );
     if let (Some(slow), Some(slow_ms)) = (&slow, &slow_ms) {
         println!(

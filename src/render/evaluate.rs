@@ -74,14 +74,41 @@ impl FieldEvaluator {
 
     /// F at `points` (world mm), float32, in order.
     pub fn evaluate(&self, gpu: &Gpu, points: &[DVec3]) -> Result<Vec<f32>, GpuError> {
+        Ok(self
+            .samples(gpu, points, false)?
+            .iter()
+            .map(|s| s[0])
+            .collect())
+    }
+
+    /// F and grad F at `points` (world mm), float32, in order: the shaders'
+    /// `VesselField::value_grad`.
+    pub fn evaluate_grad(
+        &self,
+        gpu: &Gpu,
+        points: &[DVec3],
+    ) -> Result<Vec<(f32, glam::Vec3)>, GpuError> {
+        Ok(self
+            .samples(gpu, points, true)?
+            .iter()
+            .map(|s| (s[0], glam::Vec3::new(s[1], s[2], s[3])))
+            .collect())
+    }
+
+    fn samples(&self, gpu: &Gpu, points: &[DVec3], grad: bool) -> Result<Vec<[f32; 4]>, GpuError> {
         let mut out = Vec::with_capacity(points.len());
         for chunk in points.chunks(MAX_DISPATCH) {
-            out.extend(self.evaluate_chunk(gpu, chunk)?);
+            out.extend(self.evaluate_chunk(gpu, chunk, grad)?);
         }
         Ok(out)
     }
 
-    fn evaluate_chunk(&self, gpu: &Gpu, points: &[DVec3]) -> Result<Vec<f32>, GpuError> {
+    fn evaluate_chunk(
+        &self,
+        gpu: &Gpu,
+        points: &[DVec3],
+        grad: bool,
+    ) -> Result<Vec<[f32; 4]>, GpuError> {
         let device = &gpu.device;
         if points.is_empty() {
             return Ok(Vec::new());
@@ -90,7 +117,7 @@ impl FieldEvaluator {
             .iter()
             .map(|&p| {
                 let [x, y, z] = self.packed.local(p);
-                [x, y, z, 0.0]
+                [x, y, z, if grad { 1.0 } else { 0.0 }]
             })
             .collect();
         let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -98,7 +125,7 @@ impl FieldEvaluator {
             contents: bytemuck::cast_slice(&local),
             usage: wgpu::BufferUsages::STORAGE,
         });
-        let size = (points.len() * 4) as u64;
+        let size = (points.len() * 16) as u64;
         let output = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("values"),
             size,

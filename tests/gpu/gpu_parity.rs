@@ -155,3 +155,40 @@ fn gpu_field_matches_cpu_float64() {
         );
     }
 }
+
+/// grad F in WGSL (the normal of the raymarched views) against the float64
+/// `VesselField::value_grad` near the wall and at junctions, where the smooth maximum mixes
+/// branches' gradients; points within rounding of an activity change (where F jumps, far from
+/// the wall) are left out, as their side differs between the two.
+#[test]
+fn gpu_gradient_matches_cpu_float64() {
+    let gpu = Gpu::headless().unwrap_or_else(|e| panic!("{e}"));
+    for name in ["carotid", "tree"] {
+        let scene = common::scene(name);
+        let field = VesselField::new(&scene).unwrap();
+        let mut points = near_wall_points(&field, 20_000, 0.5, 5);
+        points.extend(junction_points(&field, &scene, 5_000, 6));
+        let packed = PackedField::new(&field);
+        let seen: Vec<DVec3> = points
+            .iter()
+            .map(|&p| packed.origin + glam::Vec3::from(packed.local(p)).as_dvec3())
+            .collect();
+        let evaluator = FieldEvaluator::new(&gpu, packed);
+        let samples = evaluator.evaluate_grad(&gpu, &seen).unwrap();
+        let (mut worst, mut at, mut compared) = (0.0f64, DVec3::ZERO, 0);
+        for (&p, &(value, grad)) in seen.iter().zip(&samples) {
+            let (f, g) = field.value_grad(p);
+            if (f64::from(value) - f).abs() > TOLERANCE || !across_faces(&field, p).is_empty() {
+                continue;
+            }
+            compared += 1;
+            let err = (grad.as_dvec3() - g).length() / (1.0 + g.length());
+            if err.is_nan() || err > worst {
+                (worst, at) = (err, p);
+            }
+        }
+        eprintln!("{name}: {compared} gradients, max |dg| / (1 + |g|) = {worst:.2e} at {at}");
+        assert!(compared > 20_000, "{name}: only {compared} points compared");
+        assert!(worst <= 5e-4, "{name}: gradient off by {worst:.3e} at {at}");
+    }
+}
