@@ -223,30 +223,26 @@ fn windowed_edge(p: vec2<f32>, q: vec2<f32>, at: vec2<f32>, inv: f32, reach: f32
     return edge_term((p - at) * inv, (q - at) * inv);
 }
 
-// Eight edges per iteration: the packer pads every polygon to a multiple of eight vertices
-// with repeats of its last one, zero-length edges that contribute exactly 0
-// (src/render/pack.rs). lavapipe ends a shader's loops after about 65,535 iterations of all
-// of them together, so fewer iterations per evaluation let a ray evaluate F more often.
+// Four edges per iteration (pack.rs: EDGES_PER_ITERATION): the packer pads every polygon to a
+// multiple of four vertices with repeats of its last one, zero-length edges that contribute
+// exactly 0. lavapipe ends a shader's loops after about 65,535 iterations of all of them
+// together, so fewer iterations per evaluation let a ray evaluate F more often; more edges
+// per iteration make each evaluation slower and the compile longer (measured on carotid: one
+// edge, 0.23% of rays cut short; four, 0.02% and F 1.3x as fast as with eight).
 fn section_field(s: PlacedSection, at: vec2<f32>) -> f32 {
     let inv = 1.0 / s.smoothing;
     let reach = s.smoothing * (1.0 + 1e-6);
     var value = 0.0;
     var p = vertices[s.first_vertex + s.vertex_count - 1u];
-    for (var k = 0u; k < s.vertex_count; k += 8u) {
+    for (var k = 0u; k < s.vertex_count; k += 4u) {
         let base = s.first_vertex + k;
         let q0 = vertices[base];
         let q1 = vertices[base + 1u];
         let q2 = vertices[base + 2u];
         let q3 = vertices[base + 3u];
-        let q4 = vertices[base + 4u];
-        let q5 = vertices[base + 5u];
-        let q6 = vertices[base + 6u];
-        let q7 = vertices[base + 7u];
         value += windowed_edge(p, q0, at, inv, reach) + windowed_edge(q0, q1, at, inv, reach)
-            + windowed_edge(q1, q2, at, inv, reach) + windowed_edge(q2, q3, at, inv, reach)
-            + windowed_edge(q3, q4, at, inv, reach) + windowed_edge(q4, q5, at, inv, reach)
-            + windowed_edge(q5, q6, at, inv, reach) + windowed_edge(q6, q7, at, inv, reach);
-        p = q7;
+            + windowed_edge(q1, q2, at, inv, reach) + windowed_edge(q2, q3, at, inv, reach);
+        p = q3;
     }
     return value;
 }

@@ -492,12 +492,14 @@ pub fn run(args: Args) -> Result<()> {
     }
     for pose in &second_report {
         println!(
-            "{}: {:.1} ms; {:.1} evaluations of F per pixel ({:.1}% in at most 2, p99 {})",
+            "{}: {:.1} ms; {:.1} evaluations of F per pixel ({:.1}% in at most 2, p99 {}); \
+             {:.2}% of rays unfinished",
             pose["pose"].as_str().unwrap_or_default(),
             at(pose, "ms"),
             at(&pose["evals"], "mean"),
             100.0 * at(&pose["evals"], "within_two"),
-            pose["evals"]["p99"]
+            pose["evals"]["p99"],
+            100.0 * at(pose, "unfinished_fraction")
         );
     }
     println!(

@@ -43,7 +43,7 @@ pub struct GpuSection {
 /// `section_field` in field.wgsl takes this many edges per loop iteration; every polygon is
 /// padded to a multiple of it with repeats of its last vertex (zero-length edges, which add
 /// exactly 0).
-pub const EDGES_PER_ITERATION: usize = 8;
+pub const EDGES_PER_ITERATION: usize = 4;
 
 /// A field packed for the GPU. Positions are relative to `origin` (the centre of the field's
 /// box), so that float32 keeps sub-micrometre precision however far the scene sits from the
