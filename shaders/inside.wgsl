@@ -98,6 +98,8 @@ struct Hit {
     hit: bool,
     finished: bool,
     evaluations: u32,
+    // Acceleration cells looked up (every step's, crossed or marched).
+    cells: u32,
     normal: vec3<f32>,
     // The dominant section at the wall.
     section: u32,
@@ -175,7 +177,7 @@ const DONE: u32 = 5u;
 // left the model (view.max_steps, or lavapipe's limit of about 65,535 loop iterations in all)
 // returns finished = false.
 fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
-    var result = Hit(0.0, false, false, 0u, vec3<f32>(0.0), NO_SECTION);
+    var result = Hit(0.0, false, false, 0u, 0u, vec3<f32>(0.0), NO_SECTION);
     var phase = START;
     var side = 1.0;
     var far = view.far;
@@ -202,6 +204,7 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
                 evaluate = false;
             } else if view.accelerated == 1u {
                 let c = grid_cell(here);
+                result.cells += 1u;
                 if c < 0 {
                     phase = DONE;
                     result.finished = true;
@@ -411,6 +414,7 @@ struct Pixel {
     @location(0) colour: vec4<f32>,
     @location(1) depth: f32,
     @location(2) evaluations: u32,
+    @location(3) cells: u32,
 }
 
 @vertex
@@ -434,5 +438,5 @@ fn march_pixel(@builtin(position) at: vec4<f32>) -> Pixel {
         colour = UNFINISHED;
         depth = -2.0;
     }
-    return Pixel(vec4<f32>(encode_srgb(colour), 1.0), depth, hit.evaluations);
+    return Pixel(vec4<f32>(encode_srgb(colour), 1.0), depth, hit.evaluations, hit.cells);
 }

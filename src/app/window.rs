@@ -52,6 +52,8 @@ pub struct ViewOptions {
     pub size: (u32, u32),
     /// How recordings (F9, F8) are made, until the panel changes it.
     pub record: RecordSettings,
+    /// The walls coloured by lumen area from the start (`K` toggles it).
+    pub colour_by_area: bool,
 }
 
 /// The state at exit, printed as JSON by `view --exit-after`.
@@ -412,7 +414,10 @@ impl App {
             gamepads,
             egui,
             painter,
-            ui: UiState::default(),
+            ui: UiState {
+                colour_by_area: self.options.colour_by_area,
+                ..UiState::default()
+            },
             composed: None,
             inside: None,
             overview: None,

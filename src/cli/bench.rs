@@ -90,6 +90,8 @@ struct Timing {
     unfinished: f64,
     /// The fraction of pixels whose ray met a wall.
     hits: f64,
+    /// Acceleration cells looked up per pixel.
+    cells: f64,
     /// Each pose's evaluations per pixel (the frame is the same every time it is drawn).
     per_pose: Vec<Vec<u32>>,
 }
@@ -179,6 +181,7 @@ fn time_frames(
     let mut evaluations = 0.0;
     let mut unfinished = 0.0;
     let mut hits = 0.0;
+    let mut cells = 0.0;
     let mut per_pose = Vec::with_capacity(shots.len());
     for i in 0..frames {
         let shot = &shots[i % shots.len()];
@@ -193,6 +196,7 @@ fn time_frames(
         evaluations += frame.evaluations.iter().map(|&e| e as f64).sum::<f64>() / pixels;
         unfinished += frame.depth.iter().filter(|&&d| d == UNFINISHED).count() as f64 / pixels;
         hits += frame.depth.iter().filter(|&&d| d >= 0.0).count() as f64 / pixels;
+        cells += frame.cells.iter().map(|&c| f64::from(c)).sum::<f64>() / pixels;
         if i < shots.len() {
             per_pose.push(frame.evaluations);
         }
@@ -203,6 +207,7 @@ fn time_frames(
         evaluations: evaluations / frames as f64,
         unfinished: unfinished / frames as f64,
         hits: hits / frames as f64,
+        cells: cells / frames as f64,
         per_pose,
     })
 }
@@ -404,6 +409,7 @@ pub fn run(args: Args) -> Result<()> {
             "pose": label,
             "ms": timed.ms[0],
             "evals": spread(&timed.per_pose[0]),
+            "cells_per_pixel": timed.cells,
             "unfinished_fraction": timed.unfinished,
         }));
     }
@@ -439,6 +445,7 @@ pub fn run(args: Args) -> Result<()> {
         "renderer_ms": renderer_ms,
         "evals_per_pixel": fast.evaluations,
         "evals_value_equivalent": value_equivalent,
+        "cells_per_pixel": fast.cells,
         "gradient_cost_ratio": grad_ratio,
         "evals_spread": spread(&fast.per_pose.concat()),
         "evals_per_pose": fast.per_pose.iter().map(|e| spread(e)).collect::<Vec<_>>(),
@@ -475,7 +482,9 @@ pub fn run(args: Args) -> Result<()> {
     );
     println!(
         "in value-equivalents {value_equivalent:.1} a pixel (F with its gradient, once a hit, \
-         costs {grad_ratio:.2} evaluations of F on this adapter)"
+         costs {grad_ratio:.2} evaluations of F on this adapter); {:.1} grid cells looked up \
+         a pixel",
+        fast.cells
     );
     if let (Some(slow), Some(slow_ms)) = (&slow, &slow_ms) {
         println!(

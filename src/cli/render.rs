@@ -22,8 +22,9 @@ pub enum ViewArg {
     Overview,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum ColourArg {
+    #[default]
     Plain,
     Area,
 }

@@ -8,7 +8,7 @@ use angioscope::files::{Output, check_outputs};
 use angioscope::record::OutputKind;
 use anyhow::{Result, anyhow, bail};
 
-use super::render::parse_size;
+use super::render::{ColourArg, parse_size};
 
 #[derive(clap::Args, Default)]
 pub struct Args {
@@ -47,6 +47,9 @@ pub struct Args {
     /// Recordings without the overlay (branch, s, area, stenosis, plot).
     #[arg(long)]
     record_no_overlay: bool,
+    /// The wall's colour at the start, as `render --colour` (`K` toggles it).
+    #[arg(long, value_enum, default_value = "plain")]
+    colour: ColourArg,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -132,6 +135,7 @@ pub fn run_view(args: Args) -> Result<()> {
             screenshot: args.screenshot,
             size: args.size.unwrap_or((1280, 720)),
             record,
+            colour_by_area: args.colour == ColourArg::Area,
         },
     )?;
     if let Some(ending) = ending {

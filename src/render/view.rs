@@ -107,8 +107,8 @@ pub struct Shot {
 }
 
 /// A rendered frame: RGBA8 sRGB pixels (row 0 at the top), every pixel's ray's hit distance
-/// (mm; [`MISS`] for a ray that met no wall, [`UNFINISHED`] for one that ran out of steps)
-/// and the field evaluations the ray took.
+/// (mm; [`MISS`] for a ray that met no wall, [`UNFINISHED`] for one that ran out of steps),
+/// the field evaluations the ray took and the acceleration cells it looked up.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
     pub width: u32,
@@ -116,6 +116,8 @@ pub struct Frame {
     pub rgba: Vec<u8>,
     pub depth: Vec<f32>,
     pub evaluations: Vec<u32>,
+    /// The acceleration cells each ray looked up, crossed or marched (0 unaccelerated).
+    pub cells: Vec<u32>,
 }
 
 /// [`Frame::depth`] of a ray that left the model or passed `far` without meeting a wall.
@@ -131,6 +133,7 @@ pub struct Targets {
     colour: wgpu::Texture,
     depth: wgpu::Texture,
     evaluations: wgpu::Texture,
+    cells: wgpu::Texture,
 }
 
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -170,6 +173,7 @@ impl Targets {
             colour: texture("colour", COLOUR_FORMAT),
             depth: texture("depth", DEPTH_FORMAT),
             evaluations: texture("evaluations", EVALUATIONS_FORMAT),
+            cells: texture("cells", EVALUATIONS_FORMAT),
         }
     }
 }
@@ -309,6 +313,7 @@ impl Renderer {
             &[
                 colour_target(COLOUR_FORMAT),
                 colour_target(DEPTH_FORMAT),
+                colour_target(EVALUATIONS_FORMAT),
                 colour_target(EVALUATIONS_FORMAT),
             ],
         );
@@ -493,8 +498,13 @@ impl Renderer {
             layout: &self.march_layout,
             entries: &entries,
         });
-        let views = [&targets.colour, &targets.depth, &targets.evaluations]
-            .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
+        let views = [
+            &targets.colour,
+            &targets.depth,
+            &targets.evaluations,
+            &targets.cells,
+        ]
+        .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
         let attachment = |view| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
@@ -516,6 +526,7 @@ impl Renderer {
                     attachment(&views[0]),
                     attachment(&views[1]),
                     attachment(&views[2]),
+                    attachment(&views[3]),
                 ],
                 ..Default::default()
             });
@@ -537,7 +548,7 @@ impl Renderer {
     /// The overview's lines for `shot` (skeleton, route, camera arrow) over a copy of
     /// `base`'s colour, into `targets` of the same size: `base` holds the overview's march for
     /// the same orbit ([`Renderer::draw_march`]), so the march, the costly part, is not
-    /// repeated when only the camera moved. Depth and evaluations of `targets` are left as
+    /// repeated when only the camera moved. Depth, evaluations and cells of `targets` are left as
     /// they were.
     pub fn redraw_lines(
         &self,
@@ -630,6 +641,7 @@ impl Renderer {
                 gpu,
                 &targets.evaluations,
             )?),
+            cells: bytemuck::pod_collect_to_vec(&super::read_texture(gpu, &targets.cells)?),
         })
     }
 
