@@ -273,7 +273,8 @@ fn edge_term_grad(a: vec2<f32>, b: vec2<f32>) -> vec3<f32> {
                 let line = edge_line(e, x);
                 let h = kernel_h(line);
                 let kx = kernel_k(x);
-                sum += GAUSS_WEIGHTS[i] * half * vec3<f32>(kx * h, kernel_dk(x) * h, kx * kernel_k(line));
+                let terms = vec3<f32>(kx * h, kernel_dk(x) * h, kx * kernel_k(line));
+                sum += GAUSS_WEIGHTS[i] * half * terms;
             }
         }
     }

@@ -81,11 +81,11 @@ fn grid_span(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(near, far);
 }
 
-// F (and grad F with `grad`) and the dominant section at p: over the candidates of p's acceleration cell (VesselField::value, with the grid
-// of accel.rs as the index: the renderer packs it in place of the support-box index), or over
-// every section (VesselField::value_brute_force) when unaccelerated. march calls it from one
-// place only, so that the shader holds one copy of the field: compile time grows with every
-// copy.
+// F (and grad F with `grad`) and the dominant section at p: over the candidates of p's
+// acceleration cell (VesselField::value, with the grid of accel.rs as the index: the renderer
+// packs it in place of the support-box index), or over every section
+// (VesselField::value_brute_force) when unaccelerated. march calls it from one place only, so
+// that the shader holds one copy of the field: compile time grows with every copy.
 fn field_at(p: vec3<f32>, grad: bool) -> Sample {
     if view.accelerated == 1u {
         return vessel_sample(p, grad);
