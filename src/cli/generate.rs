@@ -1,5 +1,5 @@
-//! `angioscope generate NAME -o FILE [--volume OUT.mha ...]`: a phantom scene, its truth
-//! table beside it, and optionally the phantom imaged as a volume.
+//! `angioscope generate NAME -o FILE [--copies N] [--volume OUT.mha ...]`: a phantom scene,
+//! its truth table beside it, and optionally the phantom imaged as a volume.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -61,6 +61,10 @@ pub struct Args {
     /// Seed of the noise.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "volume")]
     seed: u64,
+    /// This many copies of the phantom side by side along x, as one scene (e.g. `tree
+    /// --copies 7`: 2,191 sections), for measuring large scenes.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=1000))]
+    copies: u16,
 }
 
 /// `NXxNYxNZ`, three positive voxel counts.
@@ -107,6 +111,10 @@ pub fn run(args: Args) -> Result<()> {
         )
     })?;
     let phantom = build(&design, &Sampling::default())?;
+    let phantom = match args.copies {
+        1 => phantom,
+        n => phantom.tiled(usize::from(n)),
+    };
     let text = write_scene(&phantom.scene);
     parse_scene(&text, &args.output.display().to_string())
         .context("the generated scene fails its own checks")?;

@@ -120,6 +120,49 @@ pub struct Phantom {
     pub truth: Vec<(usize, f64, f64)>,
 }
 
+impl Phantom {
+    /// `copies` of this phantom side by side along x, 5 mm apart beyond its box, as one scene
+    /// of `copies` times the branches and sections: the large scenes that loading and baking
+    /// are measured on. Copy k's branches are named `NAME-k` (k from 1), its parents and truth
+    /// rows shifted to its own branches; the start camera is the first copy's.
+    pub fn tiled(&self, copies: usize) -> Phantom {
+        let points = self.scene.branches.iter().flat_map(|b| &b.centerline);
+        let (lo, hi) = points.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[0]), hi.max(p[0]))
+        });
+        let radius = self
+            .scene
+            .branches
+            .iter()
+            .flat_map(|b| &b.sections)
+            .flat_map(|s| &s.polygon)
+            .map(|v| v[0].hypot(v[1]))
+            .fold(0.0, f64::max);
+        let pitch = (hi - lo).max(0.0) + 2.0 * radius + 5.0;
+        let count = self.scene.branches.len();
+        let mut scene = self.scene.clone();
+        scene.branches.clear();
+        let mut truth = Vec::with_capacity(self.truth.len() * copies);
+        for k in 0..copies {
+            let dx = pitch * k as f64;
+            let shift = |p: [f64; 3]| [p[0] + dx, p[1], p[2]];
+            scene.branches.extend(self.scene.branches.iter().map(|b| {
+                let mut b = b.clone();
+                b.name = format!("{}-{}", b.name, k + 1);
+                b.parent = b.parent.map(|p| p + k * count);
+                b.centerline = b.centerline.iter().map(|&p| shift(p)).collect();
+                for s in &mut b.sections {
+                    s.center = shift(s.center);
+                }
+                b
+            }));
+            truth.extend(self.truth.iter().map(|&(b, s, a)| (b + k * count, s, a)));
+        }
+        scene.name = format!("{}-x{copies}", self.scene.name);
+        Phantom { scene, truth }
+    }
+}
+
 /// Spacing of the truth table, mm.
 pub const TRUTH_STEP: f64 = 0.25;
 

@@ -62,3 +62,37 @@ fn tree_and_carotid_have_their_structure() {
     assert_eq!(names, ["CCA", "ICA", "ECA"]);
     assert_eq!(carotid.branches[1].parent, Some(0));
 }
+
+/// A tiled phantom is its copies side by side: branches, sections and truth rows times the
+/// copies, parents within each copy, a scene that loads, and the same field in every copy
+/// (F at a copy's shifted points is the original's, apart from rounding of the shift).
+#[test]
+fn tiled_phantoms_repeat_the_field() {
+    use angioscope::field::VesselField;
+    use glam::DVec3;
+    let phantom = build(&design("carotid").unwrap(), &Sampling::default()).unwrap();
+    let tiled = phantom.tiled(3);
+    let (nb, ns) = (phantom.scene.branches.len(), phantom.scene.section_count());
+    assert_eq!(tiled.scene.branches.len(), 3 * nb);
+    assert_eq!(tiled.scene.section_count(), 3 * ns);
+    assert_eq!(tiled.truth.len(), 3 * phantom.truth.len());
+    for (i, b) in tiled.scene.branches.iter().enumerate() {
+        if let Some(p) = b.parent {
+            assert_eq!(p / nb, i / nb, "{}: parent in another copy", b.name);
+        }
+    }
+    let text = write_scene(&tiled.scene);
+    let scene = parse_scene(&text, "tiled").unwrap().scene;
+    let one = VesselField::new(&phantom.scene).unwrap();
+    let three = VesselField::new(&scene).unwrap();
+    let offset = DVec3::from(scene.branches[2 * nb].centerline[0])
+        - DVec3::from(phantom.scene.branches[0].centerline[0]);
+    assert!(offset.x > one.bounds().size().x, "copies overlap: {offset}");
+    for b in &phantom.scene.branches {
+        for s in &b.sections {
+            let p = DVec3::from(s.center);
+            let (f1, f3) = (one.value(p), three.value(p + offset));
+            assert!((f1 - f3).abs() < 1e-9, "F {f1} against {f3} at {p}");
+        }
+    }
+}
