@@ -12,8 +12,8 @@ pub struct Blit {
 }
 
 /// What a copy does to the rest of its target.
-#[derive(Clone, Copy)]
-enum Over {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Over {
     /// Cleared to this colour first.
     Cleared(wgpu::Color),
     /// Kept.
@@ -95,42 +95,8 @@ impl Blit {
     }
 
     /// Records the copy of `source` into `viewport` (x, y, width, height in pixels) of
-    /// `target`; `clear` clears the whole target first, else it is kept.
+    /// `target`; `over` says what becomes of the rest of the target.
     pub fn draw(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        source: &wgpu::TextureView,
-        target: &wgpu::TextureView,
-        viewport: [f32; 4],
-        clear: Option<wgpu::Color>,
-    ) {
-        let over = clear.map_or(Over::Kept, Over::Cleared);
-        self.copy(device, encoder, source, target, viewport, over);
-    }
-
-    /// As [`Blit::draw`] over the kept target, writing only its pixels in `clip` (x, y,
-    /// width, height, clipped to the target).
-    pub fn draw_clipped(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        source: &wgpu::TextureView,
-        target: &wgpu::TextureView,
-        viewport: [f32; 4],
-        clip: [u32; 4],
-    ) {
-        self.copy(
-            device,
-            encoder,
-            source,
-            target,
-            viewport,
-            Over::Clipped(clip),
-        );
-    }
-
-    fn copy(
         &self,
         device: &wgpu::Device,
         encoder: &mut wgpu::CommandEncoder,

@@ -18,7 +18,7 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::{CursorGrabMode, Window, WindowId};
 
-use super::blit::Blit;
+use super::blit::{Blit, Over};
 use super::explorer::Explorer;
 use super::input::{Command, GamepadAxis, GamepadButton, InputEvent, InputState, Key, MouseButton};
 use super::recorder::{RecordSettings, Recorder};
@@ -539,7 +539,7 @@ impl Shown {
                 &source,
                 &composed_view,
                 viewport,
-                Some(BACKGROUND),
+                Over::Cleared(BACKGROUND),
             );
         }
         if let Some(r) = self.refinement.as_ref().filter(|r| r.rows > 0) {
@@ -547,13 +547,13 @@ impl Shown {
             let [x, y, w, h] = viewport;
             let done = (h * r.fraction() as f32).ceil();
             let clip = [x, y, w, done].map(|v| v.max(0.0) as u32);
-            self.to_window.draw_clipped(
+            self.to_window.draw(
                 device,
                 &mut encoder,
                 &source,
                 &composed_view,
                 viewport,
-                clip,
+                Over::Clipped(clip),
             );
         }
         let screen = egui_wgpu::ScreenDescriptor {
@@ -585,8 +585,14 @@ impl Shown {
         if let Some(frame) = &frame {
             let target = frame.texture.create_view(&Default::default());
             let full = [0.0, 0.0, width as f32, height as f32];
-            self.to_surface
-                .draw(device, &mut encoder, &composed_view, &target, full, None);
+            self.to_surface.draw(
+                device,
+                &mut encoder,
+                &composed_view,
+                &target,
+                full,
+                Over::Kept,
+            );
         }
         self.gpu.queue.submit([encoder.finish()]);
         for id in &output.textures_delta.free {

@@ -11,6 +11,15 @@ use glam::DVec3;
 
 const TOLERANCE: f64 = 2e-5;
 
+/// `points` as the GPU sees them, rounded to float32 in the packed field's frame: the CPU is
+/// compared there, so that only the evaluation differs.
+fn as_seen(packed: &PackedField, points: &[DVec3]) -> Vec<DVec3> {
+    points
+        .iter()
+        .map(|&p| packed.origin + glam::Vec3::from(packed.local(p)).as_dvec3())
+        .collect()
+}
+
 /// Points on the faces of every section's support box, where terms switch on and off.
 fn box_face_points(field: &VesselField, n: usize, seed: u64) -> Vec<DVec3> {
     let mut probe = Probe::new(seed);
@@ -103,11 +112,7 @@ fn gpu_field_matches_cpu_float64() {
         points.extend(junction_points(&field, &scene, 15_000, 4));
         assert!(points.len() >= 100_000, "{name}: {} points", points.len());
         let packed = PackedField::new(&field);
-        // Compare at the float32 point the GPU sees, so that only the evaluation differs.
-        let seen: Vec<DVec3> = points
-            .iter()
-            .map(|&p| packed.origin + glam::Vec3::from(packed.local(p)).as_dvec3())
-            .collect();
+        let seen = as_seen(&packed, &points);
         let evaluator = FieldEvaluator::new(&gpu, packed);
         let gpu_values = evaluator.evaluate(&gpu, &seen).unwrap();
         let mut worst = (0.0, DVec3::ZERO, 0.0, 0.0);
@@ -169,10 +174,7 @@ fn gpu_gradient_matches_cpu_float64() {
         let mut points = near_wall_points(&field, 20_000, 0.5, 5);
         points.extend(junction_points(&field, &scene, 5_000, 6));
         let packed = PackedField::new(&field);
-        let seen: Vec<DVec3> = points
-            .iter()
-            .map(|&p| packed.origin + glam::Vec3::from(packed.local(p)).as_dvec3())
-            .collect();
+        let seen = as_seen(&packed, &points);
         let evaluator = FieldEvaluator::new(&gpu, packed);
         let samples = evaluator.evaluate_grad(&gpu, &seen).unwrap();
         let (mut worst, mut at, mut compared) = (0.0f64, DVec3::ZERO, 0);
