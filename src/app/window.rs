@@ -531,29 +531,26 @@ impl Shown {
         let composed_view = composed.create_view(&Default::default());
         let device = &self.gpu.device;
         let mut encoder = device.create_command_encoder(&Default::default());
+        // The live inside view, then the rows of a still view's refinement done so far.
+        let mut layers: Vec<(&wgpu::Texture, Over)> = Vec::new();
         if let Some(inside) = &self.inside {
-            let source = inside.colour().create_view(&Default::default());
-            self.to_window.draw(
-                device,
-                &mut encoder,
-                &source,
-                &composed_view,
-                viewport,
-                Over::Cleared(BACKGROUND),
-            );
+            layers.push((inside.colour(), Over::Cleared(BACKGROUND)));
         }
         if let Some(r) = self.refinement.as_ref().filter(|r| r.rows > 0) {
-            let source = r.targets.colour().create_view(&Default::default());
             let [x, y, w, h] = viewport;
             let done = (h * r.fraction() as f32).ceil();
             let clip = [x, y, w, done].map(|v| v.max(0.0) as u32);
+            layers.push((r.targets.colour(), Over::Clipped(clip)));
+        }
+        for (texture, over) in layers {
+            let source = texture.create_view(&Default::default());
             self.to_window.draw(
                 device,
                 &mut encoder,
                 &source,
                 &composed_view,
                 viewport,
-                Over::Clipped(clip),
+                over,
             );
         }
         let screen = egui_wgpu::ScreenDescriptor {
