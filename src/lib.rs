@@ -24,3 +24,4 @@ pub mod reconstruct;
 pub mod record;
 pub mod render;
 pub mod scene;
+pub mod segment;

@@ -1,12 +1,15 @@
-//! `angioscope generate NAME -o FILE [--copies N] [--volume OUT.mha ...]`: a phantom scene,
-//! its truth table beside it, and optionally the phantom imaged as a volume.
+//! `angioscope generate NAME -o FILE [--copies N] [--volume OUT.mha [--intensity] ...]`: a
+//! phantom scene, its truth table beside it, and optionally the phantom imaged as a volume:
+//! its lumen fractions, or a scan's intensities with the fractions beside them.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs, write_atomically};
-use angioscope::phantom::{Imaging, PHANTOMS, Sampling, build, design, voxel_to_fit, voxelise};
+use angioscope::phantom::{
+    Imaging, PHANTOMS, Sampling, Scan, ScanImage, build, design, scan, voxel_to_fit, voxelise,
+};
 use angioscope::reconstruct::Volume;
 use angioscope::reconstruct::volume::write_metaimage;
 use angioscope::scene::{Scene, parse_scene, save_scene, write_scene};
@@ -20,9 +23,28 @@ pub struct Args {
     #[arg(short, long)]
     output: PathBuf,
     /// Also write the phantom as an image (MetaImage .mha): each voxel the fraction of it
-    /// inside the lumen, 0 to 1 (`reconstruct --fraction`).
+    /// inside the lumen, 0 to 1 (`reconstruct --fraction`), or with --intensity a scan.
     #[arg(long, value_name = "OUT.mha")]
     volume: Option<PathBuf>,
+    /// Make the volume an intensity image, as a scan's: lumen 1 over background 0.2, times a
+    /// smooth bias field (--bias), bright distractor blobs (1.3) a voxel's gap from the
+    /// vessels (--distractors), then --blur and --noise (in units of the lumen's contrast
+    /// over the background). The lumen fractions, the truth, go to OUT.fraction.mha beside it.
+    #[arg(long, requires = "volume")]
+    intensity: bool,
+    /// The bias field's least and greatest factor over the grid [default: 0.5,1.5].
+    #[arg(
+        long,
+        value_name = "LO,HI",
+        value_parser = parse_range,
+        requires = "intensity",
+        allow_hyphen_values = true
+    )]
+    bias: Option<[f64; 2]>,
+    /// How many distractors to place [default: one per 15 mm of centreline, at least 4];
+    /// fewer where the grid has no room for them (a larger --dims gives it).
+    #[arg(long, value_name = "N", requires = "intensity")]
+    distractors: Option<usize>,
     /// Voxel size, mm [default: 0.5, or with --dims the size that fits the phantom].
     #[arg(
         long,
@@ -58,7 +80,7 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     blur: f64,
-    /// Seed of the noise.
+    /// Seed of the noise (and with --intensity, of the bias field and the distractors).
     #[arg(long, value_name = "N", default_value_t = 0, requires = "volume")]
     seed: u64,
     /// This many copies of the phantom side by side along x, as one scene (e.g. `tree
@@ -81,8 +103,25 @@ fn parse_dims(text: &str) -> Result<[usize; 3], String> {
     }
 }
 
+/// `LO,HI`, two numbers.
+fn parse_range(text: &str) -> Result<[f64; 2], String> {
+    let numbers = text
+        .split(',')
+        .map(|n| n.trim().parse::<f64>().ok())
+        .collect::<Option<Vec<f64>>>();
+    match numbers.as_deref() {
+        Some(&[lo, hi]) => Ok([lo, hi]),
+        _ => Err(format!("'{text}' is not LO,HI (two numbers, e.g. 0.5,1.5)")),
+    }
+}
+
 pub fn run(args: Args) -> Result<()> {
     let truth = truth_path(&args.output);
+    let fractions = args
+        .volume
+        .as_deref()
+        .filter(|_| args.intensity)
+        .map(fraction_path);
     let mut outputs = vec![
         Output {
             flag: "-o",
@@ -99,6 +138,13 @@ pub fn run(args: Args) -> Result<()> {
         outputs.push(Output {
             flag: "--volume",
             path: volume,
+            extensions: &["mha"],
+        });
+    }
+    if let Some(fractions) = &fractions {
+        outputs.push(Output {
+            flag: "the lumen fractions",
+            path: fractions,
             extensions: &["mha"],
         });
     }
@@ -137,16 +183,27 @@ pub fn run(args: Args) -> Result<()> {
         phantom.scene.branches.len(),
         truth.display()
     );
-    if let Some((path, (volume, imaged))) = volume {
+    if let Some((path, (image, imaged))) = volume {
         let started = Instant::now();
         let spinner = indicatif::ProgressBar::new_spinner().with_message("writing the volume");
         spinner.enable_steady_tick(Duration::from_millis(100));
-        write_metaimage(&volume, path)?;
+        let (volume, what) = match &image {
+            Image::Fractions(volume) => {
+                write_metaimage(volume, path)?;
+                (volume, "lumen fractions".to_string())
+            }
+            Image::Scan(image, scan) => {
+                let fractions = fraction_path(path);
+                write_metaimage(&image.intensity, path)?;
+                write_metaimage(&image.fraction, &fractions)?;
+                (&image.intensity, describe(image, scan, &args, &fractions))
+            }
+        };
         spinner.finish_and_clear();
         let [nx, ny, nz] = volume.dims;
         println!(
-            "wrote {} ({nx}x{ny}x{nz} voxels of {:.4} mm, lumen fractions; imaged in {:.2} s, \
-             written in {:.2} s)",
+            "wrote {} ({nx}x{ny}x{nz} voxels of {:.4} mm, {what}; imaged in {:.2} s, written \
+             in {:.2} s)",
             path.display(),
             volume.spacing.x,
             imaged.as_secs_f64(),
@@ -156,8 +213,36 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
+/// What `--volume` holds: the lumen fractions, or a scan (as `Scan` made it) and its truth.
+enum Image {
+    Fractions(Volume),
+    Scan(Box<ScanImage>, Scan),
+}
+
+/// The scan's levels, bias range, distractors, blur and noise, and where its truth went.
+fn describe(image: &ScanImage, scan: &Scan, args: &Args, fractions: &Path) -> String {
+    let [lo, hi] = scan.bias;
+    let room = if image.distractors.len() < image.requested {
+        " (the grid has no room for more: a larger --dims gives it)"
+    } else {
+        ""
+    };
+    format!(
+        "intensities: lumen {}, background {}, bias {lo} to {hi}, {} of {} distractors at \
+         {}{room}, blur {} mm, noise {}; the lumen fractions, the truth, in {}",
+        scan.lumen,
+        scan.background,
+        image.distractors.len(),
+        image.requested,
+        scan.distractor,
+        args.blur,
+        args.noise,
+        fractions.display()
+    )
+}
+
 /// The phantom `scene` imaged as `args` say (for the volume at `path`), with the time taken.
-fn image(scene: &Scene, args: &Args, path: &Path) -> Result<(Volume, Duration)> {
+fn image(scene: &Scene, args: &Args, path: &Path) -> Result<(Image, Duration)> {
     let started = Instant::now();
     let field = VesselField::new(scene).context("the generated scene has no field")?;
     let voxel = match (args.voxel, args.dims) {
@@ -172,14 +257,34 @@ fn image(scene: &Scene, args: &Args, path: &Path) -> Result<(Volume, Duration)> 
         blur: args.blur,
         seed: args.seed,
     };
-    let bar = super::progress_bar(0, "voxelising");
-    let volume = voxelise(&field, &imaging, &|done, total| {
+    let bar = super::progress_bar(0, "imaging");
+    let progress = |done: usize, total: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
-    })
-    .with_context(|| format!("{}: cannot image the phantom", path.display()))?;
+    };
+    let cannot = || format!("{}: cannot image the phantom", path.display());
+    let image = if args.intensity {
+        let defaults = Scan::default();
+        let wanted = Scan {
+            bias: args.bias.unwrap_or(defaults.bias),
+            distractors: args.distractors.or(defaults.distractors),
+            ..defaults
+        };
+        let image = scan(&field, scene, &imaging, &wanted, &progress).with_context(cannot)?;
+        Image::Scan(Box::new(image), wanted)
+    } else {
+        Image::Fractions(voxelise(&field, &imaging, &progress).with_context(cannot)?)
+    };
     bar.finish_and_clear();
-    Ok((volume, started.elapsed()))
+    Ok((image, started.elapsed()))
+}
+
+/// `dir/NAME.fraction.mha` for the intensity image `dir/NAME.mha`.
+fn fraction_path(volume: &Path) -> PathBuf {
+    let stem = volume
+        .file_stem()
+        .map_or("volume".into(), |s| s.to_string_lossy());
+    volume.with_file_name(format!("{stem}.fraction.mha"))
 }
 
 /// `dir/NAME.truth.csv` for the scene `dir/NAME.ron`.

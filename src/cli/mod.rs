@@ -7,9 +7,11 @@ mod export_mesh;
 mod field;
 mod generate;
 mod info;
+mod parse;
 mod reconstruct;
 mod record;
 mod render;
+mod segment;
 mod validate;
 mod view;
 
@@ -66,6 +68,9 @@ enum Command {
     /// A scene from a segmented CT/MR volume (mask, label map or level set).
     #[command(allow_negative_numbers = true)]
     Reconstruct(reconstruct::Args),
+    /// Segment the vessels of a raw CT/MR angiogram from seed points (a level set).
+    #[command(allow_negative_numbers = true)]
+    Segment(segment::Args),
     /// Record a fly-through, headless, to MP4, WebM or PNG frames, with its camera path.
     #[command(allow_negative_numbers = true)]
     Record(record::Args),
@@ -92,6 +97,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(Command::Generate(a)) => generate::run(a),
         Some(Command::Area(a)) => area::run(a),
         Some(Command::Render(a)) => render::run(a),
+        Some(Command::Segment(a)) => segment::run(a),
         Some(Command::Record(a)) => record::run(a),
         Some(Command::Reconstruct(a)) => reconstruct::run(a),
         Some(Command::Bench(a)) => bench::run(a),

@@ -9,8 +9,7 @@ use angioscope::reconstruct::distance::plausible;
 use angioscope::reconstruct::model::{ModelOptions, model};
 use angioscope::reconstruct::{Segmentation, Volume, read_volume, signed_distance};
 use angioscope::scene::save_scene;
-use anyhow::{Context, Result, anyhow};
-use glam::DVec3;
+use anyhow::{Context, Result, anyhow, bail};
 use indicatif::ProgressBar;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -63,23 +62,15 @@ pub struct Args {
     input: PathBuf,
     #[command(flatten)]
     segmentation: SegmentationArgs,
-    /// Where the probing sphere starts, world mm (LPS); default: the point deepest inside.
-    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_point)]
-    seed: Option<DVec3>,
+    /// Segment the input, a raw CT/MR image, first (as `angioscope segment` does, from
+    /// --seed or --seeds); the probing sphere then starts at the first seed.
+    #[arg(long, conflicts_with_all = ["label", "inside", "fraction"])]
+    segment: bool,
+    #[command(flatten)]
+    segmenting: super::segment::SegmentArgs,
     /// The scene to write (.ron).
     #[arg(short, long)]
     output: PathBuf,
-}
-
-fn parse_point(text: &str) -> Result<DVec3, String> {
-    let v: Vec<f64> = text
-        .split(',')
-        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("'{x}': {e}")))
-        .collect::<Result<_, _>>()?;
-    match v[..] {
-        [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(DVec3::new(x, y, z)),
-        _ => Err(format!("'{text}' is not a point X,Y,Z")),
-    }
 }
 
 /// A spinner for one stage, cleared when it ends.
@@ -125,9 +116,31 @@ pub fn run(args: Args) -> Result<()> {
         }],
     )?;
     let started = Instant::now();
-    let segmentation = args.segmentation.segmentation();
-    let bar = stage("reading the volume");
-    let volume = read_volume(&args.input)?;
+    let (volume, segmentation, seed, segmented) = if args.segment {
+        let seeds = args.segmenting.all_seeds()?;
+        let image = read_volume(&args.input)?;
+        let (method, s) = args.segmenting.segment(&image, &seeds, &args.input)?;
+        let notes = super::segment::notes(method, &seeds, &s);
+        let positive = Segmentation::LevelSet {
+            inside_negative: false,
+        };
+        (s.level_set, positive, Some(seeds[0]), Some(notes))
+    } else {
+        if args.segmenting.any_option() {
+            bail!(
+                "--seeds, --roi, --method, --threshold, --iterations and --allow-unconverged need --segment"
+            );
+        }
+        if args.segmenting.seed.len() > 1 {
+            bail!("one --seed only (where the probing sphere starts), unless --segment");
+        }
+        let bar = stage("reading the volume");
+        let volume = read_volume(&args.input)?;
+        bar.finish_and_clear();
+        let seed = args.segmenting.seed.first().copied();
+        (volume, args.segmentation.segmentation(), seed, None)
+    };
+    let bar = stage("checking the segmentation");
     plausible(&volume, &segmentation).map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
     bar.set_message("signed distance");
     let distance = signed_distance(&volume, &segmentation)
@@ -135,7 +148,7 @@ pub fn run(args: Args) -> Result<()> {
     bar.finish_and_clear();
     warn_non_finite(&args.input, &volume);
     let mut options = ModelOptions::for_voxel(volume.spacing.min_element());
-    options.seed = args.seed;
+    options.seed = seed;
     let name = args.input.file_stem().map_or("reconstruction".into(), |s| {
         s.to_string_lossy().into_owned()
     });
@@ -159,7 +172,7 @@ pub fn run(args: Args) -> Result<()> {
         options.probe.sphere,
         options.probe.divide_sphere,
         options.probe.branch_ratio,
-        args.seed.map_or("the deepest voxel".into(), |p| format!(
+        seed.map_or("the deepest voxel".into(), |p| format!(
             "({:.2}, {:.2}, {:.2})",
             p.x, p.y, p.z
         )),
@@ -171,6 +184,10 @@ pub fn run(args: Args) -> Result<()> {
         options.section_smoothing,
         options.falloff,
     );
+    let notes = match segmented {
+        Some(segmented) => format!("{segmented} {notes}"),
+        None => notes,
+    };
     let bar = ProgressBar::new(1).with_message("skeleton and sections");
     let fractions = (segmentation == Segmentation::Fraction).then_some(&volume);
     let built = model(

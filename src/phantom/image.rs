@@ -27,6 +27,7 @@ use rayon::prelude::*;
 
 use crate::field::{Aabb, VesselField, region_bound};
 use crate::reconstruct::Volume;
+use crate::reconstruct::volume::smooth::gaussian;
 
 /// How a phantom is imaged.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -107,16 +108,8 @@ pub fn voxelise(
     imaging: &Imaging,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Volume, ImagingError> {
+    check_imaging(imaging)?;
     let voxel = imaging.voxel;
-    if !(voxel > 0.0 && voxel.is_finite()) {
-        return Err(ImagingError::Voxel(voxel));
-    }
-    if !(imaging.noise >= 0.0 && imaging.noise.is_finite()) {
-        return Err(ImagingError::Noise(imaging.noise));
-    }
-    if !(imaging.blur >= 0.0 && imaging.blur.is_finite()) {
-        return Err(ImagingError::Blur(imaging.blur));
-    }
     let bounds = field.bounds();
     if bounds.is_empty() || !bounds.size().is_finite() {
         return Err(ImagingError::EmptyField);
@@ -124,11 +117,7 @@ pub fn voxelise(
     let (dims, origin) = grid(&bounds, voxel, imaging.dims)?;
     let len = dims[0] * dims[1] * dims[2];
     let passes = 1 + if imaging.blur > 0.0 { 3 } else { 0 } + usize::from(imaging.noise > 0.0);
-    let meter = Meter {
-        done: AtomicUsize::new(0),
-        total: len * passes,
-        progress,
-    };
+    let meter = Meter::new(0, len * passes, progress);
     let mut data = sample(field, dims, origin, voxel, &meter);
     if imaging.blur > 0.0 {
         blur(&mut data, dims, imaging.blur / voxel, &meter);
@@ -143,6 +132,21 @@ pub fn voxelise(
         direction: DMat3::IDENTITY,
         data,
     })
+}
+
+/// `imaging`'s voxel size, noise and blur, refused unless each is a finite number in its range.
+pub(super) fn check_imaging(imaging: &Imaging) -> Result<(), ImagingError> {
+    let voxel = imaging.voxel;
+    if !(voxel > 0.0 && voxel.is_finite()) {
+        return Err(ImagingError::Voxel(voxel));
+    }
+    if !(imaging.noise >= 0.0 && imaging.noise.is_finite()) {
+        return Err(ImagingError::Noise(imaging.noise));
+    }
+    if !(imaging.blur >= 0.0 && imaging.blur.is_finite()) {
+        return Err(ImagingError::Blur(imaging.blur));
+    }
+    Ok(())
 }
 
 /// The grid's dims and the centre of voxel (0, 0, 0), as [`Imaging::dims`] describes.
@@ -182,14 +186,27 @@ fn grid(
 }
 
 /// Progress shared by the worker threads.
-struct Meter<'a> {
+pub(super) struct Meter<'a> {
     done: AtomicUsize,
     total: usize,
     progress: &'a (dyn Fn(usize, usize) + Sync),
 }
 
-impl Meter<'_> {
-    fn advance(&self, voxels: usize) {
+impl<'a> Meter<'a> {
+    /// A meter of `total` voxel steps, `done` of them behind it.
+    pub(super) fn new(
+        done: usize,
+        total: usize,
+        progress: &'a (dyn Fn(usize, usize) + Sync),
+    ) -> Meter<'a> {
+        Meter {
+            done: AtomicUsize::new(done),
+            total,
+            progress,
+        }
+    }
+
+    pub(super) fn advance(&self, voxels: usize) {
         let done = self.done.fetch_add(voxels, Ordering::Relaxed) + voxels;
         (self.progress)(done.min(self.total), self.total);
     }
@@ -430,76 +447,14 @@ impl Sampler<'_> {
 }
 
 /// Blurs `data` (a grid of `dims`, x fastest) by a Gaussian of standard deviation `sigma`
-/// voxels, one axis after another: each kernel is truncated at 4 sigma (and at the grid's
-/// size) and normalised, and indices beyond the grid take the edge's value, so a constant
-/// stays constant and the sum is kept where the values near the border are constant.
-fn blur(data: &mut Vec<f32>, dims: [usize; 3], sigma: f64, meter: &Meter) {
-    let mut other = vec![0.0f32; data.len()];
-    for axis in 0..3 {
-        let radius = ((4.0 * sigma).ceil() as usize).min(dims[axis] - 1);
-        let weights: Vec<f64> = (0..=2 * radius)
-            .map(|t| {
-                let x = t as f64 - radius as f64;
-                (-0.5 * x * x / (sigma * sigma)).exp()
-            })
-            .collect();
-        let total: f64 = weights.iter().sum();
-        let weights: Vec<f64> = weights.iter().map(|w| w / total).collect();
-        blur_axis(data, &mut other, dims, axis, &weights, meter);
-        std::mem::swap(data, &mut other);
-    }
-}
-
-/// `dst` = `src` convolved along `axis` with `weights` (odd length, centred), edge values
-/// extended; in parallel over z slices.
-fn blur_axis(
-    src: &[f32],
-    dst: &mut [f32],
-    dims: [usize; 3],
-    axis: usize,
-    weights: &[f64],
-    meter: &Meter,
-) {
-    let [nx, ny, nz] = dims;
-    let radius = weights.len() / 2;
-    let slice = nx * ny;
-    // The source index of tap t around n along an axis of n_max voxels.
-    let tap = |n: usize, t: usize, n_max: usize| (n + t).saturating_sub(radius).min(n_max - 1);
-    dst.par_chunks_mut(slice).enumerate().for_each(|(k, out)| {
-        let mut acc = vec![0.0f64; nx];
-        for j in 0..ny {
-            acc.fill(0.0);
-            for (t, &w) in weights.iter().enumerate() {
-                match axis {
-                    0 => {
-                        let row = &src[slice * k + nx * j..][..nx];
-                        for (i, a) in acc.iter_mut().enumerate() {
-                            *a += w * f64::from(row[tap(i, t, nx)]);
-                        }
-                    }
-                    _ => {
-                        let (jj, kk) = if axis == 1 {
-                            (tap(j, t, ny), k)
-                        } else {
-                            (j, tap(k, t, nz))
-                        };
-                        let row = &src[slice * kk + nx * jj..][..nx];
-                        for (a, &v) in acc.iter_mut().zip(row) {
-                            *a += w * f64::from(v);
-                        }
-                    }
-                }
-            }
-            for (o, &a) in out[nx * j..nx * (j + 1)].iter_mut().zip(&acc) {
-                *o = a as f32;
-            }
-        }
-        meter.advance(slice);
-    });
+/// voxels along every axis, each kernel truncated at 4 sigma ([`gaussian`]): a constant stays
+/// constant and the sum is kept where the values near the border are constant.
+pub(super) fn blur(data: &mut Vec<f32>, dims: [usize; 3], sigma: f64, meter: &Meter) {
+    gaussian(data, dims, [sigma; 3], 4.0, &|voxels| meter.advance(voxels));
 }
 
 /// SplitMix64's output for state `x` (Steele, Lea, Flood 2014).
-fn splitmix64(x: u64) -> u64 {
+pub(super) fn splitmix64(x: u64) -> u64 {
     let mut z = x;
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -508,7 +463,7 @@ fn splitmix64(x: u64) -> u64 {
 
 /// The n-th number of SplitMix64's stream from `seed` (the stream of
 /// [`crate::field::probes::Probe`]), uniform in [0, 1).
-fn uniform(seed: u64, n: u64) -> f64 {
+pub(super) fn uniform(seed: u64, n: u64) -> f64 {
     let state = seed.wrapping_add(n.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     (splitmix64(state) >> 11) as f64 / (1u64 << 53) as f64
 }
@@ -519,7 +474,7 @@ const NOISE_CHUNK: usize = 1 << 16;
 /// Adds Gaussian noise of standard deviation `sd` to every value: voxels 2m and 2m + 1 take
 /// the two normals Box and Muller make of the stream's numbers 2m and 2m + 1, so the noise
 /// depends on the seed and the voxel's index only.
-fn add_noise(data: &mut [f32], sd: f64, seed: u64, meter: &Meter) {
+pub(super) fn add_noise(data: &mut [f32], sd: f64, seed: u64, meter: &Meter) {
     data.par_chunks_mut(NOISE_CHUNK)
         .enumerate()
         .for_each(|(chunk, values)| {

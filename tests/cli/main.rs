@@ -6,3 +6,4 @@ mod common;
 mod cli;
 mod outputs;
 mod reconstruct_cli;
+mod segment_cli;

@@ -24,5 +24,6 @@ mod phantom_truth;
 mod phantoms;
 mod reconstruct;
 mod scene_load;
+mod segment;
 mod validate;
 mod volume;

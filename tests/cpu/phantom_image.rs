@@ -1,11 +1,16 @@
 //! Phantoms as images (`angioscope::phantom::voxelise`): the tube's volume, the exact cube
 //! fraction, the fast path against every voxel's definition, blur and noise, bad parameters, and the MetaImage
-//! writer's round trip.
+//! writer's round trip. Phantoms as scans (`angioscope::phantom::scan`): their seed, their truth,
+//! the bias field's range, the distractors' gap to the lumen, bad parameters, and `generate
+//! --intensity`.
 
 use std::path::{Path, PathBuf};
 
 use angioscope::field::VesselField;
-use angioscope::phantom::{Imaging, ImagingError, cube_fraction, voxelise};
+use angioscope::phantom::{
+    Imaging, ImagingError, MAX_DISTRACTORS, Scan, ScanError, ScanImage, cube_fraction, scan,
+    voxelise,
+};
 use angioscope::reconstruct::volume::write_metaimage;
 use angioscope::reconstruct::{Volume, read_volume};
 use angioscope::scene::{Scene, load_scene};
@@ -595,4 +600,462 @@ fn the_fractions_are_each_voxels_share_of_the_lumen() {
     );
     assert!(picked.len() >= 300);
     assert!(mean < 0.003 && worst < 0.03, "mean {mean}, worst {worst}");
+}
+
+fn scanned(name: &str, imaging: &Imaging, wanted: &Scan) -> ScanImage {
+    let scene = scene(name);
+    let field = VesselField::new(&scene).unwrap();
+    scan(&field, &scene, imaging, wanted, &|_, _| {}).unwrap()
+}
+
+/// The carotid phantom at 0.5 mm as a scan of `imaging`'s blur, noise and seed.
+fn carotid_scan(imaging: Imaging, wanted: &Scan) -> ScanImage {
+    scanned(
+        "carotid",
+        &Imaging {
+            voxel: 0.5,
+            ..imaging
+        },
+        wanted,
+    )
+}
+
+#[test]
+fn a_scan_is_made_again_from_its_seed_and_differs_under_another() {
+    let imaging = |seed: u64| Imaging {
+        noise: 0.05,
+        blur: 0.2,
+        seed,
+        ..Imaging::default()
+    };
+    let a = carotid_scan(imaging(3), &Scan::default());
+    assert_eq!(a, carotid_scan(imaging(3), &Scan::default()));
+    let b = carotid_scan(imaging(4), &Scan::default());
+    let same = a
+        .intensity
+        .data
+        .iter()
+        .zip(&b.intensity.data)
+        .filter(|(x, y)| x == y)
+        .count();
+    assert!(same < 100, "{same} voxels alike under another seed");
+    assert_eq!(a.fraction, b.fraction, "the truth has no seed");
+    assert_ne!(a.distractors, b.distractors);
+    assert_ne!(a.distractor, b.distractor);
+
+    // The noise is a Gaussian of SD noise (lumen - background) over the noise-free scan.
+    let quiet = carotid_scan(
+        Imaging {
+            noise: 0.0,
+            ..imaging(3)
+        },
+        &Scan::default(),
+    );
+    let diff: Vec<f64> = a
+        .intensity
+        .data
+        .iter()
+        .zip(&quiet.intensity.data)
+        .map(|(x, y)| f64::from(*x) - f64::from(*y))
+        .collect();
+    let n = diff.len() as f64;
+    let mean = diff.iter().sum::<f64>() / n;
+    let sd = (diff.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    eprintln!("scan noise 0.05 x 0.8 over {n} voxels: mean {mean:.5}, sd {sd:.5}");
+    assert!(
+        (sd / 0.04 - 1.0).abs() < 0.05 && mean.abs() < 0.002,
+        "sd {sd}, mean {mean}"
+    );
+}
+
+#[test]
+fn the_scans_truth_is_the_sharp_fraction_image_on_the_same_grid() {
+    let imaging = Imaging {
+        noise: 0.1,
+        blur: 0.3,
+        seed: 5,
+        ..at(0.5)
+    };
+    let image = carotid_scan(imaging, &Scan::default());
+    let field = field("carotid");
+    assert_eq!(image.fraction, self::image(&field, &at(0.5)));
+    let fractions = self::image(&field, &imaging);
+    for v in [&image.intensity, &image.distractor] {
+        assert_eq!(
+            (v.dims, v.spacing, v.origin, v.direction),
+            (
+                fractions.dims,
+                fractions.spacing,
+                fractions.origin,
+                fractions.direction
+            )
+        );
+    }
+}
+
+#[test]
+fn the_bias_spans_its_range_and_the_levels_are_kept() {
+    let sharp = Imaging::default();
+    let image = carotid_scan(sharp, &Scan::default());
+    let ratios = |level: f64, pick: &dyn Fn(usize) -> bool| {
+        (0..image.intensity.len())
+            .filter(|&n| pick(n))
+            .map(|n| f64::from(image.intensity.data[n]) / level)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+                (lo.min(r), hi.max(r))
+            })
+    };
+    let (fraction, distractor) = (&image.fraction.data, &image.distractor.data);
+    let background = ratios(0.2, &|n| fraction[n] == 0.0 && distractor[n] == 0.0);
+    let lumen = ratios(1.0, &|n| fraction[n] == 1.0);
+    eprintln!("bias over the background {background:?}, over the lumen {lumen:?}");
+    assert!((background.0 - 0.5).abs() < 1e-6 && (background.1 - 1.5).abs() < 1e-6);
+    assert!(lumen.0 >= 0.5 - 1e-6 && lumen.1 <= 1.5 + 1e-6);
+    assert!(
+        lumen.1 - lumen.0 > 0.5,
+        "the lumen's brightness drifts: {lumen:?}"
+    );
+
+    // No bias: the levels themselves, and a distractor's core at its level.
+    let flat = carotid_scan(
+        sharp,
+        &Scan {
+            bias: [1.0, 1.0],
+            ..Scan::default()
+        },
+    );
+    for (n, &value) in flat.intensity.data.iter().enumerate() {
+        let level = 0.2 + 0.8 * f64::from(fraction[n]) + 1.1 * f64::from(distractor[n]);
+        assert!(
+            (f64::from(value) - level).abs() < 1e-6,
+            "voxel {n}: {value} against {level}"
+        );
+    }
+    assert!(distractor.contains(&1.0));
+}
+
+/// The Chebyshev distance, in voxels, from voxel `n` of `v` to the nearest voxel where
+/// `lumen` holds within `reach`; `reach + 1` where none is.
+fn distance_to(v: &Volume, n: usize, reach: usize, lumen: &dyn Fn(usize) -> bool) -> usize {
+    let [nx, ny, nz] = v.dims;
+    let (i, j, k) = (n % nx, (n / nx) % ny, n / (nx * ny));
+    let span = |c: usize, size: usize| c.saturating_sub(reach)..(c + reach + 1).min(size);
+    let mut best = reach + 1;
+    for kk in span(k, nz) {
+        for jj in span(j, ny) {
+            for ii in span(i, nx) {
+                if lumen(v.offset(ii, jj, kk)) {
+                    let d = i.abs_diff(ii).max(j.abs_diff(jj)).max(k.abs_diff(kk));
+                    best = best.min(d);
+                }
+            }
+        }
+    }
+    best
+}
+
+/// The 26-connected components of the voxels of `v` above 0, as lists of voxels.
+fn components(v: &Volume) -> Vec<Vec<usize>> {
+    let mut seen = vec![false; v.len()];
+    let mut found = Vec::new();
+    for start in 0..v.len() {
+        if seen[start] || v.data[start] <= 0.0 {
+            continue;
+        }
+        seen[start] = true;
+        let (mut stack, mut component) = (vec![start], Vec::new());
+        while let Some(n) = stack.pop() {
+            component.push(n);
+            let [nx, ny, nz] = v.dims;
+            let (i, j, k) = (n % nx, (n / nx) % ny, n / (nx * ny));
+            let span = |c: usize, size: usize| c.saturating_sub(1)..(c + 2).min(size);
+            for kk in span(k, nz) {
+                for jj in span(j, ny) {
+                    for ii in span(i, nx) {
+                        let m = v.offset(ii, jj, kk);
+                        if !seen[m] && v.data[m] > 0.0 {
+                            seen[m] = true;
+                            stack.push(m);
+                        }
+                    }
+                }
+            }
+        }
+        found.push(component);
+    }
+    found
+}
+
+#[test]
+fn every_distractor_comes_within_two_voxels_of_the_lumen_and_touches_nothing() {
+    let image = carotid_scan(
+        Imaging {
+            seed: 11,
+            ..Imaging::default()
+        },
+        &Scan::default(),
+    );
+    // 130 mm of centreline, one distractor per 15 mm: 9, all placed.
+    assert_eq!((image.requested, image.distractors.len()), (9, 9));
+    let fraction = &image.fraction;
+    let lumen = |n: usize| fraction.data[n] > 0.0;
+    let blobs = components(&image.distractor);
+    assert_eq!(
+        blobs.len(),
+        9,
+        "one component a distractor: none touches another"
+    );
+    for (b, blob) in blobs.iter().enumerate() {
+        let nearest = blob
+            .iter()
+            .map(|&n| distance_to(fraction, n, 2, &lumen))
+            .min()
+            .unwrap();
+        eprintln!(
+            "distractor {b}: {} voxels, {nearest} voxels from the lumen",
+            blob.len()
+        );
+        assert_eq!(
+            nearest, 2,
+            "distractor {b}: one voxel of background between"
+        );
+    }
+    for d in &image.distractors {
+        let index = fraction.index_of(d.centre).round().as_uvec3();
+        let n = fraction.offset(index.x as usize, index.y as usize, index.z as usize);
+        assert!(d.contains(d.centre) && image.distractor.data[n] > 0.0);
+        let least = d.semi_axes.min_element();
+        assert!((1.5..=4.0).contains(&least) && d.semi_axes.max_element() <= 4.0);
+    }
+
+    // The tube's own grid has no room beside the vessel: none is placed, and none is invented.
+    let tube = scanned("tube", &Imaging::default(), &Scan::default());
+    assert_eq!((tube.requested, tube.distractors.len()), (4, 0));
+    assert!(tube.distractor.data.iter().all(|&g| g == 0.0));
+    // A larger grid has room; the count asked for is placed.
+    let roomy = Imaging {
+        dims: Some([48, 48, 100]),
+        ..Imaging::default()
+    };
+    let wanted = Scan {
+        distractors: Some(6),
+        ..Scan::default()
+    };
+    assert_eq!(scanned("tube", &roomy, &wanted).distractors.len(), 6);
+}
+
+#[test]
+fn scan_progress_reaches_every_pass() {
+    let scene = scene("tube");
+    let field = VesselField::new(&scene).unwrap();
+    let last = std::sync::Mutex::new((0, 0));
+    let imaging = Imaging {
+        blur: 0.3,
+        noise: 0.1,
+        ..at(0.5)
+    };
+    let image = scan(
+        &field,
+        &scene,
+        &imaging,
+        &Scan::default(),
+        &|done, total| {
+            let mut l = last.lock().unwrap();
+            assert!(done <= total);
+            *l = (l.0.max(done), total);
+        },
+    )
+    .unwrap();
+    let len = image.intensity.len();
+    assert_eq!(*last.lock().unwrap(), (7 * len, 7 * len));
+}
+
+#[test]
+fn impossible_scans_are_errors() {
+    let scene = scene("tube");
+    let field = VesselField::new(&scene).unwrap();
+    let err = |imaging: Imaging, wanted: Scan| match scan(
+        &field,
+        &scene,
+        &imaging,
+        &wanted,
+        &|_, _| {},
+    ) {
+        Ok(_) => panic!("{imaging:?} and {wanted:?} accepted"),
+        Err(e) => e,
+    };
+    let with = |f: &dyn Fn(&mut Scan)| {
+        let mut wanted = Scan::default();
+        f(&mut wanted);
+        err(at(0.5), wanted)
+    };
+    for (lumen, background) in [
+        (0.2, 0.2),
+        (0.2, 1.0),
+        (f64::NAN, 0.0),
+        (1.0, f64::NEG_INFINITY),
+    ] {
+        let e = with(&|s| (s.lumen, s.background) = (lumen, background));
+        assert!(
+            matches!(e, ScanError::Levels { .. }),
+            "{lumen}, {background}: {e}"
+        );
+    }
+    let e = with(&|s| s.distractor = f64::NAN);
+    assert!(matches!(e, ScanError::DistractorLevel(_)), "{e}");
+    for bias in [
+        [0.0, 1.0],
+        [-1.0, 1.0],
+        [1.5, 0.5],
+        [1.0, f64::INFINITY],
+        [f64::NAN, 1.0],
+    ] {
+        let e = with(&|s| s.bias = bias);
+        assert!(matches!(e, ScanError::Bias { .. }), "{bias:?}: {e}");
+    }
+    let e = with(&|s| s.distractors = Some(MAX_DISTRACTORS + 1));
+    assert!(matches!(e, ScanError::TooManyDistractors(_)), "{e}");
+    let e = with(&|s| s.lumen = 3e38);
+    assert!(matches!(e, ScanError::Range(_)), "{e}");
+    assert!(e.to_string().contains("32-bit"));
+    let noisy = Imaging {
+        noise: 5e38,
+        ..at(0.5)
+    };
+    assert!(matches!(err(noisy, Scan::default()), ScanError::Range(_)));
+
+    // The imaging's own checks, the noise and blur included though the truth has neither.
+    for (imaging, what) in [
+        (at(-1.0), "voxel"),
+        (
+            Imaging {
+                noise: f64::NAN,
+                ..at(0.5)
+            },
+            "noise",
+        ),
+        (
+            Imaging {
+                blur: -0.1,
+                ..at(0.5)
+            },
+            "blur",
+        ),
+    ] {
+        let e = err(imaging, Scan::default());
+        assert!(matches!(e, ScanError::Imaging(_)), "{what}: {e}");
+        assert!(e.to_string().contains(what), "{e}");
+    }
+    let mut empty = scene.clone();
+    empty.branches.clear();
+    let field = VesselField::new(&empty).unwrap();
+    let e = scan(&field, &empty, &at(0.5), &Scan::default(), &|_, _| {}).unwrap_err();
+    assert!(
+        matches!(e, ScanError::Imaging(ImagingError::EmptyField)),
+        "{e}"
+    );
+}
+
+#[test]
+fn generate_writes_a_scan_and_its_truth() {
+    let dir = scratch("cli-scan");
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_angioscope"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let scene_path = dir.join("tube.ron");
+    let volume_path = dir.join("tube.mha");
+    let (scene_arg, volume_arg) = (scene_path.to_str().unwrap(), volume_path.to_str().unwrap());
+    let out = run(&[
+        "generate",
+        "tube",
+        "-o",
+        scene_arg,
+        "--volume",
+        volume_arg,
+        "--intensity",
+        "--dims",
+        "40x40x100",
+        "--voxel",
+        "0.5",
+        "--bias",
+        "0.7,1.4",
+        "--distractors",
+        "3",
+        "--blur",
+        "0.3",
+        "--noise",
+        "0.05",
+        "--seed",
+        "9",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let fraction_path = dir.join("tube.fraction.mha");
+    for said in [
+        "voxels of 0.5000 mm",
+        "lumen 1, background 0.2, bias 0.7 to 1.4, 3 of 3 distractors at 1.3",
+        "blur 0.3 mm, noise 0.05",
+        fraction_path.to_str().unwrap(),
+    ] {
+        assert!(stdout.contains(said), "{said:?} not in {stdout}");
+    }
+    let scene = load_scene(&scene_path).unwrap().scene;
+    let made = scan(
+        &VesselField::new(&scene).unwrap(),
+        &scene,
+        &Imaging {
+            voxel: 0.5,
+            dims: Some([40, 40, 100]),
+            blur: 0.3,
+            noise: 0.05,
+            seed: 9,
+        },
+        &Scan {
+            bias: [0.7, 1.4],
+            distractors: Some(3),
+            ..Scan::default()
+        },
+        &|_, _| {},
+    )
+    .unwrap();
+    assert_eq!(read_volume(&volume_path).unwrap(), made.intensity);
+    assert_eq!(read_volume(&fraction_path).unwrap(), made.fraction);
+
+    // A bias the scan refuses: exit 1, nothing written. The scan's options need --intensity,
+    // and --intensity needs --volume.
+    let (bad_scene, bad_volume) = (dir.join("bad.ron"), dir.join("bad.mha"));
+    let (bad_scene_arg, bad_volume_arg) =
+        (bad_scene.to_str().unwrap(), bad_volume.to_str().unwrap());
+    let out = run(&[
+        "generate",
+        "tube",
+        "-o",
+        bad_scene_arg,
+        "--volume",
+        bad_volume_arg,
+        "--intensity",
+        "--bias",
+        "0,1",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bias"));
+    assert!(!bad_scene.exists() && !bad_volume.exists());
+    assert!(!dir.join("bad.fraction.mha").exists());
+    for usage in [
+        &["--volume", bad_volume_arg, "--bias", "0.5,1.5"][..],
+        &["--volume", bad_volume_arg, "--distractors", "3"],
+        &["--intensity"],
+        &["--volume", bad_volume_arg, "--intensity", "--bias", "1"],
+    ] {
+        let out = run(&[&["generate", "tube", "-o", bad_scene_arg][..], usage].concat());
+        assert_eq!(out.status.code(), Some(2), "{usage:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

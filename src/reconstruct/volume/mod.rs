@@ -14,6 +14,7 @@
 pub mod metaimage;
 pub mod nifti;
 pub mod nrrd;
+pub mod smooth;
 
 pub use metaimage::write_metaimage;
 

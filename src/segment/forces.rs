@@ -1,0 +1,133 @@
+//! The two forces of the evolution: the region force of the chosen model (docs/segmentation.md)
+//! and the edge indicator g of the geodesic term.
+
+use rayon::prelude::*;
+
+use super::KERNEL_TRUNCATION;
+use super::band::{Grid, LevelSet};
+use super::local::{LocalFit, heaviside};
+use super::normalise::{BACKGROUND, Normalisation, VESSEL};
+use super::{Method, Parameters};
+use crate::reconstruct::volume::smooth::gaussian;
+
+/// g = 1 / (1 + |grad (G * I)|^2 / edge^2) at every voxel, G a Gaussian of `edge_sigma` mm
+/// and the gradient by central differences (one-sided at the grid's faces).
+pub fn edge_indicator(intensity: &[f32], grid: &Grid, p: &Parameters) -> Vec<f32> {
+    let mut smoothed = intensity.to_vec();
+    let sigma = [0, 1, 2].map(|a| p.edge_sigma / f64::from(grid.spacing[a]));
+    gaussian(&mut smoothed, grid.dims, sigma, KERNEL_TRUNCATION, &|_| {});
+    let inverse_square = (1.0 / (p.edge * p.edge)) as f32;
+    (0..grid.len())
+        .into_par_iter()
+        .map(|v| {
+            let mut g2 = 0.0;
+            for axis in 0..3 {
+                let up = grid.step(v, axis, true);
+                let down = grid.step(v, axis, false);
+                let h = grid.spacing[axis];
+                let d = match (down, up) {
+                    (Some(a), Some(b)) => (smoothed[b] - smoothed[a]) / (2.0 * h),
+                    (None, Some(b)) => (smoothed[b] - smoothed[v]) / h,
+                    (Some(a), None) => (smoothed[v] - smoothed[a]) / h,
+                    (None, None) => 0.0,
+                };
+                g2 += d * d;
+            }
+            1.0 / (1.0 + g2 * inverse_square)
+        })
+        .collect()
+}
+
+/// The region force of a [`Method`] (-lambda1 e1 + lambda2 e2 for the fitting models), with
+/// what it keeps between iterations.
+#[derive(Clone, Debug)]
+pub struct RegionForce {
+    model: Model,
+    lambda: [f32; 2],
+    eps: f32,
+}
+
+#[derive(Clone, Debug)]
+enum Model {
+    Local(LocalFit),
+    Global,
+    /// The hybrid model's threshold, normalised.
+    Threshold(f32),
+}
+
+impl RegionForce {
+    pub fn new(
+        method: Method,
+        normalisation: &Normalisation,
+        intensity: &[f32],
+        grid: &Grid,
+        p: &Parameters,
+    ) -> RegionForce {
+        let model = match method {
+            Method::LocalizedHybrid => Model::Local(LocalFit::new(*grid, intensity, p.sigma)),
+            Method::ChanVese => Model::Global,
+            Method::Hybrid { threshold } => Model::Threshold(normalisation.map(threshold as f32)),
+        };
+        RegionForce {
+            model,
+            lambda: [p.lambda1 as f32, p.lambda2 as f32],
+            eps: p.eps as f32,
+        }
+    }
+
+    /// The force at each of `level`'s band voxels, in the band's order.
+    pub fn at_band(&self, level: &LevelSet, intensity: &[f32]) -> Vec<f32> {
+        let [l1, l2] = self.lambda;
+        let band = level.band.par_iter();
+        match &self.model {
+            Model::Local(fit) => {
+                let fits = fit.fits(level, intensity, self.eps);
+                band.map(|&v| {
+                    let i = intensity[v];
+                    let [kf1, kf1sq, kf2, kf2sq] = fits.at(level.grid.ijk(v));
+                    let e1 = i * i - 2.0 * i * kf1 + kf1sq;
+                    let e2 = i * i - 2.0 * i * kf2 + kf2sq;
+                    -l1 * e1 + l2 * e2
+                })
+                .collect()
+            }
+            Model::Global => {
+                let [c1, c2] = global_means(level, intensity, self.eps);
+                band.map(|&v| {
+                    let i = intensity[v];
+                    -l1 * (i - c1) * (i - c1) + l2 * (i - c2) * (i - c2)
+                })
+                .collect()
+            }
+            Model::Threshold(threshold) => band
+                .map(|&v| 2.0 * (VESSEL - BACKGROUND) * (intensity[v] - threshold))
+                .collect(),
+        }
+    }
+}
+
+/// Chan and Vese's c1, c2: the means of the image weighted by H(phi) and 1 - H(phi).
+fn global_means(level: &LevelSet, intensity: &[f32], eps: f32) -> [f32; 2] {
+    let (inside, total, weight) = level
+        .phi
+        .par_iter()
+        .zip(intensity)
+        .with_min_len(1 << 14)
+        .map(|(&p, &i)| {
+            let h = f64::from(heaviside(p, eps));
+            (h * f64::from(i), f64::from(i), h)
+        })
+        .reduce(|| (0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+    let n = level.phi.len() as f64;
+    let c1 = if weight > 0.0 {
+        inside / weight
+    } else {
+        f64::from(VESSEL)
+    };
+    let c2 = if n - weight > 0.0 {
+        (total - inside) / (n - weight)
+    } else {
+        f64::from(BACKGROUND)
+    };
+    [c1 as f32, c2 as f32]
+}
