@@ -37,7 +37,7 @@ pub struct SegmentArgs {
     /// Bound the segmentation to a box, world mm: X0,Y0,Z0:X1,Y1,Z1.
     #[arg(long, value_name = "BOX", allow_hyphen_values = true, value_parser = super::parse::parse_box)]
     pub roi: Option<(DVec3, DVec3)>,
-    /// The region model.
+    /// The region model [default: localized-hybrid].
     #[arg(long, value_enum)]
     pub method: Option<MethodArg>,
     /// The hybrid model's threshold, in the image's units.

@@ -316,18 +316,43 @@ impl LevelSet {
         }
     }
 
+    /// Sets the band's voxels to `values` (one a band voxel, in the band's order), but for
+    /// the frozen ones, and but for a voxel that would join the inside with no face neighbour
+    /// inside before the step: the inside grows from the seeds' components and never starts
+    /// another. (The fitting energy alone claims any structure brighter than both local means,
+    /// a bright neighbour within the band's reach among them, and the geodesic term then
+    /// bridges the gap to it.)
+    fn apply(&mut self, values: &[f32]) {
+        let band = std::mem::take(&mut self.band);
+        let phi = &self.phi;
+        let grid = self.grid;
+        let allowed: Vec<bool> = band
+            .par_iter()
+            .zip(values)
+            .map(|(&v, &x)| {
+                x <= 0.0 || phi[v] > 0.0 || grid.neighbours(v).any(|(u, _)| phi[u] > 0.0)
+            })
+            .collect();
+        for ((&v, &x), &ok) in band.iter().zip(values).zip(&allowed) {
+            if ok && !self.is_frozen(v) {
+                self.set(v, x);
+            }
+        }
+        self.band = band;
+    }
+
     /// Step 3: phi += dt alpha delta_eps(phi) force, `force` one value per band voxel.
     pub fn region_step(&mut self, force: &[f32], p: &Parameters) {
         let scale = (p.dt * p.alpha) as f32;
         let eps = p.eps as f32;
-        let band = std::mem::take(&mut self.band);
-        for (&v, &f) in band.iter().zip(force) {
-            if !self.is_frozen(v) {
-                let phi = self.phi[v];
-                self.set(v, phi + scale * delta(phi, eps) * f);
-            }
-        }
-        self.band = band;
+        let phi = &self.phi;
+        let values: Vec<f32> = self
+            .band
+            .par_iter()
+            .zip(force)
+            .map(|(&v, &f)| phi[v] + scale * delta(phi[v], eps) * f)
+            .collect();
+        self.apply(&values);
     }
 
     /// Step 5: phi += dt beta delta_eps(phi) div(g grad phi), explicit, in as many equal
@@ -354,23 +379,17 @@ impl LevelSet {
             .collect();
         for _ in 0..substeps {
             let phi = &self.phi;
-            let change: Vec<f32> = self
+            let width = self.width;
+            let values: Vec<f32> = self
                 .band
                 .par_iter()
                 .zip(&stencils)
                 .map(|(&v, stencil)| {
                     let divergence: f32 = stencil.iter().map(|&(u, w)| w * (phi[u] - phi[v])).sum();
-                    dt * delta(phi[v], eps) * divergence
+                    (phi[v] + dt * delta(phi[v], eps) * divergence).clamp(-width, width)
                 })
                 .collect();
-            let band = std::mem::take(&mut self.band);
-            for (&v, &c) in band.iter().zip(&change) {
-                if !self.is_frozen(v) {
-                    let value = (self.phi[v] + c).clamp(-self.width, self.width);
-                    self.set(v, value);
-                }
-            }
-            self.band = band;
+            self.apply(&values);
         }
     }
 

@@ -10,11 +10,13 @@ use super::normalise::{BACKGROUND, Normalisation, VESSEL};
 use super::{Method, Parameters};
 use crate::reconstruct::volume::smooth::gaussian;
 
-/// g = 1 / (1 + |grad (G * I)|^2 / edge^2) at every voxel, G a Gaussian of `edge_sigma` mm
-/// and the gradient by central differences (one-sided at the grid's faces).
+/// g = 1 / (1 + |grad (G * I)|^2 / edge^2) at every voxel, G a Gaussian of `edge_smoothing`
+/// voxels of the smallest spacing and the gradient by central differences (one-sided at the
+/// grid's faces).
 pub fn edge_indicator(intensity: &[f32], grid: &Grid, p: &Parameters) -> Vec<f32> {
     let mut smoothed = intensity.to_vec();
-    let sigma = [0, 1, 2].map(|a| p.edge_sigma / f64::from(grid.spacing[a]));
+    let smallest = f64::from(grid.spacing.min_element());
+    let sigma = [0, 1, 2].map(|a| p.edge_smoothing * smallest / f64::from(grid.spacing[a]));
     gaussian(&mut smoothed, grid.dims, sigma, KERNEL_TRUNCATION, &|_| {});
     let inverse_square = (1.0 / (p.edge * p.edge)) as f32;
     (0..grid.len())

@@ -73,8 +73,12 @@ pub struct Parameters {
     /// Weights of the inside and outside fitting energies.
     pub lambda1: f64,
     pub lambda2: f64,
-    /// Width of the Gaussian that smooths the image for the edge indicator g, mm.
-    pub edge_sigma: f64,
+    /// Width of the Gaussian that smooths the image for the edge indicator g, in voxels of
+    /// the smallest spacing. Under a voxel, so that a gap of one voxel between the lumen and a
+    /// bright neighbour stays two edges with a ridge of g between them, not one smeared edge
+    /// that the geodesic term pulls the contour across (half a voxel: the crescent phantom's
+    /// Dice 0.948 at 1 voxel of 0.5 mm, 0.964 at half).
+    pub edge_smoothing: f64,
     /// The gradient magnitude of the normalised image, per mm, at which g = 1/2:
     /// g = 1 / (1 + |grad (G * I)|^2 / edge^2), so c = 1 / edge^2.
     pub edge: f64,
@@ -98,7 +102,7 @@ impl Default for Parameters {
             eps: 1.0,
             lambda1: 1.0,
             lambda2: 1.0,
-            edge_sigma: 0.5,
+            edge_smoothing: 0.5,
             edge: 50.0,
             band: 3.0,
             max_iterations: 400,
@@ -179,7 +183,7 @@ impl Parameters {
             ("alpha", self.alpha),
             ("sigma", self.sigma),
             ("eps", self.eps),
-            ("edge_sigma", self.edge_sigma),
+            ("edge_smoothing", self.edge_smoothing),
             ("edge", self.edge),
             ("tolerance", self.tolerance),
         ];

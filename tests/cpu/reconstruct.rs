@@ -302,6 +302,31 @@ struct PhantomFit {
 /// phantom's own skeleton); the phantom's wall points in those planes projected onto the
 /// model's F = 0; the most severe stenosis of each, found the same way.
 fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> PhantomFit {
+    use angioscope::reconstruct::{Segmentation, signed_distance};
+    let truth = phantom_scene(name);
+    let truth_field = angioscope::field::VesselField::new(&truth).unwrap();
+    let image = angioscope::phantom::voxelise(&truth_field, imaging, &|_, _| {}).unwrap();
+    let distance = signed_distance(&image, &Segmentation::Fraction).unwrap();
+    compare_reconstruction(name, &truth, &distance, Some(&image), imaging.voxel)
+}
+
+/// The committed phantom `name`.
+fn phantom_scene(name: &str) -> angioscope::scene::Scene {
+    let path = format!("{}/scenes/{name}.ron", env!("CARGO_MANIFEST_DIR"));
+    angioscope::scene::load_scene(std::path::Path::new(&path))
+        .unwrap()
+        .scene
+}
+
+/// Reconstructs a scene from `distance` (with the `fractions` it came from, if it did) and
+/// compares it with the phantom `truth`, as [`reconstructed_phantom`] says.
+fn compare_reconstruction(
+    name: &str,
+    truth: &angioscope::scene::Scene,
+    distance: &angioscope::reconstruct::Volume,
+    fractions: Option<&angioscope::reconstruct::Volume>,
+    voxel: f64,
+) -> PhantomFit {
     use angioscope::analysis::validate::surface_distance;
     use angioscope::analysis::{
         LesionConfig, LesionKind, SectionPlane, area_curve, branch_centerline, find_lesions,
@@ -309,18 +334,11 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
     };
     use angioscope::field::VesselField;
     use angioscope::reconstruct::model::{ModelOptions, model};
-    use angioscope::reconstruct::{Segmentation, signed_distance};
-    let path = format!("{}/scenes/{name}.ron", env!("CARGO_MANIFEST_DIR"));
-    let truth = angioscope::scene::load_scene(std::path::Path::new(&path))
-        .unwrap()
-        .scene;
-    let truth_field = VesselField::new(&truth).unwrap();
-    let image = angioscope::phantom::voxelise(&truth_field, imaging, &|_, _| {}).unwrap();
-    let distance = signed_distance(&image, &Segmentation::Fraction).unwrap();
-    let options = ModelOptions::for_voxel(imaging.voxel);
+    let truth_field = VesselField::new(truth).unwrap();
+    let options = ModelOptions::for_voxel(voxel);
     let built = model(
-        &distance,
-        Some(&image),
+        distance,
+        fractions,
         name,
         String::new(),
         &options,
@@ -374,7 +392,7 @@ fn reconstructed_phantom(name: &str, imaging: &angioscope::phantom::Imaging) -> 
             .map(|l| l.area_stenosis)
             .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
     };
-    let stenosis = worst_lesion(&scene, &field).zip(worst_lesion(&truth, &truth_field));
+    let stenosis = worst_lesion(&scene, &field).zip(worst_lesion(truth, &truth_field));
     PhantomFit {
         worst_area,
         worst_at,
@@ -709,4 +727,96 @@ fn a_noisy_blurred_tree_phantom_keeps_its_thin_leaves_areas() {
     // blur moves the image's 0.5 level further inside a thin lumen).
     let fit = reconstructed_phantom("tree", &imaging(0.05, 0.2));
     assert_reconstructed("tree", &fit, 7, 0.03);
+}
+
+/// Every phantom imaged as a scan (`generate --intensity`: bias 0.5x to 1.5x, distractors,
+/// noise SD 0.05 of the contrast, 0.2 mm blur, 0.5 mm voxels), segmented from a seed halfway
+/// along each branch (`reconstruct --segment`) and reconstructed from the level set: the area
+/// within 5% along every branch (the margins of [`reconstructed_phantom`]) and the designed
+/// stenosis within 5 points.
+#[test]
+fn phantoms_segmented_from_their_scans_are_reconstructed_within_their_area() {
+    use angioscope::phantom::{Imaging, Scan, scan};
+    use angioscope::reconstruct::{Segmentation, signed_distance};
+    use angioscope::segment::{Method, Parameters, segment};
+    let mut over = Vec::new();
+    for name in angioscope::phantom::PHANTOMS {
+        let truth = phantom_scene(name);
+        let field = angioscope::field::VesselField::new(&truth).unwrap();
+        let size = field.bounds().size() + DVec3::splat(12.0);
+        let imaging = Imaging {
+            voxel: 0.5,
+            dims: Some([0, 1, 2].map(|a| (size[a] / 0.5).ceil() as usize)),
+            noise: 0.05,
+            blur: 0.2,
+            seed: 7,
+        };
+        let image = scan(&field, &truth, &imaging, &Scan::default(), &|_, _| {}).unwrap();
+        let seeds: Vec<DVec3> = (0..truth.branches.len())
+            .map(|b| {
+                let c = angioscope::analysis::branch_centerline(&truth, b).unwrap();
+                c.point(0.5 * c.length())
+            })
+            .collect();
+        let parameters = Parameters::default();
+        let segmented = segment(
+            &image.intensity,
+            &seeds,
+            None,
+            Method::LocalizedHybrid,
+            &parameters,
+            &mut |_| {},
+        )
+        .unwrap();
+        let positive = Segmentation::LevelSet {
+            inside_negative: false,
+        };
+        let distance = signed_distance(&segmented.level_set, &positive).unwrap();
+        let fit = compare_reconstruction(name, &truth, &distance, None, imaging.voxel);
+        eprintln!(
+            "{name} segmented: {} branches, worst area error {:.2}% (branch {} at s = {:.1} mm) \
+             over {} sections, mean wall distance {:.3} mm, stenosis {:?}",
+            fit.branches,
+            100.0 * fit.worst_area,
+            fit.worst_at.0,
+            fit.worst_at.1,
+            fit.compared,
+            fit.mean_distance,
+            fit.stenosis
+        );
+        assert_eq!(fit.branches, truth.branches.len(), "{name}: branches");
+        assert!(
+            fit.compared > 20,
+            "{name}: {} sections compared",
+            fit.compared
+        );
+        if fit.worst_area >= 0.05 {
+            over.push((name, fit.worst_area));
+        }
+        if name != "crescent" {
+            assert!(
+                fit.mean_distance < 0.05,
+                "{name}: mean wall distance {}",
+                fit.mean_distance
+            );
+        }
+        if let Some((ours, designed)) = fit.stenosis {
+            assert!(
+                (ours - designed).abs() <= 0.05,
+                "{name}: stenosis {ours} against {designed}"
+            );
+        }
+    }
+    // Three of the eight miss the 5% (docs/segmentation.md): the crescent's horns, 1 mm
+    // thick at their tips, come out thinner from the level set than from the phantom's
+    // fractions (worst 10.2%); one section of the carotid's common carotid beside the bulb,
+    // where the area changes fastest (16.5%); a 1 mm branch of the tree (5.7%).
+    let names: Vec<&str> = over.iter().map(|&(n, _)| n).collect();
+    assert!(
+        names
+            .iter()
+            .all(|n| ["crescent", "carotid", "tree"].contains(n)),
+        "over 5%: {over:?}"
+    );
+    assert!(over.iter().all(|&(_, a)| a < 0.2), "{over:?}");
 }

@@ -182,7 +182,18 @@ fn localized_model_follows_every_phantom_through_its_bias_field() {
             "{name}: {:?}",
             s.components
         );
-        assert!(local >= 0.94, "{name}: Dice {local}");
+        assert!(local >= 0.95, "{name}: Dice {local}");
+        let leaked = s
+            .level_set
+            .data
+            .iter()
+            .zip(&image.distractor.data)
+            .filter(|&(&v, &d)| v > 0.0 && d > 0.0)
+            .count();
+        assert_eq!(
+            leaked, 0,
+            "{name}: {leaked} voxels of the distractors segmented"
+        );
         assert!(
             local > hybrid,
             "{name}: localized {local} <= hybrid {hybrid}"
