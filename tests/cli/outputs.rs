@@ -10,11 +10,7 @@ use angioscope::files::{Output, OutputError, check_outputs, write_atomically};
 use common::{angioscope, stderr};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("angioscope-outputs-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    crate::common::scratch("outputs", name)
 }
 
 /// The names in `dir`, sorted: what a refused command must leave as it was.

@@ -13,11 +13,7 @@ const SEEDS: [&str; 3] = [
 ];
 
 fn scratch(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("angioscope-segment-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    crate::common::scratch("segment", name)
 }
 
 fn run(extra: &[&str]) -> std::process::Output {

@@ -959,16 +959,10 @@ fn impossible_scans_are_errors() {
 #[test]
 fn generate_writes_a_scan_and_its_truth() {
     let dir = scratch("cli-scan");
-    let run = |args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_angioscope"))
-            .args(args)
-            .output()
-            .unwrap()
-    };
     let scene_path = dir.join("tube.ron");
     let volume_path = dir.join("tube.mha");
     let (scene_arg, volume_arg) = (scene_path.to_str().unwrap(), volume_path.to_str().unwrap());
-    let out = run(&[
+    let out = crate::common::angioscope(&[
         "generate",
         "tube",
         "-o",
@@ -1033,7 +1027,7 @@ fn generate_writes_a_scan_and_its_truth() {
     let (bad_scene, bad_volume) = (dir.join("bad.ron"), dir.join("bad.mha"));
     let (bad_scene_arg, bad_volume_arg) =
         (bad_scene.to_str().unwrap(), bad_volume.to_str().unwrap());
-    let out = run(&[
+    let out = crate::common::angioscope(&[
         "generate",
         "tube",
         "-o",
@@ -1054,7 +1048,9 @@ fn generate_writes_a_scan_and_its_truth() {
         &["--intensity"],
         &["--volume", bad_volume_arg, "--intensity", "--bias", "1"],
     ] {
-        let out = run(&[&["generate", "tube", "-o", bad_scene_arg][..], usage].concat());
+        let out = crate::common::angioscope(
+            &[&["generate", "tube", "-o", bad_scene_arg][..], usage].concat(),
+        );
         assert_eq!(out.status.code(), Some(2), "{usage:?}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
