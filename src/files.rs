@@ -165,14 +165,18 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[Output<'_>]) -> Result<(), Out
     Ok(())
 }
 
+/// Whether `output`'s file name ends in one of its extensions (which may have a dot of their
+/// own, as `nii.gz`), in any case.
 fn check_extension(output: &Output<'_>) -> Result<(), OutputError> {
-    let extension = output
+    let name = output
         .path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    if extension
-        .as_deref()
-        .is_some_and(|e| output.extensions.contains(&e))
+        .file_name()
+        .map(|n| n.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if output
+        .extensions
+        .iter()
+        .any(|e| name.ends_with(&format!(".{e}")))
     {
         return Ok(());
     }
@@ -197,7 +201,7 @@ fn describe(extensions: &[&str]) -> String {
         "csv" => "CSV",
         "png" => "a PNG image",
         "svg" => "an SVG image",
-        "mha" => "a MetaImage volume",
+        "mha" | "nrrd" | "nii" | "nii.gz" => "a volume",
         "stl" | "ply" | "obj" => "a mesh",
         "mp4" | "webm" => "a video",
         _ => "this kind of file",

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use angioscope::files::{Output, check_outputs};
-use angioscope::reconstruct::volume::write_metaimage;
+use angioscope::reconstruct::volume::{WRITTEN, write_volume};
 use angioscope::reconstruct::{Volume, read_volume};
 use angioscope::render::save_png;
 use angioscope::segment::preview::preview;
@@ -198,7 +198,8 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// The output: the level set (mm, positive inside: `reconstruct --inside positive`) or,
-    /// with --mask, the label map, on the input's grid (.mha).
+    /// with --mask, the label map, on the input's grid: MetaImage (.mha), NRRD (.nrrd) or
+    /// NIfTI-1 (.nii, .nii.gz).
     #[arg(short, long)]
     output: PathBuf,
 }
@@ -207,7 +208,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut outputs = vec![Output {
         flag: "-o",
         path: &args.output,
-        extensions: &["mha"],
+        extensions: &WRITTEN,
     }];
     if let Some(path) = &args.preview {
         outputs.push(Output {
@@ -238,7 +239,7 @@ pub fn run(args: Args) -> Result<()> {
         .preview
         .as_ref()
         .map(|_| preview(&image, &segmented.level_set, &seeds));
-    write_metaimage(&out, &args.output)?;
+    write_volume(&out, &args.output)?;
     if let (Some(path), Some(p)) = (&args.preview, &picture) {
         save_png(path, p.width, p.height, &p.rgba)
             .map_err(|e| anyhow!("{}: cannot write: {e}", path.display()))?;
@@ -277,6 +278,11 @@ fn report(args: &Args, s: &Segmented, method: Method, seeds: usize, seconds: f64
             "vessel": s.normalisation.vessel,
             "non_finite_voxels": s.normalisation.non_finite,
             "band_voxel_iterations": s.band_voxels,
+            "setup_seconds": s.setup_seconds,
+            "per_iteration": s.costs.iter().map(|c| serde_json::json!({
+                "band": c.band,
+                "ms": 1e3 * c.seconds,
+            })).collect::<Vec<_>>(),
             "seconds": seconds,
             "output_values": if args.mask { "mask 0/1" } else { "level set, mm, positive inside" },
         });

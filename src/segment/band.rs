@@ -144,6 +144,9 @@ pub struct LevelSet {
     frozen: Option<Frozen>,
     /// Each voxel's index in the reinitialisation's foot list, or NO_SLOT.
     slot: Vec<u32>,
+    /// The voxels whose phi was written since [`LevelSet::take_touched`], each once.
+    touched: Vec<usize>,
+    marked: Vec<bool>,
 }
 
 /// The regularised delta function of Chan and Vese, (1/pi) eps / (eps^2 + s^2).
@@ -173,6 +176,8 @@ impl LevelSet {
             inside,
             frozen,
             slot: vec![NO_SLOT; grid.len()],
+            touched: Vec::new(),
+            marked: vec![false; grid.len()],
         };
         level.reinitialise();
         level
@@ -241,6 +246,7 @@ impl LevelSet {
         }
         for &v in &old {
             if self.slot[v] == NO_SLOT {
+                self.touch(v);
                 self.phi[v] = if self.phi[v] > 0.0 {
                     self.width
                 } else {
@@ -253,6 +259,7 @@ impl LevelSet {
             let v = foot.voxel;
             let inside = self.phi[v] > 0.0;
             let d = foot.distance.min(self.width);
+            self.touch(v);
             self.phi[v] = if inside { d.max(f32::MIN_POSITIVE) } else { -d };
             self.slot[v] = NO_SLOT;
             if d < self.width {
@@ -305,8 +312,26 @@ impl LevelSet {
         g
     }
 
+    /// Notes that voxel `v`'s phi is being written.
+    fn touch(&mut self, v: usize) {
+        if !self.marked[v] {
+            self.marked[v] = true;
+            self.touched.push(v);
+        }
+    }
+
+    /// The voxels whose phi was written since the last call (all of them, the first time: the
+    /// start's), each once.
+    pub fn take_touched(&mut self) -> Vec<usize> {
+        for &v in &self.touched {
+            self.marked[v] = false;
+        }
+        std::mem::take(&mut self.touched)
+    }
+
     /// Sets voxel `v`'s phi, keeping the inside count.
     fn set(&mut self, v: usize, value: f32) {
+        self.touch(v);
         let was = self.phi[v] > 0.0;
         self.phi[v] = value;
         match (was, value > 0.0) {

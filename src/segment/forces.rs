@@ -78,12 +78,13 @@ impl RegionForce {
     }
 
     /// The force at each of `level`'s band voxels, in the band's order.
-    pub fn at_band(&self, level: &LevelSet, intensity: &[f32]) -> Vec<f32> {
+    pub fn at_band(&mut self, level: &mut LevelSet, intensity: &[f32]) -> Vec<f32> {
         let [l1, l2] = self.lambda;
-        let band = level.band.par_iter();
-        match &self.model {
+        let eps = self.eps;
+        match &mut self.model {
             Model::Local(fit) => {
-                let fits = fit.fits(level, intensity, self.eps);
+                let fits = fit.fits(level, intensity, eps);
+                let band = level.band.par_iter();
                 band.map(|&v| {
                     let i = intensity[v];
                     let [kf1, kf1sq, kf2, kf2sq] = fits.at(level.grid.ijk(v));
@@ -94,14 +95,19 @@ impl RegionForce {
                 .collect()
             }
             Model::Global => {
-                let [c1, c2] = global_means(level, intensity, self.eps);
-                band.map(|&v| {
-                    let i = intensity[v];
-                    -l1 * (i - c1) * (i - c1) + l2 * (i - c2) * (i - c2)
-                })
-                .collect()
+                let [c1, c2] = global_means(level, intensity, eps);
+                level
+                    .band
+                    .par_iter()
+                    .map(|&v| {
+                        let i = intensity[v];
+                        -l1 * (i - c1) * (i - c1) + l2 * (i - c2) * (i - c2)
+                    })
+                    .collect()
             }
-            Model::Threshold(threshold) => band
+            &mut Model::Threshold(threshold) => level
+                .band
+                .par_iter()
                 .map(|&v| 2.0 * (VESSEL - BACKGROUND) * (intensity[v] - threshold))
                 .collect(),
         }

@@ -33,6 +33,9 @@ pub struct LocalFit {
     sigma: [f64; 3],
     /// K * I on the coarse grid.
     smoothed_image: Vec<f32>,
+    /// The coarse means of H(phi) I and H(phi) as of the last [`LocalFit::fits`], kept so
+    /// that the next one recomputes only the cells whose voxels' phi was written since.
+    means: Option<[Vec<f32>; 2]>,
 }
 
 /// K * f1, K * f1^2, K * f2, K * f2^2 on the coarse grid.
@@ -62,6 +65,7 @@ impl LocalFit {
             coarse,
             sigma: widths,
             smoothed_image: Vec::new(),
+            means: None,
         };
         let mut image = fit.reduce(|v| intensity[v]);
         gaussian(&mut image, coarse, widths, KERNEL_TRUNCATION, &|_| {});
@@ -97,8 +101,40 @@ impl LocalFit {
         out
     }
 
-    /// The fitting functions of `level`'s phi, with Heaviside width `eps` mm.
-    pub fn fits(&self, level: &LevelSet, intensity: &[f32], eps: f32) -> Fits {
+    /// The coarse cell of fine voxel `v`.
+    fn cell_of(&self, v: usize) -> usize {
+        let [i, j, k] = self.fine.ijk(v);
+        let [cx, cy, _] = self.coarse;
+        let [fx, fy, fz] = self.factor;
+        i / fx + cx * (j / fy + cy * (k / fz))
+    }
+
+    /// The mean of `value` over coarse cell `c`'s fine voxels.
+    fn cell_mean(&self, c: usize, value: &impl Fn(usize) -> f32) -> f32 {
+        let [cx, cy, _] = self.coarse;
+        let [nx, ny, nz] = self.fine.dims;
+        let cell = [c % cx, (c / cx) % cy, c / (cx * cy)];
+        let range = |a: usize, n: usize| {
+            let f = self.factor[a];
+            cell[a] * f..((cell[a] + 1) * f).min(n)
+        };
+        let (mut sum, mut count) = (0.0f64, 0u32);
+        for k in range(2, nz) {
+            for j in range(1, ny) {
+                for i in range(0, nx) {
+                    sum += f64::from(value(i + nx * (j + ny * k)));
+                    count += 1;
+                }
+            }
+        }
+        (sum / f64::from(count.max(1))) as f32
+    }
+
+    /// The fitting functions of `level`'s phi, with Heaviside width `eps` mm. The coarse
+    /// means are recomputed where `level` wrote phi since the last call (the whole grid the
+    /// first time): elsewhere phi, so H(phi), is as it was.
+    pub fn fits(&mut self, level: &mut LevelSet, intensity: &[f32], eps: f32) -> Fits {
+        let touched = level.take_touched();
         let width = level.width;
         let (inside, outside) = (heaviside(width, eps), heaviside(-width, eps));
         let h = |v: usize| {
@@ -111,8 +147,25 @@ impl LocalFit {
                 heaviside(p, eps)
             }
         };
-        let mut weighted = self.reduce(|v| h(v) * intensity[v]);
-        let mut weight = self.reduce(h);
+        let weighted_value = |v: usize| h(v) * intensity[v];
+        let [mut weighted, mut weight] = match self.means.take() {
+            None => [self.reduce(weighted_value), self.reduce(h)],
+            Some([mut weighted, mut weight]) => {
+                let mut cells: Vec<usize> = touched.iter().map(|&v| self.cell_of(v)).collect();
+                cells.sort_unstable();
+                cells.dedup();
+                let fresh: Vec<(f32, f32)> = cells
+                    .par_iter()
+                    .map(|&c| (self.cell_mean(c, &weighted_value), self.cell_mean(c, &h)))
+                    .collect();
+                for (&c, &(a, b)) in cells.iter().zip(&fresh) {
+                    weighted[c] = a;
+                    weight[c] = b;
+                }
+                [weighted, weight]
+            }
+        };
+        self.means = Some([weighted.clone(), weight.clone()]);
         gaussian(
             &mut weighted,
             self.coarse,

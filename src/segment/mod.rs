@@ -149,6 +149,19 @@ pub struct Segmented {
     pub normalisation: Normalisation,
     /// Voxels of the band evolved, summed over iterations (the work done).
     pub band_voxels: usize,
+    /// Seconds before the first iteration: normalisation, the start region, the edge
+    /// indicator and the coarse grid.
+    pub setup_seconds: f64,
+    /// Each iteration's band and time.
+    pub costs: Vec<IterationCost>,
+}
+
+/// What one iteration cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IterationCost {
+    /// Voxels in the band it evolved.
+    pub band: usize,
+    pub seconds: f64,
 }
 
 /// Why a segmentation could not be made.
@@ -238,6 +251,7 @@ pub fn segment(
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Segmented, SegmentError> {
     parameters.check()?;
+    let started = std::time::Instant::now();
     if image.dims.contains(&0) {
         return Err(SegmentError::Empty(image.dims));
     }
@@ -281,21 +295,30 @@ pub fn segment(
     let mut level = band::LevelSet::from_region(grid, &start, width, frozen);
     drop(start);
     let edge = forces::edge_indicator(&intensity, &grid, parameters);
-    let region = forces::RegionForce::new(method, &normalisation, &intensity, &grid, parameters);
+    let mut region =
+        forces::RegionForce::new(method, &normalisation, &intensity, &grid, parameters);
     let voxel_volume = image.spacing.element_product();
     let mut volumes = Vec::with_capacity(parameters.max_iterations + 1);
     volumes.push(level.inside as f64 * voxel_volume);
     let mut converged = false;
     let mut iterations = 0;
     let mut band_voxels = 0;
+    let setup_seconds = started.elapsed().as_secs_f64();
+    let mut costs = Vec::new();
     while iterations < parameters.max_iterations {
+        let iteration = std::time::Instant::now();
+        let band = level.band.len();
         iterations += 1;
-        band_voxels += level.band.len();
+        band_voxels += band;
         level.reinitialise();
-        let force = region.at_band(&level, &intensity);
+        let force = region.at_band(&mut level, &intensity);
         level.region_step(&force, parameters);
         level.reinitialise();
         level.edge_step(&edge, parameters);
+        costs.push(IterationCost {
+            band,
+            seconds: iteration.elapsed().as_secs_f64(),
+        });
         let volume = level.inside as f64 * voxel_volume;
         volumes.push(volume);
         let change = volumes
@@ -337,5 +360,7 @@ pub fn segment(
         components,
         normalisation,
         band_voxels,
+        setup_seconds,
+        costs,
     })
 }

@@ -1,9 +1,11 @@
 //! Intensity normalisation and the seeds' checks.
 //!
 //! The model's weights (alpha = 0.001 against beta = 0.5) balance only at a fixed intensity
-//! scale, the thesis's 8-bit one, so the image is mapped linearly onto it: the image's median
-//! (a robust background level: vessels fill a few percent of a scan) to 50, the median of the
-//! seeds' levels to 200. A seed's level is the median of the voxels whose centres lie within
+//! scale, the thesis's 8-bit one, so the image is mapped linearly onto it: the background to
+//! 50, the median of the seeds' levels to 200. The background is the median of the voxels
+//! within [`SURROUNDINGS`] of the seeds (a vessel fills a small part of that ball, and it leaves
+//! out what is far away, such as the air around a body in CT, whose median would put a
+//! threshold in the soft tissue); the whole image's where no seed is in it. A seed's level is the median of the voxels whose centres lie within
 //! [`SEED_RADIUS`] (at least the largest spacing) of it. Vessels must be brighter than their
 //! surroundings (CT and MR angiograms with contrast or bright blood); a seed no brighter than
 //! the background's spread above its median is refused, as one that is not in a vessel.
@@ -22,6 +24,8 @@ pub const VESSEL: f32 = 200.0;
 pub const BRIGHT: f64 = 2.0;
 /// The most voxels the median and its spread are taken over (evenly strided).
 const SAMPLES: usize = 1 << 20;
+/// The background is measured within this distance of the seeds, mm.
+pub const SURROUNDINGS: f64 = 30.0;
 
 /// Why an image or a seed cannot be segmented.
 #[derive(Debug, thiserror::Error)]
@@ -59,7 +63,7 @@ pub enum IntensityError {
 /// The linear map of the image's intensities onto the model's scale.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Normalisation {
-    /// The image's median, in its own units (maps to [`BACKGROUND`]).
+    /// The background's level around the seeds, in the image's units (maps to [`BACKGROUND`]).
     pub background: f64,
     /// Its robust standard deviation.
     pub spread: f64,
@@ -95,6 +99,10 @@ impl Normalisation {
             });
         if lo == hi {
             return Err(IntensityError::Constant(lo));
+        }
+        let around = surroundings(image, seeds);
+        if !around.is_empty() {
+            sample = around;
         }
         let background = median(&mut sample);
         let mut deviations: Vec<f32> = sample
@@ -150,6 +158,24 @@ impl Normalisation {
         use rayon::prelude::*;
         image.data.par_iter().map(|&v| self.map(v)).collect()
     }
+}
+
+/// The finite values of the voxels within [`SURROUNDINGS`] of any seed inside the image, at
+/// most about [`SAMPLES`] of them, evenly strided.
+fn surroundings(image: &Volume, seeds: &[DVec3]) -> Vec<f32> {
+    let share = (SAMPLES / seeds.len().max(1)).max(1);
+    seeds
+        .iter()
+        .filter_map(|&seed| voxels_near(image, seed, SURROUNDINGS))
+        .flat_map(|near| {
+            let stride = (near.len() / share).max(1);
+            near.into_iter()
+                .step_by(stride)
+                .map(|v| image.data[v])
+                .collect::<Vec<f32>>()
+        })
+        .filter(|v| v.is_finite())
+        .collect()
 }
 
 /// The median of `values` (reordered), the mean of the middle two for an even count.

@@ -358,3 +358,43 @@ fn seeds_files_come_back_in_lps() {
     let m = csv_points("1,2,3\n1,2\n").unwrap_err();
     assert!(m.contains("line 2"), "{m}");
 }
+
+/// The coarse means kept between iterations are the means a fresh fit computes: only the
+/// cells whose voxels' phi was written are recomputed, and no other changed.
+#[test]
+fn kept_coarse_means_match_a_fresh_fit() {
+    use angioscope::segment::band::{Grid, LevelSet};
+    use angioscope::segment::local::LocalFit;
+    let image = ball_image();
+    let grid = Grid::of(&image);
+    let region: Vec<bool> = (0..image.len())
+        .map(|v| image.data[v] > 0.9 && grid.ijk(v)[2] > 8)
+        .collect();
+    let mut level = LevelSet::from_region(grid, &region, 3.0, None);
+    let intensity: Vec<f32> = image.data.iter().map(|v| 50.0 + 150.0 * v).collect();
+    let mut kept = LocalFit::new(grid, &intensity, 2.0);
+    kept.fits(&mut level, &intensity, 1.0);
+    let force: Vec<f32> = level
+        .band
+        .iter()
+        .map(|&v| 3000.0 * (intensity[v] - 120.0))
+        .collect();
+    level.region_step(&force, &Parameters::default());
+    level.reinitialise();
+    let again = kept.fits(&mut level, &intensity, 1.0);
+    level.take_touched();
+    let fresh = LocalFit::new(grid, &intensity, 2.0).fits(&mut level, &intensity, 1.0);
+    let mut compared = 0;
+    for v in 0..image.len() {
+        let ijk = grid.ijk(v);
+        let (a, b) = (again.at(ijk), fresh.at(ijk));
+        for (x, y) in a.iter().zip(&b) {
+            assert!(
+                (x - y).abs() <= 1e-3 * y.abs().max(1.0),
+                "voxel {ijk:?}: {a:?} vs {b:?}"
+            );
+        }
+        compared += 1;
+    }
+    assert_eq!(compared, image.len());
+}

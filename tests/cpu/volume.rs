@@ -903,3 +903,41 @@ fn bad_bytes_never_panic() {
         );
     }
 }
+
+#[test]
+fn every_written_format_reads_back_as_it_was() {
+    use angioscope::reconstruct::volume::write_volume;
+    let dir = scratch("written");
+    for direction in [
+        DMat3::IDENTITY,
+        DMat3::from_diagonal(DVec3::new(-1.0, -1.0, 1.0)),
+        rotation(),
+    ] {
+        let want = truth(direction);
+        for name in ["v.mha", "v.nrrd", "v.nii", "v.nii.gz", "V.NII.GZ"] {
+            let path = dir.join(name);
+            write_volume(&want, &path).unwrap();
+            let got = read_volume(&path).unwrap();
+            // NIfTI's sform is float32: about 7 digits of the origin's 33 mm.
+            let tol = if name.to_lowercase().contains("nii") {
+                1e-5
+            } else {
+                1e-9
+            };
+            assert_same(&got, &want, "f32", tol, name);
+            std::fs::remove_file(&path).unwrap();
+        }
+    }
+    let mut empty = truth(DMat3::IDENTITY);
+    empty.dims = [0, 4, 3];
+    for name in ["bad.nrrd", "bad.nii.gz"] {
+        let path = dir.join(name);
+        let e = write_volume(&empty, &path).unwrap_err().to_string();
+        assert!(
+            e.contains("cannot write") && e.contains("empty axis"),
+            "{e}"
+        );
+        assert!(!path.exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -489,31 +489,7 @@ fn voxels(path: &Path, bytes: &[u8], h: &Header, separate: bool) -> Result<Vec<f
 /// anything is written, when the volume is not one a reader would accept: an empty axis,
 /// data of the wrong length, spacing not positive, or geometry not finite.
 pub fn write_metaimage(volume: &Volume, path: &Path) -> Result<(), VolumeError> {
-    let invalid = |m: &str| VolumeError::invalid(path, format!("cannot write: {m}"));
-    if volume.dims.contains(&0) {
-        return Err(invalid(&format!(
-            "the grid {} has an empty axis",
-            grid_name(volume.dims)
-        )));
-    }
-    if volume
-        .dims
-        .iter()
-        .try_fold(1usize, |n, &d| n.checked_mul(d))
-        != Some(volume.data.len())
-    {
-        return Err(invalid(&format!(
-            "{} values for a grid of {}",
-            volume.data.len(),
-            grid_name(volume.dims)
-        )));
-    }
-    if !(volume.spacing.is_finite() && volume.spacing.cmpgt(DVec3::ZERO).all()) {
-        return Err(invalid("the spacing must be positive and finite"));
-    }
-    if !(volume.origin.is_finite() && volume.direction.is_finite()) {
-        return Err(invalid("the origin and direction must be finite"));
-    }
+    super::check_writable(volume, path)?;
     let io = |cause| VolumeError::Io {
         path: path.to_path_buf(),
         action: "write",

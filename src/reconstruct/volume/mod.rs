@@ -17,6 +17,8 @@ pub mod nrrd;
 pub mod smooth;
 
 pub use metaimage::write_metaimage;
+pub use nifti::write_nifti;
+pub use nrrd::write_nrrd;
 
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
@@ -508,3 +510,63 @@ fn axes_geometry(axes: DMat3) -> Result<(DVec3, DMat3), String> {
 
 /// LPS from RAS (and back): x and y negated.
 const RAS_TO_LPS: DMat3 = DMat3::from_diagonal(DVec3::new(-1.0, -1.0, 1.0));
+
+/// Refuses, before anything is written to `path`, a volume that no reader would accept: an
+/// empty axis, data of the wrong length, spacing not positive, or geometry not finite.
+fn check_writable(volume: &Volume, path: &Path) -> Result<(), VolumeError> {
+    let invalid = |m: &str| VolumeError::invalid(path, format!("cannot write: {m}"));
+    if volume.dims.contains(&0) {
+        return Err(invalid(&format!(
+            "the grid {} has an empty axis",
+            grid_name(volume.dims)
+        )));
+    }
+    if volume
+        .dims
+        .iter()
+        .try_fold(1usize, |n, &d| n.checked_mul(d))
+        != Some(volume.data.len())
+    {
+        return Err(invalid(&format!(
+            "{} values for a grid of {}",
+            volume.data.len(),
+            grid_name(volume.dims)
+        )));
+    }
+    if !(volume.spacing.is_finite() && volume.spacing.cmpgt(DVec3::ZERO).all()) {
+        return Err(invalid("the spacing must be positive and finite"));
+    }
+    if !(volume.origin.is_finite() && volume.direction.is_finite()) {
+        return Err(invalid("the origin and direction must be finite"));
+    }
+    Ok(())
+}
+
+/// The volume file extensions [`write_volume`] writes.
+pub const WRITTEN: [&str; 4] = ["mha", "nrrd", "nii", "nii.gz"];
+
+/// Writes `volume` as float32 to `path` in the format its extension names: MetaImage
+/// (`.mha`), NRRD (`.nrrd`, gzip) or NIfTI-1 (`.nii`, `.nii.gz`), atomically.
+pub fn write_volume(volume: &Volume, path: &Path) -> Result<(), VolumeError> {
+    let name = path.to_string_lossy().to_ascii_lowercase();
+    if name.ends_with(".nrrd") {
+        write_nrrd(volume, path)
+    } else if name.ends_with(".nii") || name.ends_with(".nii.gz") {
+        write_nifti(volume, path)
+    } else {
+        write_metaimage(volume, path)
+    }
+}
+
+/// `volume`'s values as little-endian float32 bytes.
+fn little_endian(volume: &Volume) -> Vec<u8> {
+    volume.data.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// `bytes` compressed by gzip.
+fn gzip(bytes: &[u8]) -> std::io::Result<Vec<u8>> {
+    use std::io::Write;
+    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    encoder.write_all(bytes)?;
+    encoder.finish()
+}

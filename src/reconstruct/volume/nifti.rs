@@ -15,8 +15,8 @@ use flate2::read::MultiGzDecoder;
 use glam::{DMat3, DQuat, DVec3};
 
 use super::{
-    RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, decode_voxels,
-    decompress, read_file, voxel_count,
+    RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, check_writable,
+    decode_voxels, decompress, gzip, little_endian, read_file, voxel_count,
 };
 
 /// The size of a NIfTI-1 header.
@@ -224,4 +224,67 @@ fn ras_affine(h: &Header) -> Result<(&'static str, DMat3, DVec3), String> {
         DMat3::from_quat(rotation) * DMat3::from_diagonal(pixdim * DVec3::new(1.0, 1.0, qfac));
     let origin = DVec3::from_array(h.qoffset.map(f64::from));
     Ok(("qform", axes, origin))
+}
+
+/// Writes `volume` to `path` as a single-file NIfTI-1 of float32 (`.nii`, or gzip-compressed as
+/// a whole for `.nii.gz`), atomically: its geometry as the sform (code 1, scanner), the LPS map
+/// brought to NIfTI's RAS by negating its x and y rows, mm units, no scaling. The sform's
+/// float32 keeps about 7 digits of the origin. Refused before anything is written as
+/// [`super::write_metaimage`] refuses, and where a size exceeds NIfTI-1's 32,767.
+pub fn write_nifti(volume: &Volume, path: &Path) -> Result<(), VolumeError> {
+    check_writable(volume, path)?;
+    if let Some(&d) = volume.dims.iter().find(|&&d| d > i16::MAX as usize) {
+        return Err(VolumeError::invalid(
+            path,
+            format!("cannot write: NIfTI-1 holds at most 32767 voxels an axis, not {d}"),
+        ));
+    }
+    let io = |cause| VolumeError::Io {
+        path: path.to_path_buf(),
+        action: "write",
+        cause,
+    };
+    const VOX_OFFSET: usize = HEADER + 4;
+    let mut header = vec![0u8; VOX_OFFSET];
+    let mut put = |at: usize, bytes: &[u8]| header[at..at + bytes.len()].copy_from_slice(bytes);
+    put(0, &(HEADER as i32).to_le_bytes());
+    let dims = [
+        3,
+        volume.dims[0],
+        volume.dims[1],
+        volume.dims[2],
+        1,
+        1,
+        1,
+        1,
+    ];
+    for (n, d) in dims.iter().enumerate() {
+        put(40 + 2 * n, &(*d as i16).to_le_bytes());
+    }
+    put(70, &16i16.to_le_bytes());
+    put(72, &32i16.to_le_bytes());
+    let pixdim = [1.0, volume.spacing.x, volume.spacing.y, volume.spacing.z];
+    for (n, p) in pixdim.iter().enumerate() {
+        put(76 + 4 * n, &(*p as f32).to_le_bytes());
+    }
+    put(108, &(VOX_OFFSET as f32).to_le_bytes());
+    put(123, &[2]);
+    put(254, &1i16.to_le_bytes());
+    let axes = RAS_TO_LPS * volume.direction * DMat3::from_diagonal(volume.spacing);
+    let origin = RAS_TO_LPS * volume.origin;
+    for r in 0..3 {
+        let row = [axes.col(0)[r], axes.col(1)[r], axes.col(2)[r], origin[r]];
+        for (c, v) in row.iter().enumerate() {
+            put(280 + 16 * r + 4 * c, &(*v as f32).to_le_bytes());
+        }
+    }
+    put(344, b"n+1\0");
+    header.extend(little_endian(volume));
+    let gzipped = path.to_string_lossy().to_ascii_lowercase().ends_with(".gz");
+    let bytes = if gzipped {
+        gzip(&header).map_err(io)?
+    } else {
+        header
+    };
+    crate::files::write_atomically(path, &bytes).map_err(io)
 }

@@ -18,8 +18,8 @@ use flate2::read::MultiGzDecoder;
 use glam::{DMat3, DVec3};
 
 use super::{
-    RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, decode_voxels,
-    decompress, parse_number, read_file, voxel_count,
+    RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, check_writable,
+    decode_voxels, decompress, gzip, little_endian, parse_number, read_file, voxel_count,
 };
 
 /// One `field: value` line of the header, its field name in lower case.
@@ -399,4 +399,39 @@ fn voxels(bytes: &[u8], h: &Header) -> Result<Vec<f32>, String> {
         None => &bytes[bytes.len().saturating_sub(needed)..],
     };
     decode_voxels(data, h.dims, h.ty, h.big_endian)
+}
+
+/// Writes `volume` to `path` as a NRRD of float32, gzip-encoded, in LPS (`space:
+/// left-posterior-superior`, each `space directions` vector a direction's column times its
+/// spacing), numbers in Rust's shortest round-trip form, atomically; refused before anything
+/// is written as [`super::write_metaimage`] refuses.
+pub fn write_nrrd(volume: &Volume, path: &Path) -> Result<(), VolumeError> {
+    check_writable(volume, path)?;
+    let io = |cause| VolumeError::Io {
+        path: path.to_path_buf(),
+        action: "write",
+        cause,
+    };
+    let vector = |v: DVec3| format!("({:?},{:?},{:?})", v.x, v.y, v.z);
+    let directions: Vec<String> = (0..3)
+        .map(|c| vector(volume.direction.col(c) * volume.spacing[c]))
+        .collect();
+    let [nx, ny, nz] = volume.dims;
+    let header = format!(
+        "NRRD0004\n\
+         type: float\n\
+         dimension: 3\n\
+         space: left-posterior-superior\n\
+         sizes: {nx} {ny} {nz}\n\
+         space directions: {}\n\
+         kinds: domain domain domain\n\
+         endian: little\n\
+         encoding: gzip\n\
+         space origin: {}\n\n",
+        directions.join(" "),
+        vector(volume.origin),
+    );
+    let mut bytes = header.into_bytes();
+    bytes.extend(gzip(&little_endian(volume)).map_err(io)?);
+    crate::files::write_atomically(path, &bytes).map_err(io)
 }
