@@ -398,3 +398,52 @@ fn kept_coarse_means_match_a_fresh_fit() {
     }
     assert_eq!(compared, image.len());
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+
+    /// No image, seed or region of interest makes the segmentation panic: tiny and flat grids,
+    /// NaN and infinite voxels, seeds anywhere.
+    #[test]
+    fn no_input_makes_segment_panic(
+        dims in proptest::array::uniform3(1usize..7),
+        values in proptest::collection::vec(
+            proptest::prop_oneof![
+                8 => -10.0f32..10.0,
+                1 => proptest::strategy::Just(f32::NAN),
+                1 => proptest::strategy::Just(f32::INFINITY),
+            ],
+            216,
+        ),
+        seed in proptest::array::uniform3(-0.2f64..1.2),
+        roi in proptest::option::of(proptest::array::uniform3(0.0f64..6.0)),
+        blob in 0.0f64..3.0,
+    ) {
+        let n = dims.iter().product::<usize>();
+        let mut image = Volume {
+            dims,
+            spacing: DVec3::new(0.5, 1.0, 2.0),
+            origin: DVec3::ZERO,
+            direction: glam::DMat3::IDENTITY,
+            data: values[..n].to_vec(),
+        };
+        // The seed anywhere in the grid's box and a little beyond, with a bright blob of
+        // `blob` mm around it, so that many cases get past the checks.
+        let extent = (DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64) - 1.0) * image.spacing;
+        let seed_at = DVec3::from_array(seed) * extent;
+        for v in 0..n {
+            let ijk = DVec3::new((v % dims[0]) as f64, ((v / dims[0]) % dims[1]) as f64, (v / (dims[0] * dims[1])) as f64);
+            if image.world(ijk).distance(seed_at) < blob {
+                image.data[v] += 40.0;
+            }
+        }
+        let roi = roi.map(|max| angioscope::segment::Roi { min: DVec3::ZERO, max: DVec3::from_array(max) });
+        let parameters = Parameters { max_iterations: 20, ..Parameters::default() };
+        for method in [Method::LocalizedHybrid, Method::ChanVese, Method::Hybrid { threshold: 1.0 }] {
+            if let Ok(s) = segment(&image, &[seed_at], roi, method, &parameters, &mut |_| {}) {
+                proptest::prop_assert_eq!(s.level_set.data.len(), n);
+                proptest::prop_assert!(s.level_set.data.iter().all(|v| v.is_finite()));
+            }
+        }
+    }
+}
