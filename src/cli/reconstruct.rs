@@ -116,7 +116,7 @@ pub fn run(args: Args) -> Result<()> {
         }],
     )?;
     let started = Instant::now();
-    let (volume, segmentation, seed, segmented) = if args.segment {
+    let (volume, segmentation, seed, segmented, edge) = if args.segment {
         let seeds = args.segmenting.all_seeds()?;
         let image = read_volume(&args.input)?;
         let (method, s) = args.segmenting.segment(&image, &seeds, &args.input)?;
@@ -124,7 +124,13 @@ pub fn run(args: Args) -> Result<()> {
         let positive = Segmentation::LevelSet {
             inside_negative: false,
         };
-        (s.level_set, positive, Some(seeds[0]), Some(notes))
+        (
+            s.level_set,
+            positive,
+            Some(seeds[0]),
+            Some(notes),
+            s.fractions,
+        )
     } else {
         if args.segmenting.any_option() {
             bail!(
@@ -138,7 +144,7 @@ pub fn run(args: Args) -> Result<()> {
         let volume = read_volume(&args.input)?;
         bar.finish_and_clear();
         let seed = args.segmenting.seed.first().copied();
-        (volume, args.segmentation.segmentation(), seed, None)
+        (volume, args.segmentation.segmentation(), seed, None, None)
     };
     let bar = stage("checking the segmentation");
     plausible(&volume, &segmentation).map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
@@ -189,7 +195,12 @@ pub fn run(args: Args) -> Result<()> {
         None => notes,
     };
     let bar = ProgressBar::new(1).with_message("skeleton and sections");
-    let fractions = (segmentation == Segmentation::Fraction).then_some(&volume);
+    // With --segment, the scan's intensities read as fractions near the wall, for the edge
+    // fit (`segment::forces::RegionForce::edge_fractions`).
+    let fractions = match &edge {
+        Some(edge) => Some(edge),
+        None => (segmentation == Segmentation::Fraction).then_some(&volume),
+    };
     let built = model(
         &distance,
         fractions,

@@ -114,6 +114,52 @@ impl RegionForce {
     }
 }
 
+impl RegionForce {
+    /// The image as the fractions of the lumen its voxels hold, at the end of a run of the
+    /// localized model: (I - b) / (l - b) clamped to 0..1 within the band, with l and b the
+    /// lumen's and the background's local levels away from the wall
+    /// ([`LocalFit::wall_levels`], a voxel deep); 1 deeper inside, 0 farther out, and 0 for
+    /// an outside voxel with no inside voxel among its 26 neighbours (a bright neighbour a
+    /// voxel away, which the segmentation left out, reads as background). A scan's intensity
+    /// near the wall is the lumen's fraction blurred, scaled by the local contrast: these are
+    /// the fractions the reconstruction fits its contours' edges to. `None` for the global
+    /// models.
+    pub fn edge_fractions(&self, level: &LevelSet, intensity: &[f32]) -> Option<Vec<f32>> {
+        let Model::Local(fit) = &self.model else {
+            return None;
+        };
+        let grid = level.grid;
+        let levels = fit.wall_levels(level, intensity, grid.spacing.max_element());
+        let (width, phi) = (level.width, &level.phi);
+        let near_inside = |v: usize| {
+            let [i, j, k] = grid.ijk(v);
+            let range = |n: usize, d: usize| n.saturating_sub(1)..=(n + 1).min(d - 1);
+            range(k, grid.dims[2]).any(|kk| {
+                range(j, grid.dims[1]).any(|jj| {
+                    range(i, grid.dims[0])
+                        .any(|ii| phi[ii + grid.dims[0] * (jj + grid.dims[1] * kk)] > 0.0)
+                })
+            })
+        };
+        let fraction = |v: usize| {
+            let p = phi[v];
+            if p >= width {
+                return 1.0;
+            }
+            if p <= -width || (p <= 0.0 && !near_inside(v)) {
+                return 0.0;
+            }
+            let [lumen, background] = levels.at(grid.ijk(v));
+            if lumen > background {
+                ((intensity[v] - background) / (lumen - background)).clamp(0.0, 1.0)
+            } else {
+                f32::from(p > 0.0)
+            }
+        };
+        Some((0..grid.len()).into_par_iter().map(fraction).collect())
+    }
+}
+
 /// Chan and Vese's c1, c2: the means of the image weighted by H(phi) and 1 - H(phi).
 fn global_means(level: &LevelSet, intensity: &[f32], eps: f32) -> [f32; 2] {
     let (inside, total, weight) = level

@@ -38,13 +38,16 @@ pub struct LocalFit {
     means: Option<[Vec<f32>; 2]>,
 }
 
-/// K * f1, K * f1^2, K * f2, K * f2^2 on the coarse grid.
+/// `N` fields on the coarse grid, read at fine voxels by [`Coarse::at`].
 #[derive(Clone, Debug)]
-pub struct Fits {
+pub struct Coarse<const N: usize> {
     factor: [usize; 3],
     coarse: [usize; 3],
-    values: [Vec<f32>; 4],
+    values: [Vec<f32>; N],
 }
+
+/// K * f1, K * f1^2, K * f2, K * f2^2.
+pub type Fits = Coarse<4>;
 
 impl LocalFit {
     pub fn new(fine: Grid, intensity: &[f32], sigma: f64) -> LocalFit {
@@ -202,10 +205,61 @@ impl LocalFit {
     }
 }
 
-impl Fits {
-    /// K * f1, K * f1^2, K * f2, K * f2^2 at fine voxel (i, j, k), trilinear between the
-    /// coarse cells' centres (clamped at the grid's faces).
-    pub fn at(&self, ijk: [usize; 3]) -> [f32; 4] {
+impl LocalFit {
+    /// The lumen's and the background's local levels at the end of a run: K-weighted means
+    /// of the image over the voxels more than `depth` mm inside the zero level, and over
+    /// those more than `depth` outside it that are darker than the lumen's level there (a
+    /// brighter neighbour is neither). Unlike f1 and f2, no voxel of the wall's blurred edge
+    /// is in either mean.
+    pub fn wall_levels(&self, level: &LevelSet, intensity: &[f32], depth: f32) -> Coarse<2> {
+        let phi = &level.phi;
+        let smoothed_mean = |value: &(dyn Fn(usize) -> f32 + Sync),
+                             weight: &(dyn Fn(usize) -> f32 + Sync),
+                             prior: f32| {
+            let mut sum = self.reduce(value);
+            let mut count = self.reduce(weight);
+            gaussian(
+                &mut sum,
+                self.coarse,
+                self.sigma,
+                KERNEL_TRUNCATION,
+                &|_| {},
+            );
+            gaussian(
+                &mut count,
+                self.coarse,
+                self.sigma,
+                KERNEL_TRUNCATION,
+                &|_| {},
+            );
+            sum.iter()
+                .zip(&count)
+                .map(|(s, c)| (s + PRIOR * prior) / (c + PRIOR))
+                .collect::<Vec<f32>>()
+        };
+        let inside = |v: usize| f32::from(phi[v] > depth);
+        let lumen = smoothed_mean(&|v| inside(v) * intensity[v], &inside, VESSEL);
+        let lumen_field = Coarse {
+            factor: self.factor,
+            coarse: self.coarse,
+            values: [lumen.clone()],
+        };
+        let outside = |v: usize| {
+            f32::from(phi[v] < -depth && intensity[v] < lumen_field.at(self.fine.ijk(v))[0])
+        };
+        let background = smoothed_mean(&|v| outside(v) * intensity[v], &outside, BACKGROUND);
+        Coarse {
+            factor: self.factor,
+            coarse: self.coarse,
+            values: [lumen, background],
+        }
+    }
+}
+
+impl<const N: usize> Coarse<N> {
+    /// The fields at fine voxel (i, j, k), trilinear between the coarse cells' centres
+    /// (clamped at the grid's faces).
+    pub fn at(&self, ijk: [usize; 3]) -> [f32; N] {
         let mut base = [0usize; 3];
         let mut t = [0.0f32; 3];
         for a in 0..3 {
@@ -215,7 +269,7 @@ impl Fits {
             t[a] = x - base[a] as f32;
         }
         let [cx, cy, _] = self.coarse;
-        let mut out = [0.0f32; 4];
+        let mut out = [0.0f32; N];
         for corner in 0..8 {
             let mut weight = 1.0;
             let mut index = [0usize; 3];

@@ -154,6 +154,9 @@ pub struct Segmented {
     pub setup_seconds: f64,
     /// Each iteration's band and time.
     pub costs: Vec<IterationCost>,
+    /// The wall as lumen fractions, for the reconstruction's edge fit (the localized model
+    /// only): see [`forces::RegionForce::edge_fractions`].
+    pub fractions: Option<Volume>,
 }
 
 /// What one iteration cost.
@@ -345,6 +348,15 @@ pub fn segment(
     level.reinitialise();
     let components = components::keep_seeded(&mut level, image, seeds);
     let volume = level.inside as f64 * voxel_volume;
+    let fractions = region
+        .edge_fractions(&level, &intensity)
+        .map(|data| Volume {
+            dims: image.dims,
+            spacing: image.spacing,
+            origin: image.origin,
+            direction: image.direction,
+            data,
+        });
     Ok(Segmented {
         level_set: Volume {
             dims: image.dims,
@@ -362,5 +374,6 @@ pub fn segment(
         band_voxels,
         setup_seconds,
         costs,
+        fractions,
     })
 }
