@@ -358,13 +358,7 @@ fn refuse(
     if count > 0 && count < inside.len() && share <= most {
         return Ok(());
     }
-    let (min, max) = volume
-        .data
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
-            (lo.min(v), hi.max(v))
-        });
+    let (min, max) = volume.finite_range();
     let segmentation = *segmentation;
     let hint = hint(volume, segmentation, min, max);
     Err(if count == 0 {

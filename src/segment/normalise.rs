@@ -90,13 +90,7 @@ impl Normalisation {
         if sample.is_empty() {
             return Err(IntensityError::NoFinite);
         }
-        let (lo, hi) = image
-            .data
-            .iter()
-            .filter(|v| v.is_finite())
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
-                (lo.min(v), hi.max(v))
-            });
+        let (lo, hi) = image.finite_range();
         if lo == hi {
             return Err(IntensityError::Constant(lo));
         }

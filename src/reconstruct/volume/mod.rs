@@ -50,6 +50,16 @@ impl Volume {
         self.len() == 0
     }
 
+    /// The least and greatest finite values, (inf, -inf) when none is finite.
+    pub fn finite_range(&self) -> (f32, f32) {
+        self.data
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            })
+    }
+
     /// The memory index of voxel (i, j, k).
     pub fn offset(&self, i: usize, j: usize, k: usize) -> usize {
         i + self.dims[0] * (j + self.dims[1] * k)
