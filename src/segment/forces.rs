@@ -5,7 +5,7 @@ use rayon::prelude::*;
 
 use super::KERNEL_TRUNCATION;
 use super::band::{Grid, LevelSet};
-use super::local::{LocalFit, heaviside};
+use super::local::{Coarse, LocalFit, heaviside};
 use super::normalise::{BACKGROUND, Normalisation, VESSEL};
 use super::{Method, Parameters};
 use crate::reconstruct::volume::smooth::gaussian;
@@ -52,6 +52,9 @@ pub struct RegionForce {
 #[derive(Clone, Debug)]
 enum Model {
     Local(LocalFit),
+    /// The localized model's last stage: the threshold halfway between the lumen's and the
+    /// background's local levels, with the fit they were measured by.
+    HalfMaximum(LocalFit, Coarse<2>),
     Global,
     /// The hybrid model's threshold, normalised.
     Threshold(f32),
@@ -105,6 +108,15 @@ impl RegionForce {
                     })
                     .collect()
             }
+            Model::HalfMaximum(_, levels) => level
+                .band
+                .par_iter()
+                .map(|&v| {
+                    let [lumen, background] = levels.at(level.grid.ijk(v));
+                    let contrast = (lumen - background).max(0.0);
+                    2.0 * contrast * (intensity[v] - 0.5 * (lumen + background))
+                })
+                .collect(),
             &mut Model::Threshold(threshold) => level
                 .band
                 .par_iter()
@@ -115,6 +127,23 @@ impl RegionForce {
 }
 
 impl RegionForce {
+    /// Turns the localized model's fitting force into its last stage's, the half-maximum
+    /// threshold of [`LocalFit::wall_levels`] as of `level`; false (and nothing changed) for
+    /// the other models. The fitting energy's equilibrium lies where the intensity is as far
+    /// from the inside's local mean as from the outside's, and those means hold the wall's
+    /// blurred edge; the half-maximum of the levels on either side of the edge is the wall
+    /// as a blurred step puts it, and as a wall is measured (full width at half maximum).
+    pub fn settle_on_half_maximum(&mut self, level: &LevelSet, intensity: &[f32]) -> bool {
+        let model = std::mem::replace(&mut self.model, Model::Global);
+        let Model::Local(fit) = model else {
+            self.model = model;
+            return false;
+        };
+        let levels = fit.wall_levels(level, intensity, level.grid.spacing.max_element());
+        self.model = Model::HalfMaximum(fit, levels);
+        true
+    }
+
     /// The image as the fractions of the lumen its voxels hold, at the end of a run of the
     /// localized model: (I - b) / (l - b) clamped to 0..1 within the band, with l and b the
     /// lumen's and the background's local levels away from the wall
@@ -125,7 +154,7 @@ impl RegionForce {
     /// the fractions the reconstruction fits its contours' edges to. `None` for the global
     /// models.
     pub fn edge_fractions(&self, level: &LevelSet, intensity: &[f32]) -> Option<Vec<f32>> {
-        let Model::Local(fit) = &self.model else {
+        let (Model::Local(fit) | Model::HalfMaximum(fit, _)) = &self.model else {
             return None;
         };
         let grid = level.grid;

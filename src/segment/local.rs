@@ -208,8 +208,8 @@ impl LocalFit {
 impl LocalFit {
     /// The lumen's and the background's local levels at the end of a run: K-weighted means
     /// of the image over the voxels more than `depth` mm inside the zero level, and over
-    /// those more than `depth` outside it that are darker than the lumen's level there (a
-    /// brighter neighbour is neither). Unlike f1 and f2, no voxel of the wall's blurred edge
+    /// those more than `depth` outside it that are darker than the lumen's level in their
+    /// coarse cell (a brighter neighbour is neither). Unlike f1 and f2, no voxel of the wall's blurred edge
     /// is in either mean.
     pub fn wall_levels(&self, level: &LevelSet, intensity: &[f32], depth: f32) -> Coarse<2> {
         let phi = &level.phi;
@@ -239,15 +239,11 @@ impl LocalFit {
         };
         let inside = |v: usize| f32::from(phi[v] > depth);
         let lumen = smoothed_mean(&|v| inside(v) * intensity[v], &inside, VESSEL);
-        let lumen_field = Coarse {
-            factor: self.factor,
-            coarse: self.coarse,
-            values: [lumen.clone()],
-        };
-        let outside = |v: usize| {
-            f32::from(phi[v] < -depth && intensity[v] < lumen_field.at(self.fine.ijk(v))[0])
-        };
-        let background = smoothed_mean(&|v| outside(v) * intensity[v], &outside, BACKGROUND);
+        let outside: Vec<f32> = (0..phi.len())
+            .into_par_iter()
+            .map(|v| f32::from(phi[v] < -depth && intensity[v] < lumen[self.cell_of(v)]))
+            .collect();
+        let background = smoothed_mean(&|v| outside[v] * intensity[v], &|v| outside[v], BACKGROUND);
         Coarse {
             factor: self.factor,
             coarse: self.coarse,

@@ -3,11 +3,14 @@
 //!
 //! A level set phi on the image's own grid, positive inside the vessel, is grown from the
 //! user's seeds. Each iteration is the thesis's five steps (eq. 3.18): reinitialise phi to a
-//! signed distance; the region force alpha delta_eps(phi) (-lambda1 e1 + lambda2 e2); reinitialise;
-//! the geodesic term beta delta_eps(phi) div(g grad phi). Only a narrow band around the zero level is
-//! evolved ([`band`]), so that an iteration's cost follows the vessel's surface; the local
-//! fitting functions, which are Gaussian convolutions of width sigma = 2 mm, are computed on a
-//! grid coarser than the image where sigma spans several of its voxels ([`local`]).
+//! signed distance; the region force alpha delta_eps(phi) (-lambda1 e1 + lambda2 e2);
+//! reinitialise; the geodesic term beta delta_eps(phi) div(g grad phi). Once the volume
+//! settles, the run goes on with the wall's half maximum as the region force
+//! ([`forces::RegionForce::settle_on_half_maximum`]) until it settles again. Only a narrow
+//! band around the zero level is evolved ([`band`]), so that an iteration's cost follows the
+//! vessel's surface; the local fitting functions, which are Gaussian convolutions of width
+//! sigma = 2 mm, are computed on a grid coarser than the image where sigma spans several of
+//! its voxels ([`local`]).
 //!
 //! Units: phi and every length are in mm; intensities are normalised ([`normalise`]) so that
 //! the image's median maps to 50 and the seeds' median to 200, which is the 8-bit-like scale at
@@ -301,49 +304,30 @@ pub fn segment(
     let mut region =
         forces::RegionForce::new(method, &normalisation, &intensity, &grid, parameters);
     let voxel_volume = image.spacing.element_product();
-    let mut volumes = Vec::with_capacity(parameters.max_iterations + 1);
-    volumes.push(level.inside as f64 * voxel_volume);
-    let mut converged = false;
-    let mut iterations = 0;
-    let mut band_voxels = 0;
     let setup_seconds = started.elapsed().as_secs_f64();
-    let mut costs = Vec::new();
-    while iterations < parameters.max_iterations {
-        let iteration = std::time::Instant::now();
-        let band = level.band.len();
-        iterations += 1;
-        band_voxels += band;
-        level.reinitialise();
-        let force = region.at_band(&mut level, &intensity);
-        level.region_step(&force, parameters);
-        level.reinitialise();
-        level.edge_step(&edge, parameters);
-        costs.push(IterationCost {
-            band,
-            seconds: iteration.elapsed().as_secs_f64(),
-        });
-        let volume = level.inside as f64 * voxel_volume;
-        volumes.push(volume);
-        let change = volumes
-            .len()
-            .checked_sub(parameters.window + 1)
-            .map_or(f64::INFINITY, |back| {
-                (volume - volumes[back]).abs() / volume.max(voxel_volume)
-            });
-        progress(Progress {
-            iteration: iterations,
-            max_iterations: parameters.max_iterations,
-            volume,
-            change,
-            band: level.band.len(),
-        });
-        if change < parameters.tolerance {
-            converged = true;
-            break;
-        }
-        if level.inside == 0 {
-            break;
-        }
+    let mut run = Run {
+        voxel_volume,
+        ..Run::default()
+    };
+    evolve(
+        &mut level,
+        &mut region,
+        &intensity,
+        &edge,
+        parameters,
+        &mut run,
+        progress,
+    );
+    if region.settle_on_half_maximum(&level, &intensity) {
+        evolve(
+            &mut level,
+            &mut region,
+            &intensity,
+            &edge,
+            parameters,
+            &mut run,
+            progress,
+        );
     }
     level.reinitialise();
     let components = components::keep_seeded(&mut level, image, seeds);
@@ -366,14 +350,80 @@ pub fn segment(
             data: level.phi,
         },
         band_width: f64::from(width),
-        iterations,
-        converged,
+        iterations: run.iterations,
+        converged: run.converged,
         volume,
         components,
         normalisation,
-        band_voxels,
+        band_voxels: run.band_voxels,
         setup_seconds,
-        costs,
+        costs: run.costs,
         fractions,
     })
+}
+
+/// What the evolution has done so far, over its stages.
+#[derive(Default)]
+struct Run {
+    /// mm^3.
+    voxel_volume: f64,
+    iterations: usize,
+    /// Whether the last stage settled.
+    converged: bool,
+    band_voxels: usize,
+    costs: Vec<IterationCost>,
+}
+
+/// Evolves `level` by the thesis's five steps (eq. 3.18) until the inside volume settles
+/// (`parameters.tolerance` over `parameters.window` iterations) or the run has done
+/// `parameters.max_iterations` in all.
+fn evolve(
+    level: &mut band::LevelSet,
+    region: &mut forces::RegionForce,
+    intensity: &[f32],
+    edge: &[f32],
+    parameters: &Parameters,
+    run: &mut Run,
+    progress: &mut dyn FnMut(Progress),
+) {
+    let voxel_volume = run.voxel_volume;
+    let mut volumes = vec![level.inside as f64 * voxel_volume];
+    run.converged = false;
+    while run.iterations < parameters.max_iterations {
+        let iteration = std::time::Instant::now();
+        let band = level.band.len();
+        run.iterations += 1;
+        run.band_voxels += band;
+        level.reinitialise();
+        let force = region.at_band(level, intensity);
+        level.region_step(&force, parameters);
+        level.reinitialise();
+        level.edge_step(edge, parameters);
+        run.costs.push(IterationCost {
+            band,
+            seconds: iteration.elapsed().as_secs_f64(),
+        });
+        let volume = level.inside as f64 * voxel_volume;
+        volumes.push(volume);
+        let change = volumes
+            .len()
+            .checked_sub(parameters.window + 1)
+            .map_or(f64::INFINITY, |back| {
+                (volume - volumes[back]).abs() / volume.max(voxel_volume)
+            });
+        progress(Progress {
+            iteration: run.iterations,
+            max_iterations: parameters.max_iterations,
+            volume,
+            change,
+            band: level.band.len(),
+        });
+        if change < parameters.tolerance {
+            run.converged = true;
+            return;
+        }
+        if level.inside == 0 {
+            return;
+        }
+    }
 }

@@ -110,11 +110,11 @@ fn segment_refusals_leave_nothing_written() {
 fn reconstruct_segment_goes_from_the_raw_image_to_a_scene_of_its_three_branches() {
     let dir = scratch("reconstruct");
     let scene = dir.join("aorta.ron");
-    // vmtk's segmented box, grown by 2 voxels.
+    // vmtk's segmented box (the centres of its first and last voxels along each axis).
     let o = command(
         "reconstruct",
         &[
-            "--roi=-240.9,-182.9,10.5:-203.9,-96.6,37.5",
+            "--roi=-239.2,-181.2,13.4:-205.6,-98.3,34.6",
             "-o",
             scene.to_str().unwrap(),
         ],
@@ -127,4 +127,18 @@ fn reconstruct_segment_goes_from_the_raw_image_to_a_scene_of_its_three_branches(
     );
     let loaded = angioscope::scene::load_scene(&scene).unwrap();
     assert_eq!(loaded.scene.branches.len(), 3, "{}", stderr(&o));
+    let o = angioscope(&[
+        "validate",
+        scene.to_str().unwrap(),
+        "--against",
+        "tests/data/vmtk-aorta/aorta-final-levelset.mha",
+        "--inside",
+        "negative",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let dice = summary["dice"].as_f64().unwrap();
+    eprintln!("reconstruct --segment --roi: Dice {dice:.4} against vmtk's level set");
+    assert!(dice >= 0.93, "{summary}");
 }

@@ -799,6 +799,9 @@ fn phantoms_segmented_from_their_scans_are_reconstructed_within_their_area() {
         if fit.worst_area >= 0.05 {
             over.push((name, fit.worst_area));
         }
+        // The crescent keeps its area (within 1%) but not its shape: its skeleton from the
+        // segmentation wanders across the section's arc, up to 0.75 mm off the axis, and the
+        // mean wall distance is 0.36 mm.
         if name != "crescent" {
             assert!(
                 fit.mean_distance < 0.05,
@@ -813,9 +816,5 @@ fn phantoms_segmented_from_their_scans_are_reconstructed_within_their_area() {
             );
         }
     }
-    // The crescent misses the 5% (docs/segmentation.md): the level set loses the ends of
-    // its horns, 1 mm thick at their tips (mean wall distance 0.33 mm), and a contour fitted
-    // where a horn is missing is far off (worst 60%). Every other phantom is within 3%.
-    let names: Vec<&str> = over.iter().map(|&(n, _)| n).collect();
-    assert_eq!(names, ["crescent"], "over 5%: {over:?}");
+    assert!(over.is_empty(), "over 5%: {over:?}");
 }

@@ -71,23 +71,27 @@ fn aorta_matches_vmtk_inside_its_box() {
         .expect("the reference reads");
     let truth: Vec<bool> = reference.data.iter().map(|&v| v < 0.0).collect();
     let ours: Vec<bool> = segmented.level_set.data.iter().map(|&v| v > 0.0).collect();
-    let within = bounding_box(&reference, &truth, 2);
-    let d = dice(&ours, &truth, &within);
+    let exact = dice(&ours, &truth, &bounding_box(&reference, &truth, 0));
+    let grown_box = bounding_box(&reference, &truth, 2);
+    let grown = dice(&ours, &truth, &grown_box);
     eprintln!(
-        "aorta: Dice {d:.4} in vmtk's box, {} iterations, converged {}, {:.0} mm3 in all",
+        "aorta: Dice {exact:.4} in vmtk's box, {grown:.4} in it grown by 2 voxels; {} \
+         iterations, converged {}, {:.0} mm3 in all",
         segmented.iterations, segmented.converged, segmented.volume
     );
     assert!(segmented.converged);
     assert_eq!(segmented.components.kept, 1, "{:?}", segmented.components);
-    // vmtk's segmentation is cut off a few voxels inside its box, where the vessels go on
-    // (about 1,000 voxels of ours in the grown box are beyond its cut ends), and the fitting
-    // model puts the wall 0.1-0.3 mm outside vmtk's on this image's wide MR edge (README,
-    // "Segmentation"): a Dice of 0.90, every voxel of vmtk's but a few inside ours.
     let both = ours.iter().zip(&truth).filter(|&(&a, &b)| a && b).count();
     let recall = both as f64 / truth.iter().filter(|&&t| t).count() as f64;
     eprintln!("aorta: {:.2}% of vmtk's voxels inside ours", 100.0 * recall);
-    assert!(recall >= 0.99, "recall {recall}");
-    assert!(d >= 0.89, "Dice {d}");
+    assert!(recall >= 0.98, "recall {recall}");
+    assert!(exact >= 0.95, "Dice {exact} in vmtk's box");
+    // vmtk's segmentation stops at its box, where the vessels go on: the grown box's margin
+    // holds the aorta's and both iliacs' continuations (docs/segmentation.md, "Measured").
+    assert!(
+        grown >= 0.92,
+        "Dice {grown} in vmtk's box grown by 2 voxels"
+    );
 }
 
 /// A phantom imaged as a scan with the issue's troubles (bias 0.5x to 1.5x, distractors, noise
@@ -249,12 +253,12 @@ fn a_ball_segments_to_its_half_level() {
     )
     .unwrap();
     assert!(s.converged);
-    // The ball's edge is linear over 1.5 mm, its half level at r = 6 mm. On an edge this wide
-    // and this curved the fitting model's wall lies a little outside the half level (README,
-    // "Segmentation": 6.12 mm when this was written).
+    // The ball's edge is linear over 1.5 mm, its half level at r = 6 mm: on an edge this wide
+    // and this curved the fitting model alone put the wall at 6.12 mm, and the last stage
+    // brings it to the half level (6.016 mm when this was written).
     let radius = (0.75 * s.volume / std::f64::consts::PI).cbrt();
     eprintln!("ball: radius {radius:.3} mm by volume");
-    assert!((radius - 6.0).abs() < 0.2, "radius {radius}");
+    assert!((radius - 6.0).abs() < 0.05, "radius {radius}");
     // phi is the signed distance near the wall: its value 2 mm outside the wall.
     let outside = s
         .level_set
