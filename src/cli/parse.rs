@@ -2,6 +2,15 @@
 
 use glam::DVec3;
 
+/// `--series UID`, for the commands that read an image.
+#[derive(clap::Args)]
+pub struct SeriesArg {
+    /// Of a DICOM directory holding several series, the one to read (its
+    /// SeriesInstanceUID; without it such a directory is refused with the list of its series).
+    #[arg(long, value_name = "UID")]
+    pub series: Option<String>,
+}
+
 /// `X,Y,Z`, three finite numbers.
 pub fn parse_point(text: &str) -> Result<DVec3, String> {
     let v: Vec<f64> = text

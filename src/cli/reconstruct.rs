@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use angioscope::files::{Output, check_outputs};
 use angioscope::reconstruct::distance::plausible;
 use angioscope::reconstruct::model::{ModelOptions, model};
-use angioscope::reconstruct::{Segmentation, Volume, read_volume, signed_distance};
+use angioscope::reconstruct::{Segmentation, Volume, read_volume_series, signed_distance};
 use angioscope::scene::save_scene;
 use anyhow::{Context, Result, anyhow, bail};
 use indicatif::ProgressBar;
@@ -57,9 +57,12 @@ impl SegmentationArgs {
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The segmentation: MetaImage (.mha, .mhd), NIfTI-1 (.nii, .nii.gz) or NRRD (.nrrd,
-    /// .nhdr). Without --label, --inside or --fraction, a binary mask (inside above 0.5).
+    /// The segmentation: MetaImage (.mha, .mhd), NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd,
+    /// .nhdr) or DICOM (a .dcm file or a directory of a series' files). Without --label,
+    /// --inside or --fraction, a binary mask (inside above 0.5).
     input: PathBuf,
+    #[command(flatten)]
+    series: super::parse::SeriesArg,
     #[command(flatten)]
     segmentation: SegmentationArgs,
     /// Segment the input, a raw CT/MR image, first (as `angioscope segment` does, from
@@ -118,7 +121,7 @@ pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let (volume, segmentation, seed, segmented, edge) = if args.segment {
         let seeds = args.segmenting.all_seeds()?;
-        let image = read_volume(&args.input)?;
+        let image = read_volume_series(&args.input, args.series.series.as_deref())?;
         let (method, s) = args.segmenting.segment(&image, &seeds, &args.input)?;
         let notes = super::segment::notes(method, &seeds, &s);
         let positive = Segmentation::LevelSet {
@@ -141,7 +144,7 @@ pub fn run(args: Args) -> Result<()> {
             bail!("one --seed only (where the probing sphere starts), unless --segment");
         }
         let bar = stage("reading the volume");
-        let volume = read_volume(&args.input)?;
+        let volume = read_volume_series(&args.input, args.series.series.as_deref())?;
         bar.finish_and_clear();
         let seed = args.segmenting.seed.first().copied();
         (volume, args.segmentation.segmentation(), seed, None, None)

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use angioscope::files::{Output, check_outputs};
 use angioscope::reconstruct::volume::{WRITTEN, write_volume};
-use angioscope::reconstruct::{Volume, read_volume};
+use angioscope::reconstruct::{Volume, read_volume_series};
 use angioscope::render::save_png;
 use angioscope::segment::preview::preview;
 use angioscope::segment::seeds::read_seeds;
@@ -184,8 +184,11 @@ pub fn notes(method: Method, seeds: &[DVec3], s: &Segmented) -> String {
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The image: MetaImage (.mha, .mhd), NIfTI-1 (.nii, .nii.gz) or NRRD (.nrrd, .nhdr).
+    /// The image: MetaImage (.mha, .mhd), NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd, .nhdr) or
+    /// DICOM (a .dcm file or a directory of a series' files).
     input: PathBuf,
+    #[command(flatten)]
+    series: super::parse::SeriesArg,
     #[command(flatten)]
     segmenting: SegmentArgs,
     /// Write a 0/1 label map instead of the level set.
@@ -220,7 +223,7 @@ pub fn run(args: Args) -> Result<()> {
     check_outputs(&[&args.input], &outputs)?;
     let seeds = args.segmenting.all_seeds()?;
     let started = Instant::now();
-    let image = read_volume(&args.input)?;
+    let image = read_volume_series(&args.input, args.series.series.as_deref())?;
     let (method, segmented) = args.segmenting.segment(&image, &seeds, &args.input)?;
     let out = if args.mask {
         Volume {

@@ -268,8 +268,7 @@ fn read_reference(path: &Path, frame: ReferenceFrame) -> Result<Reference> {
         .file_name()
         .map(|n| n.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    let volume = [".mha", ".mhd", ".nii", ".nii.gz", ".nrrd", ".nhdr"];
-    if volume.iter().any(|e| name.ends_with(e)) {
+    if angioscope::reconstruct::volume::is_volume(path) {
         return Ok(Reference::Volume(path.to_path_buf()));
     }
     let to_lps = |points: &mut Vec<DVec3>| {

@@ -17,4 +17,4 @@ pub mod volume;
 
 pub use distance::{DistanceError, Segmentation, signed_distance, signed_distance_f64};
 pub use fit::{FitError, FittedPolygon, SectionFit, fit_polygon, fit_polygon_over, level_offset};
-pub use volume::{Volume, VolumeError, read_volume};
+pub use volume::{Volume, VolumeError, read_volume, read_volume_series};

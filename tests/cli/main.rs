@@ -4,6 +4,7 @@
 mod common;
 
 mod cli;
+mod dicom_cli;
 mod outputs;
 mod reconstruct_cli;
 mod segment_cli;

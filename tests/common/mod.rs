@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod dicom;
+
 use angioscope::scene::{Branch, Field, Scene, Section, load_scene};
 use glam::{DVec2, DVec3};
 

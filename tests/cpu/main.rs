@@ -10,6 +10,7 @@ mod accel;
 mod area;
 mod collision;
 mod curvature_map;
+mod dicom;
 mod distance;
 mod explorer;
 mod field_properties;

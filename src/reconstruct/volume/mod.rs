@@ -4,13 +4,15 @@
 //! world directions of those axes. Voxel values are the voxels' centres' values.
 //!
 //! [`read_volume`] reads MetaImage ([`metaimage`]), NIfTI-1 ([`nifti`]) and NRRD ([`nrrd`])
-//! files into a [`Volume`], every value converted to `f32` and every geometry brought to ITK's
-//! LPS frame. The readers are written here rather than taken from a crate: no well-kept Rust
+//! files, and DICOM series ([`dicom`], through dicom-rs), into a [`Volume`], every value
+//! converted to `f32` and every geometry brought to ITK's LPS frame. The first three readers
+//! are written here rather than taken from a crate: no well-kept Rust
 //! crate reads MetaImage or NRRD with ITK's LPS geometry, and nifti-rs brings ndarray and
 //! leaves the RAS/LPS frame and the sform/qform choice to the caller. Each reader parses its
 //! header into a plain struct, then reads the data; none panics on any input, and each error
 //! names the file (and, for a header field, its line).
 
+pub mod dicom;
 pub mod metaimage;
 pub mod nifti;
 pub mod nrrd;
@@ -204,7 +206,8 @@ pub enum VolumeError {
     Invalid { path: PathBuf, message: String },
     /// The file's name ends in none of the extensions [`read_volume`] knows.
     #[error(
-        "{}: unknown volume format (expected .mha, .mhd, .nii, .nii.gz, .nrrd or .nhdr)",
+        "{}: unknown volume format (expected .mha, .mhd, .nii, .nii.gz, .nrrd, .nhdr, a DICOM \
+         file .dcm or a directory of DICOM files)",
         path.display()
     )]
     UnknownFormat { path: PathBuf },
@@ -228,9 +231,29 @@ impl VolumeError {
 }
 
 /// Reads the volume at `path`, choosing the format by its extension (case-insensitive):
-/// `.mha`/`.mhd` MetaImage, `.nii`/`.nii.gz` NIfTI-1, `.nrrd`/`.nhdr` NRRD. The result is in
-/// ITK's LPS frame whatever the file's own frame.
+/// `.mha`/`.mhd` MetaImage, `.nii`/`.nii.gz` NIfTI-1, `.nrrd`/`.nhdr` NRRD, `.dcm` or a
+/// directory DICOM (a directory must hold one series). The result is in ITK's LPS frame
+/// whatever the file's own frame.
 pub fn read_volume(path: &Path) -> Result<Volume, VolumeError> {
+    read_volume_series(path, None)
+}
+
+/// Whether [`read_volume`] reads `path` (by its extension, or as a DICOM directory).
+pub fn is_volume(path: &Path) -> bool {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let extensions = [".mha", ".mhd", ".nii", ".nii.gz", ".nrrd", ".nhdr"];
+    dicom::is_dicom(path) || extensions.iter().any(|e| name.ends_with(e))
+}
+
+/// [`read_volume`], with `series` choosing a DICOM series by its SeriesInstanceUID where a
+/// directory holds several (ignored by the other formats).
+pub fn read_volume_series(path: &Path, series: Option<&str>) -> Result<Volume, VolumeError> {
+    if dicom::is_dicom(path) {
+        return dicom::read(path, series);
+    }
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().to_ascii_lowercase())
