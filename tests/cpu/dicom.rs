@@ -198,3 +198,42 @@ fn a_missing_slice_a_tilt_and_no_image_are_refused() {
         );
     }
 }
+
+/// Bytes of a two-slice series overwritten at random (header, attributes, pixel data), 400
+/// times: every one reads or is refused, none panics, and none makes dicom-rs allocate a
+/// corrupted length (each read takes milliseconds; an unchecked one took a second).
+#[test]
+fn corrupted_files_are_refused_without_a_panic() {
+    let image = slab(&aorta(), 2);
+    let dir = scratch("corrupt");
+    let files = write_series(
+        &image,
+        &dir,
+        &SeriesOptions::covering(&image, "1.2.826.0.1.3680043.10.9"),
+    );
+    let originals: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(f).unwrap()).collect();
+    let mut next = crate::common::xorshift(0x5DEE_CE66_D1CE_4E5B);
+    let (mut read, mut refused) = (0, 0);
+    for _ in 0..400 {
+        let which = (next() % 2) as usize;
+        let mut bytes = originals[which].clone();
+        // Mostly the first kilobyte, where the attributes are.
+        for _ in 0..1 + next() % 8 {
+            let at = if next().is_multiple_of(4) {
+                next() as usize % bytes.len()
+            } else {
+                next() as usize % 1024
+            };
+            bytes[at] = next() as u8;
+        }
+        std::fs::write(&files[which], &bytes).unwrap();
+        match std::panic::catch_unwind(|| read_volume(&dir)) {
+            Ok(Ok(_)) => read += 1,
+            Ok(Err(_)) => refused += 1,
+            Err(_) => panic!("a corrupted file panicked the reader"),
+        }
+        std::fs::write(&files[which], &originals[which]).unwrap();
+    }
+    eprintln!("corrupted series: {read} read, {refused} refused");
+    assert!(refused > 100, "{refused} refused");
+}
