@@ -8,7 +8,8 @@
 //! - [`render`]: the field on the GPU, the raymarched inside view and overview.
 //! - [`app`]: the explorer: its state, input, panels and window.
 //! - [`record`]: fly-through recordings, headless, to video or PNG frames.
-//! - [`reconstruct`]: models from segmented images.
+//! - [`reconstruct`]: models from segmented images; [`import`]: models from other programs'
+//!   vessel models (SimVascular's paths and contours).
 //! - [`files`]: inputs read and outputs written without loss; [`budget`]: the memory an input
 //!   may take.
 
@@ -18,6 +19,7 @@ pub mod budget;
 pub mod field;
 pub mod files;
 pub mod geometry;
+pub mod import;
 pub mod navigation;
 pub mod phantom;
 pub mod reconstruct;

@@ -6,6 +6,7 @@ mod check;
 mod export_mesh;
 mod field;
 mod generate;
+mod import_simvascular;
 mod info;
 mod parse;
 mod reconstruct;
@@ -68,6 +69,9 @@ enum Command {
     /// A scene from a segmented CT/MR volume (mask, label map or level set).
     #[command(allow_negative_numbers = true)]
     Reconstruct(reconstruct::Args),
+    /// A scene from a SimVascular project's paths (.pth) and contour groups (.ctgr).
+    #[command(name = "import-simvascular")]
+    ImportSimvascular(import_simvascular::Args),
     /// Segment the vessels of a raw CT/MR angiogram from seed points (a level set).
     #[command(allow_negative_numbers = true)]
     Segment(segment::Args),
@@ -98,6 +102,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(Command::Area(a)) => area::run(a),
         Some(Command::Render(a)) => render::run(a),
         Some(Command::Segment(a)) => segment::run(a),
+        Some(Command::ImportSimvascular(a)) => import_simvascular::run(a),
         Some(Command::Record(a)) => record::run(a),
         Some(Command::Reconstruct(a)) => reconstruct::run(a),
         Some(Command::Bench(a)) => bench::run(a),

@@ -167,6 +167,16 @@ impl Centerline {
         self.length
     }
 
+    /// The arc length at each of [`Centerline::points`], in order: 0 at the first, the
+    /// length at the last.
+    pub fn point_arc_lengths(&self) -> Vec<f64> {
+        let starts = self
+            .segments
+            .iter()
+            .map(|seg| self.leaves[seg.first_leaf].s0);
+        starts.chain([self.length]).collect()
+    }
+
     /// The chord-length spline parameter at arc length s (in [0, sum of chord lengths]),
     /// solved to 1e-12 relative to the local table step.
     pub fn param(&self, s: f64) -> f64 {

@@ -88,7 +88,7 @@ fn double_reflection(prev: &Frame, point: DVec3, tangent: DVec3) -> DVec3 {
 
 /// `n` with its component along the unit `t` removed, normalised; [`any_normal`] where that
 /// component is all of `n` but 1e-9 of its length, or `n` is zero or not finite.
-fn orthonormalise(n: DVec3, t: DVec3) -> DVec3 {
+pub fn orthonormalise(n: DVec3, t: DVec3) -> DVec3 {
     let p = n - n.dot(t) * t;
     let n = if p.length() > 1e-9 * n.length() {
         p.try_normalize().unwrap_or_else(|| any_normal(t))

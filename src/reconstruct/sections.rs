@@ -19,6 +19,10 @@ pub struct Knot {
     /// The lumen's boundary in the knot's plane, (u, v) along (normal, binormal), dense.
     pub contour: Vec<DVec2>,
     pub fit: SectionFit,
+    /// The interval (a, b) along the tangent its section's weight covers, mm, a < 0 < b;
+    /// `None` for the layout's uniform (-spacing / 2, spacing / 2). Knots at uneven places
+    /// (contours drawn by hand) reach halfway to each neighbour.
+    pub extent: Option<(f64, f64)>,
 }
 
 /// How knots at a uniform spacing become sections.
@@ -26,8 +30,10 @@ pub struct Knot {
 pub struct Layout {
     pub field: Field,
     /// Knot spacing along the branch, mm: extents (-d/2, d/2) abut, a partition of unity.
+    /// Knots with an extent of their own ([`Knot::extent`]) do not use it.
     pub spacing: f64,
-    /// Falloff delta_t as a fraction of the spacing.
+    /// Falloff delta_t as a fraction of the spacing; a knot with its own extent (a, b) falls
+    /// off over this fraction of 2 min(-a, b), twice its nearer half-extent.
     pub falloff: f64,
     /// Whether a fit that does not converge is an error (designed contours: the phantoms)
     /// or keeps the closest polygon ([`fit_polygon_closest`]: contours from images).
@@ -84,10 +90,14 @@ impl Knot {
                 vertices,
                 tolerance: 1e-5,
             },
+            extent: None,
         }
     }
 
     fn section(&self, polygon: Vec<DVec2>, layout: &Layout) -> Section {
+        let extent = self
+            .extent
+            .unwrap_or((-0.5 * layout.spacing, 0.5 * layout.spacing));
         Section {
             s: self.s,
             center: self.frame.point.into(),
@@ -95,8 +105,8 @@ impl Knot {
             normal: self.frame.normal.into(),
             polygon: polygon.into_iter().map(Into::into).collect(),
             smoothing: self.fit.smoothing,
-            extent: (-0.5 * layout.spacing, 0.5 * layout.spacing),
-            falloff: layout.falloff * layout.spacing,
+            extent,
+            falloff: layout.falloff * 2.0 * (-extent.0).min(extent.1),
         }
     }
 

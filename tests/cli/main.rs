@@ -7,3 +7,4 @@ mod cli;
 mod outputs;
 mod reconstruct_cli;
 mod segment_cli;
+mod simvascular_cli;

@@ -25,5 +25,6 @@ mod phantoms;
 mod reconstruct;
 mod scene_load;
 mod segment;
+mod simvascular;
 mod validate;
 mod volume;

@@ -5,12 +5,13 @@ use crate::common;
 
 use angioscope::analysis::{AreaCurve, Lesion, LesionConfig, LesionKind, area_curve, find_lesions};
 use angioscope::field::VesselField;
+use angioscope::scene::Scene;
 
 /// Samples this close to a branch's free end are shaped by its cap, not by its lumen.
 const END_MARGIN: f64 = 3.0;
 
 /// (branch, s, area) of `scenes/NAME.truth.csv`.
-fn truth(name: &str) -> Vec<(usize, f64, f64)> {
+pub(crate) fn truth(name: &str) -> Vec<(usize, f64, f64)> {
     let path = format!("{}/scenes/{name}.truth.csv", env!("CARGO_MANIFEST_DIR"));
     std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("{path}: {e}"))
@@ -39,9 +40,19 @@ fn curves(name: &str) -> Vec<AreaCurve> {
 /// diameter from a junction (a sample the junction test flags, or a branch end where
 /// children start), and at least END_MARGIN from a free end.
 fn worst_error(name: &str) -> (f64, usize, f64, usize) {
-    let scene = common::scene(name);
-    let truth = truth(name);
-    let curves = curves(name);
+    worst_area_error(&common::scene(name), &truth(name))
+}
+
+/// As [`worst_error`], for any `scene` against the (branch, s, area) rows of `truth`:
+/// (error, branch, s, samples compared).
+pub(crate) fn worst_area_error(
+    scene: &Scene,
+    truth: &[(usize, f64, f64)],
+) -> (f64, usize, f64, usize) {
+    let field = VesselField::new(scene).unwrap();
+    let curves: Vec<AreaCurve> = (0..scene.branches.len())
+        .map(|b| area_curve(&field, scene, b, 0.25).unwrap())
+        .collect();
     let mut worst: (f64, usize, f64, usize) = (0.0, 0, 0.0, 0);
     for c in &curves {
         let has_child = scene.branches.iter().any(|b| b.parent == Some(c.branch));
