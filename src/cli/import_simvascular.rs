@@ -100,14 +100,6 @@ pub fn run(args: Args) -> Result<()> {
         options.smoothing,
         options.falloff,
     );
-    eprintln!(
-        "units: {} ({})",
-        units.symbol(),
-        match units {
-            Units::Millimetres => "coordinates taken as millimetres",
-            Units::Centimetres => "coordinates multiplied by 10 to millimetres",
-        }
-    );
     let imported = import(&paths, &groups, units, &options, &name, notes)?;
     let text = write_scene(&imported.scene);
     let shown = args.output.display().to_string();
@@ -116,9 +108,14 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("cannot write {shown}"))?;
     let scene = &imported.scene;
     eprintln!(
-        "{shown}: {} branches, {} sections",
+        "{shown}: {} branches, {} sections; units: {} ({})",
         scene.branches.len(),
-        scene.section_count()
+        scene.section_count(),
+        units.symbol(),
+        match units {
+            Units::Millimetres => "coordinates taken as millimetres",
+            Units::Centimetres => "coordinates multiplied by 10 to millimetres",
+        }
     );
     for (b, ((branch, report), gf)) in scene
         .branches

@@ -1,7 +1,7 @@
 //! `angioscope import-simvascular`, the real binary: the format samples import into a scene
 //! that `check` and `info` accept; bad files (truncated, a coordinate that is not a number
-//! or not finite, a contour of 2 points, a contour on a path point the path lacks, a
-//! contour on no path, a group on a path not given with too few contours to draw one
+//! or not finite, a contour of 2 points, a contour on a path point the path lacks or where
+//! its path does not pass, a contour on no path, a group on a path not given with too few contours to draw one
 //! through) exit 1 naming the file and line, without a panic, leaving no output (and an
 //! existing one byte for byte); `--units` is required.
 
@@ -177,13 +177,27 @@ fn bad_files_exit_1_naming_the_file_and_line() {
         Some(6),
         "has 2 distinct contour points; at least 3 are needed",
     );
-    // test-path.pth renamed aorta.pth: circle.ctgr's path by name, 100 points, not 204.
+    // test-path.pth renamed aorta.pth is circle.ctgr's path by name: its 100 points are
+    // not the aorta's, and have no point 500.
     refused(
-        "out-of-range",
+        "another-path",
         &[("aorta.pth", pth.clone()), ("circle.ctgr", ctgr.clone())],
         "circle.ctgr",
         Some(6),
-        "the contour is on path point 53, but",
+        "the contour's path point 53 is at (-4.967084, -6.373422, 99.766345), but",
+    );
+    refused(
+        "out-of-range",
+        &[
+            ("aorta.pth", pth.clone()),
+            (
+                "circle.ctgr",
+                ctgr.replacen("<path_point id=\"53\">", "<path_point id=\"500\">", 1),
+            ),
+        ],
+        "circle.ctgr",
+        Some(6),
+        "the contour is on path point 500, but",
     );
     // A contour on no path point.
     let no_point = {
