@@ -13,10 +13,15 @@
 //! abut; its smoothing is a fraction of the contour's hydraulic radius 2A/P.
 //!
 //! Pairing: a group names its path by `path_name` (the path file's stem) and `path_id` (the
-//! `<path id>`). A group with neither is paired with the path given at its own position; so
-//! is one whose name or id several of the given paths share. A group whose path is not
-//! given at all is drawn on the path points its contours carry (each contour holds a copy of
-//! the path point it lies on): the centreline then runs through its contours' centres.
+//! `<path id>`); the name decides, then the id. A group with neither is paired with the path
+//! given at its own position; so is one whose name or id several of the given paths share,
+//! where the path at its position is one of them (else the first of them). A group whose
+//! path is not given at all is drawn on the path points its contours carry (each contour
+//! holds a copy of the path point it lies on): the centreline then runs through those
+//! points. A contour is placed at its path's point of the same id, which must be where the
+//! contour's copy says (to 1e-6 of the coordinates): else the group was drawn on another
+//! path, and that is an error. A contour that crosses itself in its plane, or encloses no
+//! area there, is left out and reported.
 //!
 //! Parents: in the order the groups are given, a branch whose centreline starts inside the
 //! lumen of the branches before it (F > 0 there) is the child of the one whose own field is
