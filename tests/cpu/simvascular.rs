@@ -145,8 +145,11 @@ fn path_point(id: usize, pos: DVec3, tangent: DVec3, rotation: DVec3, scale: f64
 /// The SimVascular project of phantom `name`, coordinates times `scale` (1 for mm, 0.1 for
 /// cm): per branch a path through its knots (the committed scene's section centres, with
 /// their tangents and normals as rotations) and a contour group with, at every path point,
-/// the designed lumen there as 48 points in world coordinates. Files (name, text).
-fn phantom_project(name: &str, scale: f64) -> (Vec<(String, String)>, Vec<(String, String)>) {
+/// the designed lumen there as 48 points in world coordinates: (paths, groups).
+/// Files as (name, text).
+type Files = Vec<(String, String)>;
+
+fn phantom_project(name: &str, scale: f64) -> (Files, Files) {
     let scene = common::scene(name);
     let design = design(name).unwrap();
     let (mut paths, mut groups) = (Vec::new(), Vec::new());
