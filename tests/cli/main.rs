@@ -8,3 +8,4 @@ mod dicom_cli;
 mod outputs;
 mod reconstruct_cli;
 mod segment_cli;
+mod simvascular_cli;
