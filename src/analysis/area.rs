@@ -408,6 +408,8 @@ fn level_tangent(g: DVec2) -> DVec2 {
 pub struct AreaSample {
     /// Arc length along the centreline, mm.
     pub s: f64,
+    /// The centreline point the section is centred on, world mm (the scene's frame).
+    pub point: [f64; 3],
     /// A(s), mm^2; 0 unless valid.
     pub area: f64,
     /// Circle-equivalent diameter 2 sqrt(A / pi), mm.
@@ -422,9 +424,10 @@ pub struct AreaSample {
 }
 
 impl AreaSample {
-    fn new(s: f64, cross: &CrossSection, junction: bool) -> AreaSample {
+    fn new(s: f64, point: DVec3, cross: &CrossSection, junction: bool) -> AreaSample {
         AreaSample {
             s,
+            point: point.to_array(),
             area: cross.area,
             ce_diameter: 2.0 * (cross.area / std::f64::consts::PI).sqrt(),
             feret_min: cross.feret_min,
@@ -513,7 +516,7 @@ pub fn area_curve(
         .map(|(&s, frame)| {
             let cross = cross_section(field, &centerline, frame, s);
             let junction = cross.is_valid() && cross.is_junction(field, branch);
-            AreaSample::new(s, &cross, junction)
+            AreaSample::new(s, centerline.point(s), &cross, junction)
         })
         .collect();
     Ok(AreaCurve {

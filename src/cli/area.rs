@@ -4,8 +4,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use angioscope::analysis::area::DEFAULT_STEP;
+use angioscope::analysis::lesions::{Trend, healthy_trend};
 use angioscope::analysis::{
-    AreaCurve, Lesion, LesionConfig, LesionKind, area_curve, find_lesions, plot_area,
+    AreaCurve, Lesion, LesionConfig, LesionKind, area_curve, branch_centerline, find_lesions,
+    plot_area,
 };
 use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs, write_atomically};
@@ -19,13 +21,14 @@ use serde::Serialize;
 pub struct Args {
     /// Scene file (.ron); the embedded default scene without it.
     file: Option<PathBuf>,
-    /// Only this branch (index, as `info` lists them).
+    /// Only this branch: its index, as `info` lists them, or its name.
     #[arg(long)]
-    branch: Option<usize>,
+    branch: Option<String>,
     /// Sample spacing along the centreline, mm.
     #[arg(long, default_value_t = DEFAULT_STEP)]
     step: f64,
-    /// Write every sample as CSV (`-` for stdout): branch,s,area,ce_diameter,feret_min,feret_max.
+    /// Write every sample as CSV (`-` for stdout): branch, name, s, x, y, z, area,
+    /// ce_diameter, feret_min, feret_max, area_stenosis, ce_diameter_stenosis, junction.
     #[arg(long)]
     csv: Option<PathBuf>,
     /// Plot area and diameter against s, lesions marked (.png or .svg).
@@ -36,12 +39,57 @@ pub struct Args {
     json: bool,
 }
 
-/// One branch's area curve and the lesions found on it.
+/// One branch's area curve, its healthy trend and the lesions found on it.
 #[derive(Serialize)]
 pub struct BranchArea {
     #[serde(flatten)]
     pub curve: AreaCurve,
-    pub lesions: Vec<Lesion>,
+    /// The healthy diameter trend every percentage is relative to (`None` with fewer than two
+    /// samples away from junctions).
+    pub trend: Option<Trend>,
+    pub lesions: Vec<PlacedLesion>,
+}
+
+/// A lesion with where it is: its branch and its extreme's world point.
+#[derive(Serialize)]
+pub struct PlacedLesion {
+    #[serde(flatten)]
+    pub lesion: Lesion,
+    pub branch: usize,
+    pub branch_name: String,
+    /// The centreline point at `s`, world mm (the scene's frame).
+    pub point: [f64; 3],
+}
+
+/// The branch `--branch` names: an index, else a name (exactly one branch must have it).
+pub fn branch_by_name(scene: &Scene, text: &str) -> Result<usize> {
+    let count = scene.branches.len();
+    if let Ok(b) = text.parse::<usize>() {
+        if b >= count {
+            bail!(
+                "--branch {b}: the scene has {count} branches (0..{})",
+                count.saturating_sub(1)
+            );
+        }
+        return Ok(b);
+    }
+    let named: Vec<usize> = (0..count)
+        .filter(|&b| scene.branches[b].name == text)
+        .collect();
+    match named[..] {
+        [b] => Ok(b),
+        [] => bail!(
+            "--branch \"{text}\": no branch has that name; the scene's branches: {}",
+            scene
+                .branches
+                .iter()
+                .enumerate()
+                .map(|(b, x)| format!("{b} \"{}\"", x.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        _ => bail!("--branch \"{text}\": branches {named:?} all have that name; give the index"),
+    }
 }
 
 /// Area curves of `branches` (all when `None`) at `step` mm, with a progress bar.
@@ -55,11 +103,6 @@ pub fn measure(
         bail!("--step {step} must be a positive number of mm");
     }
     let ids: Vec<usize> = match branches {
-        Some(b) if b >= scene.branches.len() => bail!(
-            "--branch {b}: the scene has {} branches (0..{})",
-            scene.branches.len(),
-            scene.branches.len() - 1
-        ),
         Some(b) => vec![b],
         None => (0..scene.branches.len()).collect(),
     };
@@ -77,9 +120,23 @@ pub fn measure(
             let name = &scene.branches[b].name;
             let curve = area_curve(field, scene, b, step)
                 .with_context(|| format!("branch {b} \"{name}\""))?;
-            let lesions = find_lesions(&curve, &LesionConfig::default());
+            let config = LesionConfig::default();
+            let centerline = branch_centerline(scene, b)?;
+            let lesions = find_lesions(&curve, &config)
+                .into_iter()
+                .map(|lesion| PlacedLesion {
+                    point: centerline.point(lesion.s).to_array(),
+                    lesion,
+                    branch: b,
+                    branch_name: name.clone(),
+                })
+                .collect();
             bar.inc(1);
-            Ok(BranchArea { curve, lesions })
+            Ok(BranchArea {
+                trend: healthy_trend(&curve, &config),
+                curve,
+                lesions,
+            })
         })
         .collect::<Result<Vec<_>>>();
     bar.finish_and_clear();
@@ -105,7 +162,12 @@ pub fn run(args: Args) -> Result<()> {
     let inputs: Vec<&Path> = args.file.as_deref().into_iter().collect();
     check_outputs(&inputs, &outputs)?;
     let (scene, field) = super::open(args.file.as_deref())?;
-    let areas = measure(&scene, &field, args.branch, args.step)?;
+    let branch = args
+        .branch
+        .as_deref()
+        .map(|b| branch_by_name(&scene, b))
+        .transpose()?;
+    let areas = measure(&scene, &field, branch, args.step)?;
     if let Some(path) = &args.csv {
         let text = csv(&areas);
         if path.as_os_str() == "-" {
@@ -117,9 +179,14 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     if let Some(path) = &args.plot {
+        let lesions: Vec<Vec<Lesion>> = areas
+            .iter()
+            .map(|a| a.lesions.iter().map(|l| l.lesion.clone()).collect())
+            .collect();
         let curves: Vec<_> = areas
             .iter()
-            .map(|a| (a.curve.name.as_str(), &a.curve, a.lesions.as_slice()))
+            .zip(&lesions)
+            .map(|(a, l)| (a.curve.name.as_str(), &a.curve, l.as_slice()))
             .collect();
         plot_area(&curves, path)?;
         eprintln!("wrote {}", path.display());
@@ -136,15 +203,39 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Every sample, CSV, columns `branch,s,area,ce_diameter,feret_min,feret_max`.
+/// The CSV's columns: those of 3D Slicer's Cross-Section Analysis table (distance, CE
+/// diameter, area, stenosis by area and by CE diameter, junction), with the branch, its name
+/// and the sample's world point (the scene's frame, LPS) first.
+pub const CSV_HEADER: &str = "branch,name,s,x,y,z,area,ce_diameter,feret_min,feret_max,\
+                              area_stenosis,ce_diameter_stenosis,junction";
+
+/// Every valid sample, CSV ([`CSV_HEADER`]). The stenoses are relative to the branch's
+/// healthy trend (negative where the lumen is wider), empty without one; a name is quoted
+/// as RFC 4180 quotes it.
 fn csv(areas: &[BranchArea]) -> String {
-    let mut out = String::from("branch,s,area,ce_diameter,feret_min,feret_max\n");
+    let mut out = format!("{CSV_HEADER}\n");
     for a in areas {
+        let name = format!("\"{}\"", a.curve.name.replace('"', "\"\""));
         for p in a.curve.samples.iter().filter(|p| p.valid) {
+            let (by_area, by_diameter) = a.trend.map_or((String::new(), String::new()), |t| {
+                let d = t.diameter(p.s);
+                let reference_area = std::f64::consts::FRAC_PI_4 * d * d;
+                (
+                    format!("{}", 1.0 - p.area / reference_area),
+                    format!("{}", 1.0 - p.ce_diameter / d),
+                )
+            });
+            let [x, y, z] = p.point;
             let _ = writeln!(
                 out,
-                "{},{},{},{},{},{}",
-                a.curve.branch, p.s, p.area, p.ce_diameter, p.feret_min, p.feret_max
+                "{},{name},{},{x},{y},{z},{},{},{},{},{by_area},{by_diameter},{}",
+                a.curve.branch,
+                p.s,
+                p.area,
+                p.ce_diameter,
+                p.feret_min,
+                p.feret_max,
+                u8::from(p.junction)
             );
         }
     }
@@ -214,7 +305,7 @@ pub fn table(areas: &[BranchArea]) -> String {
             let _ = writeln!(out, "  no lesions");
         }
         for l in &a.lesions {
-            let _ = writeln!(out, "  {}", describe(l));
+            let _ = writeln!(out, "  {}", describe(&l.lesion));
         }
     }
     out

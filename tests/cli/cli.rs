@@ -129,19 +129,45 @@ fn area_writes_csv_json_and_plots() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("branch,s,area,ce_diameter,feret_min,feret_max")
+        Some(
+            "branch,name,s,x,y,z,area,ce_diameter,feret_min,feret_max,area_stenosis,\
+             ce_diameter_stenosis,junction"
+        )
     );
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
         .collect();
+    let number = |row: &[String], column: usize| row[column].parse::<f64>().unwrap();
     assert!(
         rows.len() > 240,
         "{} rows at 0.25 mm over 60 mm",
         rows.len()
     );
+    assert!(rows.windows(2).all(|w| {
+        let (a, b) = (number(&w[0], 2), number(&w[1], 2));
+        (b - a - 0.25).abs() < 1e-9 || b == 60.0
+    }));
+    // Each sample's world point is the centreline's at its s, and the stenosis columns read
+    // the designed 70% at the narrowest sample.
+    let scene = angioscope::scene::load_scene("scenes/stenosis.ron".as_ref())
+        .unwrap()
+        .scene;
+    let line = angioscope::analysis::branch_centerline(&scene, 0).unwrap();
+    for row in &rows {
+        assert_eq!(row[1], "\"stenosis\"");
+        let p = glam::DVec3::new(number(row, 3), number(row, 4), number(row, 5));
+        assert!(p.distance(line.point(number(row, 2))) < 1e-9, "{row:?}");
+    }
+    let narrowest = rows
+        .iter()
+        .min_by(|a, b| number(a, 6).total_cmp(&number(b, 6)))
+        .unwrap();
+    assert!((number(narrowest, 2) - 30.0).abs() < 0.5, "{narrowest:?}");
+    assert!((number(narrowest, 10) - 0.7).abs() < 0.02, "{narrowest:?}");
+    let by_diameter = number(narrowest, 11);
     assert!(
-        rows.windows(2)
-            .all(|w| (w[1][1] - w[0][1] - 0.25).abs() < 1e-9 || w[1][1] == 60.0)
+        (by_diameter - (1.0 - (0.3f64).sqrt())).abs() < 0.02,
+        "{narrowest:?}"
     );
     let png_bytes = std::fs::read(&png).unwrap();
     assert!(png_bytes.starts_with(b"\x89PNG\r\n\x1a\n") && png_bytes.len() > 10_000);
@@ -162,11 +188,23 @@ fn area_writes_csv_json_and_plots() {
     let pct = lesion["area_stenosis"].as_f64().unwrap();
     assert!((pct - 0.7).abs() < 0.02, "{pct}");
     assert!(lesion["start"].as_f64().unwrap() < 30.0 && lesion["end"].as_f64().unwrap() > 30.0);
+    assert_eq!(lesion["branch"], 0);
+    assert_eq!(lesion["branch_name"], "stenosis");
+    let at: Vec<f64> = lesion["point"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let s = lesion["s"].as_f64().unwrap();
+    assert!(glam::DVec3::from_slice(&at).distance(line.point(s)) < 1e-9);
+    let trend = &v["branches"][0]["trend"];
+    assert!(trend["intercept"].as_f64().unwrap() > 0.0, "{trend}");
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
 
     let stdout_csv = angioscope(&["area", "scenes/tube.ron", "--csv", "-", "--step", "1"]);
     assert!(
-        stdout(&stdout_csv).starts_with("branch,s,area,"),
+        stdout(&stdout_csv).starts_with("branch,name,s,x,y,z,area,"),
         "CSV only on stdout"
     );
 }
@@ -180,6 +218,20 @@ fn area_refuses_bad_branch_and_step() {
         "{}",
         stderr(&out)
     );
+    let out = angioscope(&["area", "scenes/carotid.ron", "--branch", "VA"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains(
+            "--branch \"VA\": no branch has that name; the scene's branches: 0 \"CCA\", 1 \"ICA\", 2 \"ECA\""
+        ),
+        "{}",
+        stderr(&out)
+    );
+    let out = angioscope(&["area", "scenes/carotid.ron", "--branch", "ICA", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(v["branches"].as_array().unwrap().len(), 1);
+    assert_eq!(v["branches"][0]["branch"], 1);
     let out = angioscope(&["area", "scenes/tube.ron", "--step", "-1"]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let out = angioscope(&["area", "scenes/tube.ron", "--plot", "/tmp/plot.gif"]);
