@@ -181,7 +181,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(path) = &args.plot {
         let lesions: Vec<Vec<Lesion>> = areas
             .iter()
-            .map(|a| a.lesions.iter().map(|l| l.lesion.clone()).collect())
+            .map(|a| a.lesions.iter().map(|l| l.lesion).collect())
             .collect();
         let curves: Vec<_> = areas
             .iter()

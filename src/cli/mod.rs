@@ -11,6 +11,7 @@ mod info;
 mod parse;
 mod reconstruct;
 mod record;
+mod rename;
 mod render;
 mod segment;
 mod validate;
@@ -87,6 +88,8 @@ enum Command {
     /// The scene against a reference surface, centreline or segmentation (Hull, table 4.1).
     #[command(allow_negative_numbers = true)]
     Validate(validate::Args),
+    /// Rename branches (`0=aorta 1=left-iliac`), every other byte of the file kept.
+    Rename(rename::Args),
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -108,6 +111,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(Command::Bench(a)) => bench::run(a),
         Some(Command::ExportMesh(a)) => export_mesh::run(a),
         Some(Command::Validate(a)) => validate::run(a),
+        Some(Command::Rename(a)) => rename::run(a),
         None => view::run_view(view::Args::default()),
     }
 }

@@ -7,5 +7,6 @@ mod cli;
 mod dicom_cli;
 mod outputs;
 mod reconstruct_cli;
+mod rename_cli;
 mod segment_cli;
 mod simvascular_cli;
