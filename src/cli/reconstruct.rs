@@ -23,9 +23,9 @@ pub enum Inside {
 /// How a volume's values segment the lumen; shared by `reconstruct` and `validate`.
 #[derive(clap::Args)]
 pub struct SegmentationArgs {
-    /// A label map: the lumen is label N.
-    #[arg(long, value_name = "N", conflicts_with_all = ["inside", "fraction"])]
-    label: Option<i64>,
+    /// A label map: the lumen is label N, or labels N,M,... united.
+    #[arg(long, value_name = "N[,M...]", value_delimiter = ',', conflicts_with_all = ["inside", "fraction"])]
+    label: Vec<i64>,
     /// A level set: which sign is inside.
     #[arg(long, value_enum, conflicts_with = "fraction")]
     inside: Option<Inside>,
@@ -38,10 +38,21 @@ pub struct SegmentationArgs {
 }
 
 impl SegmentationArgs {
-    /// The segmentation these describe: a label map, a level set, a fractional
-    /// segmentation, else a binary mask.
-    pub fn segmentation(&self) -> Segmentation {
-        match (self.label, self.inside) {
+    /// `volume` as the segmentation these describe: a label map, a level set, a fractional
+    /// segmentation, else a binary mask; several labels become the binary mask of their union.
+    pub fn apply(&self, volume: Volume) -> (Volume, Segmentation) {
+        match self.label[..] {
+            [] => (volume, self.segmentation()),
+            [label] => (volume, Segmentation::Label(label)),
+            ref labels => (
+                angioscope::reconstruct::labels::select(&volume, labels),
+                Segmentation::Mask,
+            ),
+        }
+    }
+
+    fn segmentation(&self) -> Segmentation {
+        match (self.label.first().copied(), self.inside) {
             (Some(label), _) => Segmentation::Label(label),
             (None, Some(Inside::Negative)) => Segmentation::LevelSet {
                 inside_negative: true,
@@ -147,7 +158,8 @@ pub fn run(args: Args) -> Result<()> {
         let volume = read_volume_series(&args.input, args.series.series.as_deref())?;
         bar.finish_and_clear();
         let seed = args.segmenting.seed.first().copied();
-        (volume, args.segmentation.segmentation(), seed, None, None)
+        let (volume, segmentation) = args.segmentation.apply(volume);
+        (volume, segmentation, seed, None, None)
     };
     let bar = stage("checking the segmentation");
     plausible(&volume, &segmentation).map_err(|e| anyhow!("{}: {e}", args.input.display()))?;

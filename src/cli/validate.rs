@@ -207,8 +207,9 @@ pub fn run(args: Args) -> Result<()> {
             ]
         }
         Reference::Volume(path) => {
-            let segmentation = args.segmentation.segmentation();
-            let volume = read_volume(&path)?;
+            let (volume, segmentation) = args.segmentation.apply(read_volume(&path)?);
+            angioscope::reconstruct::distance::plausible(&volume, &segmentation)
+                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
             let t = Instant::now();
             let spinner = ProgressBar::new_spinner().with_message("Dice over the voxels");
             spinner.enable_steady_tick(std::time::Duration::from_millis(120));

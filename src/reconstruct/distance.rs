@@ -219,6 +219,12 @@ pub enum DistanceError {
         max: f32,
         hint: String,
     },
+    /// A volume read as a binary mask that holds several labels, which would be merged.
+    #[error(
+        "the volume holds {count} labels: {labels}; say which is the lumen with --label N, or \
+         unite several with --label N,M"
+    )]
+    SeveralLabels { count: usize, labels: String },
     /// Level set values the boundary reads (at a crossing's ends and their 6-neighbours)
     /// that are NaN or infinite: `count` of them, the first in memory order at `voxel`
     /// (i, j, k), of `value`; `total` non-finite voxels in the whole volume.
@@ -324,11 +330,21 @@ pub fn inside(volume: &Volume, segmentation: &Segmentation) -> Vec<bool> {
 /// way round (a level set without `--inside`, a mask of the background).
 pub const MOST_INSIDE: f64 = 0.75;
 
-/// Refuses a segmentation of `volume` that a vessel's could not be: one whose inside voxels
-/// (by [`inside`]) are none, all, or more than [`MOST_INSIDE`] of the grid, saying what the
-/// values look like and which reading of them fits. `reconstruct` and `validate` check their
+/// Refuses a segmentation of `volume` that a vessel's could not be: a binary mask that holds
+/// several labels (which it would merge), or one whose inside voxels (by [`inside`]) are none,
+/// all, or more than [`MOST_INSIDE`] of the grid, saying what the values look like and which
+/// reading of them fits. `reconstruct` and `validate` check their
 /// inputs by it; the signed distance itself needs only a boundary.
 pub fn plausible(volume: &Volume, segmentation: &Segmentation) -> Result<(), DistanceError> {
+    if *segmentation == Segmentation::Mask
+        && let Some(counts) = super::labels::label_counts(volume)
+        && counts.len() > 1
+    {
+        return Err(DistanceError::SeveralLabels {
+            count: counts.len(),
+            labels: super::labels::describe(&counts),
+        });
+    }
     refuse(
         volume,
         segmentation,

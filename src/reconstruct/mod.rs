@@ -3,12 +3,13 @@
 //! [`probe`] finds the skeleton with a probing sphere, [`contour`] the lumen's boundary in
 //! each knot's plane, [`fit`] the polygon whose smoothed level curve passes through a
 //! contour, [`partial_volume`] a fractional segmentation's contours moved onto the wall its
-//! blurred edge shows, [`sections`] a branch's sections fitted in place (phantoms use it for
+//! blurred edge shows, [`labels`] the labels of a label map, [`sections`] a branch's sections fitted in place (phantoms use it for
 //! their designed lumens), and [`model`] puts them together into a scene.
 
 pub mod contour;
 pub mod distance;
 pub mod fit;
+pub mod labels;
 pub mod model;
 pub mod partial_volume;
 pub mod probe;

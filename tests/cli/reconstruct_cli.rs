@@ -1166,3 +1166,42 @@ fn a_fast_marching_level_set_of_a_tree_reconstructs_to_a_scene_check_accepts() {
         made.stderr
     );
 }
+
+/// vmtk's aorta split into two labels (the aorta 1, the iliacs 2): refused as a mask with the
+/// labels listed, reconstructed whole from their union.
+#[test]
+fn a_label_map_of_two_labels_is_refused_until_they_are_chosen() {
+    use angioscope::reconstruct::read_volume;
+    use angioscope::reconstruct::volume::write_metaimage;
+    let dir = common::scratch("labels", "two");
+    let level_set = read_volume("tests/data/vmtk-aorta/aorta-final-levelset.mha".as_ref()).unwrap();
+    let [nx, ny, _] = level_set.dims;
+    let mut labels = level_set.clone();
+    for (v, x) in labels.data.iter_mut().enumerate() {
+        let j = (v / nx) % ny;
+        *x = if *x >= 0.0 {
+            0.0
+        } else if j > 130 {
+            1.0
+        } else {
+            2.0
+        };
+    }
+    let input = dir.join("labels.mha");
+    write_metaimage(&labels, &input).unwrap();
+    let scene = dir.join("aorta.ron");
+    let (input, out) = (input.to_str().unwrap(), scene.to_str().unwrap());
+    let o = common::angioscope(&["reconstruct", input, "-o", out]);
+    assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
+    assert!(
+        common::stderr(&o).contains("the volume holds 2 labels: 1 (")
+            && common::stderr(&o).contains("unite several with --label N,M"),
+        "{}",
+        common::stderr(&o)
+    );
+    assert!(!scene.exists());
+    let o = common::angioscope(&["reconstruct", input, "--label", "1,2", "-o", out]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let loaded = angioscope::scene::load_scene(&scene).unwrap();
+    assert_eq!(loaded.scene.branches.len(), 3, "{}", common::stderr(&o));
+}

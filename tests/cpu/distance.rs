@@ -288,6 +288,34 @@ fn a_label_map_measures_its_label_only() {
 }
 
 #[test]
+fn several_labels_are_refused_as_a_mask_and_united_when_chosen() {
+    use angioscope::reconstruct::distance::plausible;
+    use angioscope::reconstruct::labels::{label_counts, select};
+    let v = labels();
+    let counts = label_counts(&v).unwrap();
+    assert_eq!(counts[0], (1, 4 * 5 * 6));
+    assert_eq!(counts.len(), 2);
+    let refused = plausible(&v, &Segmentation::Mask).unwrap_err();
+    assert_eq!(
+        refused.to_string(),
+        format!(
+            "the volume holds 2 labels: 1 (120 voxels), 2 ({} voxels); say which is the lumen \
+             with --label N, or unite several with --label N,M",
+            counts[1].1
+        )
+    );
+    plausible(&v, &Segmentation::Label(2)).unwrap();
+    let both = select(&v, &[1, 2]);
+    let inside = both.data.iter().filter(|&&x| x == 1.0).count();
+    assert_eq!(inside, counts[0].1 + counts[1].1);
+    plausible(&both, &Segmentation::Mask).unwrap();
+    // Fractions are no label map: their mask reading stands.
+    let mut fractions = v.clone();
+    fractions.data[0] = 0.25;
+    assert_eq!(label_counts(&fractions), None);
+}
+
+#[test]
 fn a_missing_label_an_empty_inside_and_an_all_inside_volume_are_errors() {
     let v = labels();
     let missing = signed_distance(&v, &Segmentation::Label(3)).unwrap_err();
