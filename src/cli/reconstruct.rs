@@ -6,7 +6,9 @@ use std::time::{Duration, Instant};
 
 use angioscope::files::{Output, check_outputs};
 use angioscope::reconstruct::distance::plausible;
+use angioscope::reconstruct::labels::{segments_mask, select};
 use angioscope::reconstruct::model::{ModelOptions, model};
+use angioscope::reconstruct::volume::nrrd::read_segmentation;
 use angioscope::reconstruct::{Segmentation, Volume, read_volume_series, signed_distance};
 use angioscope::scene::save_scene;
 use anyhow::{Context, Result, anyhow, bail};
@@ -23,9 +25,10 @@ pub enum Inside {
 /// How a volume's values segment the lumen; shared by `reconstruct` and `validate`.
 #[derive(clap::Args)]
 pub struct SegmentationArgs {
-    /// A label map: the lumen is label N, or labels N,M,... united.
-    #[arg(long, value_name = "N[,M...]", value_delimiter = ',', conflicts_with_all = ["inside", "fraction"])]
-    label: Vec<i64>,
+    /// A label map: the lumen is label N, or labels N,M,... united; of a 3D Slicer
+    /// segmentation (.seg.nrrd), segments by name (or label value), united.
+    #[arg(long, value_name = "N|NAME[,...]", value_delimiter = ',', conflicts_with_all = ["inside", "fraction"])]
+    label: Vec<String>,
     /// A level set: which sign is inside.
     #[arg(long, value_enum, conflicts_with = "fraction")]
     inside: Option<Inside>,
@@ -38,30 +41,56 @@ pub struct SegmentationArgs {
 }
 
 impl SegmentationArgs {
-    /// `volume` as the segmentation these describe: a label map, a level set, a fractional
-    /// segmentation, else a binary mask; several labels become the binary mask of their union.
-    pub fn apply(&self, volume: Volume) -> (Volume, Segmentation) {
-        match self.label[..] {
+    /// The volume at `path` (`series` choosing a DICOM series) as the segmentation these
+    /// describe: a label map, a level set, a fractional segmentation, else a binary mask;
+    /// several labels become the binary mask of their union, and a 3D Slicer segmentation
+    /// (`.seg.nrrd`) the mask of its chosen segments.
+    pub fn read(&self, path: &Path, series: Option<&str>) -> Result<(Volume, Segmentation)> {
+        let name = path.to_string_lossy().to_ascii_lowercase();
+        if name.ends_with(".seg.nrrd") {
+            if self.inside.is_some() || self.fraction {
+                bail!(
+                    "{}: a Slicer segmentation is read by its segments (--label NAME), not \
+                     --inside or --fraction",
+                    path.display()
+                );
+            }
+            let segmentation = read_segmentation(path)?;
+            let mask = segments_mask(&segmentation, &self.label)
+                .map_err(|m| anyhow!("{}: {m}", path.display()))?;
+            return Ok((mask, Segmentation::Mask));
+        }
+        let volume = read_volume_series(path, series)?;
+        let labels = self
+            .label
+            .iter()
+            .map(|l| l.parse::<i64>())
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|_| {
+                anyhow!(
+                    "--label {}: segment names need a 3D Slicer segmentation (.seg.nrrd); \
+                     a label map's labels are whole numbers",
+                    self.label.join(",")
+                )
+            })?;
+        Ok(match labels[..] {
             [] => (volume, self.segmentation()),
             [label] => (volume, Segmentation::Label(label)),
-            ref labels => (
-                angioscope::reconstruct::labels::select(&volume, labels),
-                Segmentation::Mask,
-            ),
-        }
+            _ => (select(&volume, &labels), Segmentation::Mask),
+        })
     }
 
+    /// The reading of a volume without labels: a level set, fractions or a binary mask.
     fn segmentation(&self) -> Segmentation {
-        match (self.label.first().copied(), self.inside) {
-            (Some(label), _) => Segmentation::Label(label),
-            (None, Some(Inside::Negative)) => Segmentation::LevelSet {
+        match self.inside {
+            Some(Inside::Negative) => Segmentation::LevelSet {
                 inside_negative: true,
             },
-            (None, Some(Inside::Positive)) => Segmentation::LevelSet {
+            Some(Inside::Positive) => Segmentation::LevelSet {
                 inside_negative: false,
             },
-            (None, None) if self.fraction => Segmentation::Fraction,
-            (None, None) => Segmentation::Mask,
+            None if self.fraction => Segmentation::Fraction,
+            None => Segmentation::Mask,
         }
     }
 }
@@ -155,10 +184,11 @@ pub fn run(args: Args) -> Result<()> {
             bail!("one --seed only (where the probing sphere starts), unless --segment");
         }
         let bar = stage("reading the volume");
-        let volume = read_volume_series(&args.input, args.series.series.as_deref())?;
+        let (volume, segmentation) = args
+            .segmentation
+            .read(&args.input, args.series.series.as_deref())?;
         bar.finish_and_clear();
         let seed = args.segmenting.seed.first().copied();
-        let (volume, segmentation) = args.segmentation.apply(volume);
         (volume, segmentation, seed, None, None)
     };
     let bar = stage("checking the segmentation");

@@ -34,7 +34,6 @@ use angioscope::analysis::validate::{
 };
 use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs};
-use angioscope::reconstruct::read_volume;
 use anyhow::{Context, Result, anyhow, bail};
 use glam::DVec3;
 use indicatif::ProgressBar;
@@ -207,7 +206,7 @@ pub fn run(args: Args) -> Result<()> {
             ]
         }
         Reference::Volume(path) => {
-            let (volume, segmentation) = args.segmentation.apply(read_volume(&path)?);
+            let (volume, segmentation) = args.segmentation.read(&path, None)?;
             angioscope::reconstruct::distance::plausible(&volume, &segmentation)
                 .map_err(|e| anyhow!("{}: {e}", path.display()))?;
             let t = Instant::now();

@@ -1,9 +1,10 @@
-//! Label maps: the labels a volume holds with their voxel counts, and a mask of the ones a user
-//! chose, so that several labels are united only when asked and never merged without a word.
+//! Label maps and 3D Slicer segmentations: the labels a volume holds with their voxel counts,
+//! and a mask of the labels or segments a user chose, so that several labels are united only when asked and never merged without a word.
 
 use rayon::prelude::*;
 
 use super::volume::Volume;
+use super::volume::nrrd::{Segment, SlicerSegmentation};
 
 /// The most distinct labels [`label_counts`] tells apart: past this a volume of whole numbers
 /// is an image (a CT in Hounsfield units), not a label map.
@@ -73,4 +74,87 @@ pub fn select(volume: &Volume, labels: &[i64]) -> Volume {
         data,
         ..volume.clone()
     }
+}
+
+/// The mask of the segments of a 3D Slicer segmentation that `chosen` names (each a segment's
+/// name, or a label value that one segment has), united; with none chosen, its only segment.
+/// Refused, with the segments listed (name, label, layer, voxels): no segment chosen of
+/// several, a name or value no segment has, and a value several segments share.
+pub fn segments_mask(
+    segmentation: &SlicerSegmentation,
+    chosen: &[String],
+) -> Result<Volume, String> {
+    let segments = &segmentation.segments;
+    let voxels = |s: &Segment| {
+        segmentation.layers[s.layer]
+            .data
+            .par_iter()
+            .filter(|&&v| v == s.label as f32)
+            .count()
+    };
+    let listing = || {
+        segments
+            .iter()
+            .map(|s| {
+                format!(
+                    "  \"{}\": label {}, layer {}, {} voxels",
+                    s.name,
+                    s.label,
+                    s.layer,
+                    voxels(s)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let picked: Vec<&Segment> = match chosen {
+        [] if segments.len() == 1 => vec![&segments[0]],
+        [] => {
+            return Err(format!(
+                "holds {} segments; choose the lumen with --label NAME (or unite several with \
+                 --label NAME,NAME):\n{}",
+                segments.len(),
+                listing()
+            ));
+        }
+        _ => chosen
+            .iter()
+            .map(|key| {
+                if let Some(s) = segments.iter().find(|s| s.name == *key) {
+                    return Ok(s);
+                }
+                let by_label: Vec<&Segment> = key
+                    .parse::<i64>()
+                    .map(|label| segments.iter().filter(|s| s.label == label).collect())
+                    .unwrap_or_default();
+                match by_label[..] {
+                    [s] => Ok(s),
+                    [] => Err(format!(
+                        "has no segment \"{key}\"; its segments:\n{}",
+                        listing()
+                    )),
+                    _ => Err(format!(
+                        "has several segments of label {key} (in different layers); choose \
+                         them by name:\n{}",
+                        listing()
+                    )),
+                }
+            })
+            .collect::<Result<_, _>>()?,
+    };
+    let shape = &segmentation.layers[0];
+    let data = (0..shape.len())
+        .into_par_iter()
+        .map(|v| {
+            f32::from(
+                picked
+                    .iter()
+                    .any(|s| segmentation.layers[s.layer].data[v] == s.label as f32),
+            )
+        })
+        .collect();
+    Ok(Volume {
+        data,
+        ..shape.clone()
+    })
 }

@@ -1205,3 +1205,79 @@ fn a_label_map_of_two_labels_is_refused_until_they_are_chosen() {
     let loaded = angioscope::scene::load_scene(&scene).unwrap();
     assert_eq!(loaded.scene.branches.len(), 3, "{}", common::stderr(&o));
 }
+
+/// A 4-D 3D Slicer segmentation of vmtk's aorta: the aorta (layer 0, label 1) and the
+/// iliacs (layer 1, label 1) overlapping a "wall" segment (layer 0, label 2). Segments are
+/// chosen by name and united; without a choice they are listed.
+#[test]
+fn a_slicer_segmentation_is_read_by_its_segments_names() {
+    use angioscope::reconstruct::read_volume;
+    let dir = common::scratch("labels", "slicer");
+    let level_set = read_volume("tests/data/vmtk-aorta/aorta-final-levelset.mha".as_ref()).unwrap();
+    let [nx, ny, nz] = level_set.dims;
+    let mut data = Vec::with_capacity(2 * level_set.len());
+    for (v, &x) in level_set.data.iter().enumerate() {
+        let aorta = (v / nx) % ny > 130;
+        let (layer0, layer1) = match (x < 0.0, aorta) {
+            (true, true) => (1u8, 0u8),
+            (true, false) => (0, 1),
+            // A shell outside the lumen, in the aorta's layer.
+            (false, _) if x < 1.0 => (2, 0),
+            (false, _) => (0, 0),
+        };
+        data.extend([layer0, layer1]);
+    }
+    let d = level_set.direction;
+    let s = level_set.spacing;
+    let axis = |c: glam::DVec3, h: f64| format!("({},{},{})", c.x * h, c.y * h, c.z * h);
+    let o = level_set.origin;
+    let header = format!(
+        "NRRD0004\ntype: unsigned char\ndimension: 4\nspace: left-posterior-superior\n\
+         sizes: 2 {nx} {ny} {nz}\nspace directions: none {} {} {}\n\
+         kinds: list domain domain domain\nencoding: raw\nspace origin: ({},{},{})\n\
+         Segment0_ID:=Segment_1\nSegment0_Name:=Aorta\nSegment0_LabelValue:=1\nSegment0_Layer:=0\n\
+         Segment1_ID:=Segment_2\nSegment1_Name:=Iliacs\nSegment1_LabelValue:=1\nSegment1_Layer:=1\n\
+         Segment2_ID:=Segment_3\nSegment2_Name:=Wall\nSegment2_LabelValue:=2\nSegment2_Layer:=0\n\n",
+        axis(d.x_axis, s.x),
+        axis(d.y_axis, s.y),
+        axis(d.z_axis, s.z),
+        o.x,
+        o.y,
+        o.z
+    );
+    let input = dir.join("aorta.seg.nrrd");
+    let mut bytes = header.into_bytes();
+    bytes.extend(data);
+    std::fs::write(&input, bytes).unwrap();
+    let scene = dir.join("aorta.ron");
+    let (input, out) = (input.to_str().unwrap(), scene.to_str().unwrap());
+    let o = common::angioscope(&["reconstruct", input, "-o", out]);
+    assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
+    let message = common::stderr(&o);
+    assert!(
+        message.contains("holds 3 segments; choose the lumen with --label NAME"),
+        "{message}"
+    );
+    assert!(
+        message.contains("\"Iliacs\": label 1, layer 1,"),
+        "{message}"
+    );
+    let o = common::angioscope(&["reconstruct", input, "--label", "1", "-o", out]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        common::stderr(&o).contains("has several segments of label 1"),
+        "{}",
+        common::stderr(&o)
+    );
+    assert!(!scene.exists());
+    let o = common::angioscope(&["reconstruct", input, "--label", "Aorta,Iliacs", "-o", out]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let loaded = angioscope::scene::load_scene(&scene).unwrap();
+    assert_eq!(loaded.scene.branches.len(), 3, "{}", common::stderr(&o));
+    // The plain NRRD reader takes no 4-D file of several layers without a choice.
+    let refused = read_volume(input.as_ref()).unwrap_err().to_string();
+    assert!(
+        refused.contains("is a 4-D segmentation of 2 layers"),
+        "{refused}"
+    );
+}

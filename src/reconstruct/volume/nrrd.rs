@@ -10,7 +10,11 @@
 //! (`LPS`), `3D-right-handed`, a bare `space dimension: 3` and no space at all are taken as
 //! LPS; right-anterior-superior (`RAS`) and left-anterior-superior (`LAS`) are brought to LPS
 //! by negating x and y, or y. Without `space directions`, the older `spacings` scale the
-//! grid's axes, taken as the LPS axes. Only `dimension: 3` is read, every axis spatial.
+//! grid's axes, taken as the LPS axes. `dimension: 3` is read, every axis spatial, and
+//! `dimension: 4` whose first axis is not spatial (`space directions: none ...`): 3D Slicer's
+//! segmentations (`.seg.nrrd`) with overlapping segments in layers, read by
+//! [`read_segmentation`] with the segments' names, label values and layers (`Segment0_Name:=`
+//! and the like); [`read`] takes one layer only.
 
 use std::path::{Path, PathBuf};
 
@@ -32,6 +36,8 @@ struct Field {
 /// A NRRD header, checked; its geometry in LPS.
 struct Header {
     dims: [usize; 3],
+    /// Values a voxel (a 4-D file's first axis), 1 for a 3-D one.
+    layers: usize,
     ty: ScalarType,
     gzip: bool,
     big_endian: bool,
@@ -43,10 +49,102 @@ struct Header {
     data_file: Option<(PathBuf, usize)>,
 }
 
-/// Reads the NRRD (`.nrrd` or `.nhdr`) at `path`.
+/// Reads the NRRD (`.nrrd` or `.nhdr`) at `path`: a 3-D one, or a 4-D one of a single layer.
 pub fn read(path: &Path) -> Result<Volume, VolumeError> {
+    let (mut layers, _) = read_layers(path)?;
+    if layers.len() > 1 {
+        return Err(VolumeError::invalid(
+            path,
+            format!(
+                "is a 4-D segmentation of {} layers (overlapping segments): choose its \
+                 segments with --label NAME[,NAME...]",
+                layers.len()
+            ),
+        ));
+    }
+    Ok(layers.remove(0))
+}
+
+/// One segment of a 3D Slicer segmentation: its name, and the value its voxels have in its
+/// layer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    pub name: String,
+    pub label: i64,
+    pub layer: usize,
+}
+
+/// A 3D Slicer segmentation (`.seg.nrrd`): its layers (one for a 3-D file) and segments.
+#[derive(Clone, Debug)]
+pub struct SlicerSegmentation {
+    pub layers: Vec<Volume>,
+    pub segments: Vec<Segment>,
+}
+
+/// Reads a 3D Slicer segmentation: the layers, and each `SegmentN_` entry's `Name`,
+/// `LabelValue` (default 1 in a 4-D file, N + 1 in a 3-D one, as Slicer's older files have
+/// it) and `Layer` (default N in a 4-D file, else 0). A NRRD without segment entries is one
+/// layer whose every label is a segment named by its value.
+pub fn read_segmentation(path: &Path) -> Result<SlicerSegmentation, VolumeError> {
+    let (layers, entries) = read_layers(path)?;
+    let entry = |n: usize, key: &str| {
+        entries
+            .iter()
+            .find(|(k, _)| *k == format!("Segment{n}_{key}"))
+            .map(|(_, v)| v.trim())
+    };
+    let mut segments = Vec::new();
+    for n in (0..).take_while(|&n| entry(n, "Name").is_some() || entry(n, "ID").is_some()) {
+        let number = |key: &str, default: usize| -> Result<usize, VolumeError> {
+            entry(n, key).map_or(Ok(default), |v| {
+                v.parse().map_err(|_| {
+                    VolumeError::invalid(
+                        path,
+                        format!("Segment{n}_{key} '{v}' is not a whole number"),
+                    )
+                })
+            })
+        };
+        let four_d = layers.len() > 1;
+        let label = number("LabelValue", if four_d { 1 } else { n + 1 })?;
+        let layer = number("Layer", if four_d { n } else { 0 })?;
+        if layer >= layers.len() {
+            return Err(VolumeError::invalid(
+                path,
+                format!(
+                    "Segment{n}_Layer is {layer} but the file has {} layers",
+                    layers.len()
+                ),
+            ));
+        }
+        let name = entry(n, "Name")
+            .or_else(|| entry(n, "ID"))
+            .unwrap_or_default()
+            .to_string();
+        segments.push(Segment {
+            name,
+            label: label as i64,
+            layer,
+        });
+    }
+    if segments.is_empty() && layers.len() == 1 {
+        let counts = crate::reconstruct::labels::label_counts(&layers[0]).unwrap_or_default();
+        segments = counts
+            .iter()
+            .map(|&(label, _)| Segment {
+                name: label.to_string(),
+                label,
+                layer: 0,
+            })
+            .collect();
+    }
+    Ok(SlicerSegmentation { layers, segments })
+}
+
+/// The file's layers (3-D volumes) and its `key:=value` entries.
+fn read_layers(path: &Path) -> Result<(Vec<Volume>, Entries), VolumeError> {
     let bytes = read_file(path)?;
-    let (fields, data_start) = fields(path, &bytes)?;
+    let (fields, entries, data_start) = fields(path, &bytes)?;
     let header = header(path, &fields)?;
     let data = match &header.data_file {
         Some((data_path, line)) => {
@@ -67,18 +165,40 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
             None => VolumeError::invalid(path, m),
         }
     })?;
-    Ok(Volume {
+    let layer = |l: usize| Volume {
         dims: header.dims,
         spacing,
         origin: header.origin,
         direction,
-        data,
-    })
+        data: data
+            .iter()
+            .skip(l)
+            .step_by(header.layers)
+            .copied()
+            .collect(),
+    };
+    let layers = if header.layers == 1 {
+        vec![Volume {
+            dims: header.dims,
+            spacing,
+            origin: header.origin,
+            direction,
+            data,
+        }]
+    } else {
+        (0..header.layers).map(layer).collect()
+    };
+    Ok((layers, entries))
 }
 
-/// The header's fields, and the offset of the first byte after the blank line ending it (the
-/// file's length when it has none).
-fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError> {
+/// A header's `key:=value` entries, in order.
+type Entries = Vec<(String, String)>;
+
+/// The header's fields, its `key:=value` entries, and the offset of the first byte after the
+/// blank line ending it (the file's length when it has none).
+type Fields = (Vec<Field>, Entries, usize);
+
+fn fields(path: &Path, bytes: &[u8]) -> Result<Fields, VolumeError> {
     if !bytes.starts_with(b"NRRD") {
         return Err(VolumeError::invalid(
             path,
@@ -86,6 +206,7 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
         ));
     }
     let mut fields = Vec::new();
+    let mut entries = Vec::new();
     let mut start = 0;
     let mut line = 0;
     while start < bytes.len() {
@@ -102,7 +223,11 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
         if text.trim().is_empty() {
             break;
         }
-        if line == 1 || text.starts_with('#') || text.contains(":=") {
+        if line == 1 || text.starts_with('#') {
+            continue;
+        }
+        if let Some((key, value)) = text.split_once(":=") {
+            entries.push((key.to_string(), value.to_string()));
             continue;
         }
         let Some((key, value)) = text.split_once(": ") else {
@@ -132,7 +257,7 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
             line,
         });
     }
-    Ok((fields, start))
+    Ok((fields, entries, start))
 }
 
 /// The names NRRD readers take for one field (lower case).
@@ -224,27 +349,52 @@ fn header(path: &Path, fields: &[Field]) -> Result<Header, VolumeError> {
             .ok_or_else(|| VolumeError::invalid(path, format!("the header has no '{key}' field")))
     };
     let dimension = required("dimension")?;
-    if dimension.value != "3" {
-        return Err(at(
-            dimension,
-            format!("is {}; only 3-D volumes are read", dimension.value),
-        ));
-    }
+    let four_d = match dimension.value.as_str() {
+        "3" => false,
+        "4" => true,
+        other => {
+            return Err(at(
+                dimension,
+                format!("is {other}; only 3-D volumes and 4-D segmentations are read"),
+            ));
+        }
+    };
     let sizes = required("sizes")?;
-    let words: Vec<&str> = sizes.value.split_whitespace().collect();
-    if words.len() != 3 {
+    let mut words: Vec<&str> = sizes.value.split_whitespace().collect();
+    if words.len() != 3 + usize::from(four_d) {
         return Err(at(
             sizes,
-            format!("has {} numbers but dimension is 3", words.len()),
+            format!(
+                "has {} numbers but dimension is {}",
+                words.len(),
+                dimension.value
+            ),
         ));
     }
+    let layers = if four_d {
+        let word = words.remove(0);
+        match word.parse::<usize>() {
+            Ok(n) if (1..=crate::reconstruct::labels::MAX_LABELS).contains(&n) => n,
+            _ => {
+                return Err(at(
+                    sizes,
+                    format!(
+                        "'{word}' layers: a 4-D segmentation has 1 to {}",
+                        crate::reconstruct::labels::MAX_LABELS
+                    ),
+                ));
+            }
+        }
+    } else {
+        1
+    };
     let mut dims = [0u64; 3];
     for (d, word) in dims.iter_mut().zip(&words) {
         *d = word
             .parse()
             .map_err(|_| at(sizes, format!("'{word}' is not a positive integer")))?;
     }
-    voxel_count(dims).map_err(|m| at(sizes, m))?;
+    voxel_count([dims[0] * layers as u64, dims[1], dims[2]]).map_err(|m| at(sizes, m))?;
 
     let type_field = required("type")?;
     let ty = scalar_type(&type_field.value)
@@ -299,7 +449,7 @@ fn header(path: &Path, fields: &[Field]) -> Result<Header, VolumeError> {
         find(fields, &["space directions"]),
         find(fields, &["spacings"]),
     ) {
-        (Some(f), _) => match vectors(&f.value).map_err(|m| at(f, m))?[..] {
+        (Some(f), _) => match vectors(spatial(&f.value, four_d)).map_err(|m| at(f, m))?[..] {
             [i, j, k] => frame * DMat3::from_cols(i, j, k),
             ref v => {
                 return Err(at(f, format!("has {} vectors but dimension is 3", v.len())));
@@ -358,6 +508,7 @@ fn header(path: &Path, fields: &[Field]) -> Result<Header, VolumeError> {
     };
     Ok(Header {
         dims: dims.map(|d| d as usize),
+        layers,
         ty,
         gzip,
         big_endian,
@@ -381,7 +532,8 @@ fn voxels(bytes: &[u8], h: &Header) -> Result<Vec<f32>, String> {
         };
         bytes = &bytes[n + 1..];
     }
-    let needed = h.dims.iter().product::<usize>() * h.ty.size();
+    let stored = [h.layers * h.dims[0], h.dims[1], h.dims[2]];
+    let needed = stored.iter().product::<usize>() * h.ty.size();
     let skip = usize::try_from(h.byte_skip).ok();
     if h.gzip {
         let skip = skip.unwrap_or_default();
@@ -389,7 +541,7 @@ fn voxels(bytes: &[u8], h: &Header) -> Result<Vec<f32>, String> {
         let raw = decompress(&mut decoder, skip.saturating_add(needed), bytes.len())?;
         check_stream_end(&mut decoder)?;
         let raw = raw.get(skip..).unwrap_or_default();
-        return decode_voxels(raw, h.dims, h.ty, h.big_endian)
+        return decode_voxels(raw, stored, h.ty, h.big_endian)
             .map_err(|m| format!("decompressed, {m}"));
     }
     let data = match skip {
@@ -398,7 +550,15 @@ fn voxels(bytes: &[u8], h: &Header) -> Result<Vec<f32>, String> {
             .ok_or_else(|| format!("byte skip is {skip} but the data is {} bytes", bytes.len()))?,
         None => &bytes[bytes.len().saturating_sub(needed)..],
     };
-    decode_voxels(data, h.dims, h.ty, h.big_endian)
+    decode_voxels(data, stored, h.ty, h.big_endian)
+}
+
+/// A 4-D file's `space directions` without the leading `none` of its layer axis.
+fn spatial(value: &str, four_d: bool) -> &str {
+    match value.trim_start().strip_prefix("none") {
+        Some(rest) if four_d => rest,
+        _ => value,
+    }
 }
 
 /// Writes `volume` to `path` as a NRRD of float32, gzip-encoded, in LPS (`space:
