@@ -203,6 +203,8 @@ fn describe(extensions: &[&str]) -> String {
         "svg" => "an SVG image",
         "mha" | "nrrd" | "nii" | "nii.gz" => "a volume",
         "stl" | "ply" | "obj" => "a mesh",
+        "vtp" => "VTK PolyData",
+        "mrk.json" => "Slicer markups",
         "mp4" | "webm" => "a video",
         _ => "this kind of file",
     };

@@ -1,13 +1,16 @@
 //! Measurements on the field: cross-section area along branch skeletons
-//! (`docs/sis-math.md` section 8), automatic lesion detection on the area curves, and plots
-//! (area curves; curvature maps of surfaces).
+//! (`docs/sis-math.md` section 8), automatic lesion detection on the area curves, plots
+//! (area curves; curvature maps of surfaces), and what goes out to other programs: meshes
+//! ([`mesh`]) and sampled centrelines ([`skeleton_export`]), in LPS or RAS ([`coordinates`]).
 
 pub mod area;
+pub mod coordinates;
 pub mod curvature_map;
 pub mod lesions;
 pub mod mesh;
 pub mod plot;
 pub mod profile;
+pub mod skeleton_export;
 pub mod validate;
 pub mod wall;
 

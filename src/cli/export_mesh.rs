@@ -1,14 +1,18 @@
-//! `angioscope export-mesh FILE -o OUT.stl|.ply|.obj [--voxel MM] [--cpu]`: the surface F = 0
-//! as a closed triangle mesh, for CFD and for comparison with other tools' surfaces.
+//! `angioscope export-mesh FILE -o OUT.stl|.ply|.obj|.vtp [--frame lps|ras] [--voxel MM]
+//! [--cpu]`: the surface F = 0 as a closed triangle mesh, for CFD and for comparison with
+//! other tools' surfaces.
 //!
 //! The mesh is [`angioscope::analysis::mesh::surface`]'s: a grid of `--voxel` mm (by default
 //! a fifth of the smallest section's radius, at most 0.2 mm; a grid of more than
 //! [`MAX_GRID_SAMPLES`] samples is coarsened to fit, with a message, for the default, refused
 //! for an explicit `--voxel`), F evaluated on the GPU when an adapter exists, else (or with
 //! `--cpu`) on the CPU, marching tetrahedra and refinement onto F = 0. It is written
-//! atomically as binary STL (facet normals), binary PLY (float64 vertices and normals) or OBJ
-//! (with `vn`), by the output's extension, and the time split as Hull's table 5.1 splits it
-//! is printed with the mesh's counts, closedness, area and volume.
+//! atomically as binary STL (facet normals), binary PLY (float64 vertices and normals), OBJ
+//! (with `vn`) or VTK PolyData (float64 points, a `Normals` point array), by the output's
+//! extension, in LPS (the scene's frame) or, with `--frame ras`, RAS (x and y of vertices and
+//! normals negated, the triangles' orientation kept), the frame written into the file
+//! (`SPACE=...`, [`angioscope::analysis::coordinates`]). The time split as Hull's table 5.1
+//! splits it is printed with the mesh's counts, closedness, area and volume.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -20,7 +24,7 @@ use angioscope::analysis::mesh::surface::{
 };
 use angioscope::analysis::mesh::{
     SampleGrid, components, edge_report, euler_characteristic, obj::obj_text, ply::ply_bytes,
-    signed_volume, stl::stl_bytes,
+    signed_volume, stl::stl_bytes, vtp_write::mesh_vtp_bytes,
 };
 use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs, write_atomically};
@@ -31,9 +35,13 @@ use indicatif::ProgressBar;
 pub struct Args {
     /// Scene file (.ron).
     file: PathBuf,
-    /// Output mesh: .stl (binary), .ply (binary, float64 vertices, normals) or .obj (normals).
+    /// Output mesh: .stl (binary), .ply (binary, float64 vertices, normals), .obj (normals) or
+    /// .vtp (VTK PolyData, float64 points, normals).
     #[arg(short, long)]
     output: PathBuf,
+    /// The frame of the written coordinates (RAS: x and y negated, as VTK-based tools use).
+    #[arg(long, value_enum, default_value = "lps")]
+    frame: super::validate::FrameArg,
     /// Grid spacing, mm. Default: a fifth of the smallest section's radius, at most 0.2 mm.
     #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     voxel: Option<f64>,
@@ -48,6 +56,7 @@ enum Format {
     Stl,
     Ply,
     Obj,
+    Vtp,
 }
 
 fn format_of(path: &Path) -> Result<Format> {
@@ -58,8 +67,9 @@ fn format_of(path: &Path) -> Result<Format> {
         Some("stl") => Ok(Format::Stl),
         Some("ply") => Ok(Format::Ply),
         Some("obj") => Ok(Format::Obj),
+        Some("vtp") => Ok(Format::Vtp),
         _ => bail!(
-            "{}: unknown mesh format; name the output .stl, .ply or .obj",
+            "{}: unknown mesh format; name the output .stl, .ply, .obj or .vtp",
             path.display()
         ),
     }
@@ -71,7 +81,7 @@ pub fn run(args: Args) -> Result<()> {
         &[Output {
             flag: "-o",
             path: &args.output,
-            extensions: &["stl", "ply", "obj"],
+            extensions: &["stl", "ply", "obj", "vtp"],
         }],
     )?;
     let format = format_of(&args.output)?;
@@ -99,10 +109,12 @@ pub fn run(args: Args) -> Result<()> {
     bar.finish();
 
     let t = Instant::now();
+    let space = super::coordinate_system(args.frame);
     let bytes = match format {
-        Format::Stl => stl_bytes(&surface.mesh),
-        Format::Ply => ply_bytes(&surface.mesh),
-        Format::Obj => obj_text(&surface.mesh).into_bytes(),
+        Format::Stl => stl_bytes(&surface.mesh, space),
+        Format::Ply => ply_bytes(&surface.mesh, space),
+        Format::Obj => obj_text(&surface.mesh, space).into_bytes(),
+        Format::Vtp => mesh_vtp_bytes(&surface.mesh, space),
     };
     write_atomically(&args.output, &bytes)
         .with_context(|| format!("{}: cannot write", args.output.display()))?;
@@ -110,7 +122,7 @@ pub fn run(args: Args) -> Result<()> {
 
     report_times(&surface, &grid, writing, started);
     report_mesh(&surface);
-    eprintln!("wrote {}", args.output.display());
+    eprintln!("wrote {} ({})", args.output.display(), space.name());
     Ok(())
 }
 

@@ -4,6 +4,7 @@ mod area;
 mod bench;
 mod check;
 mod export_mesh;
+mod export_skeleton;
 mod field;
 mod generate;
 mod import_simvascular;
@@ -18,6 +19,7 @@ mod view;
 
 use std::path::Path;
 
+use angioscope::analysis::coordinates::CoordinateSystem;
 use angioscope::field::VesselField;
 use angioscope::scene::{Scene, load_scene, parse_scene};
 use anyhow::{Context, Result};
@@ -81,9 +83,12 @@ enum Command {
     /// GPU frame times of the inside view, with the acceleration grid and without.
     #[command(allow_negative_numbers = true)]
     Bench(bench::Args),
-    /// The surface F = 0 as a closed triangle mesh (STL, PLY or OBJ), timed step by step.
+    /// The surface F = 0 as a closed triangle mesh (STL, PLY, OBJ or VTP), timed step by step.
     #[command(allow_negative_numbers = true)]
     ExportMesh(export_mesh::Args),
+    /// Branch centrelines with area and radius per point, as VTK PolyData or Slicer markups.
+    #[command(allow_negative_numbers = true)]
+    ExportSkeleton(export_skeleton::Args),
     /// The scene against a reference surface, centreline or segmentation (Hull, table 4.1).
     #[command(allow_negative_numbers = true)]
     Validate(validate::Args),
@@ -107,6 +112,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(Command::Reconstruct(a)) => reconstruct::run(a),
         Some(Command::Bench(a)) => bench::run(a),
         Some(Command::ExportMesh(a)) => export_mesh::run(a),
+        Some(Command::ExportSkeleton(a)) => export_skeleton::run(a),
         Some(Command::Validate(a)) => validate::run(a),
         None => view::run_view(view::Args::default()),
     }
@@ -125,6 +131,14 @@ pub fn open(path: Option<&Path>) -> Result<(Scene, VesselField)> {
     let name = scene_name(path);
     let field = VesselField::new(&loaded.scene).context(name)?;
     Ok((loaded.scene, field))
+}
+
+/// The frame of `--frame` (and `--reference-frame`).
+pub fn coordinate_system(frame: validate::FrameArg) -> CoordinateSystem {
+    match frame {
+        validate::FrameArg::Lps => CoordinateSystem::Lps,
+        validate::FrameArg::Ras => CoordinateSystem::Ras,
+    }
 }
 
 /// A progress bar of `len` steps labelled `what`, with the time left.

@@ -5,6 +5,7 @@ mod common;
 
 mod cli;
 mod dicom_cli;
+mod export_cli;
 mod outputs;
 mod reconstruct_cli;
 mod segment_cli;

@@ -140,8 +140,13 @@ fn every_output_must_be_named_for_what_is_written_into_it() {
     );
     refused(
         &dir,
-        &["export-mesh", scene, "-o", &at("mesh.vtp")],
-        "name it .stl, .ply or .obj",
+        &["export-mesh", scene, "-o", &at("mesh.vtk")],
+        "name it .stl, .ply, .obj or .vtp",
+    );
+    refused(
+        &dir,
+        &["export-skeleton", scene, "-o", &at("centreline.json")],
+        "name it .vtp or .mrk.json",
     );
     refused(
         &dir,

@@ -13,6 +13,7 @@ mod curvature_map;
 mod dicom;
 mod distance;
 mod explorer;
+mod export;
 mod field_properties;
 mod fit;
 mod geometry;

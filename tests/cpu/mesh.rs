@@ -7,6 +7,7 @@ use crate::common;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use angioscope::analysis::coordinates::CoordinateSystem::Lps;
 use angioscope::analysis::mesh::{
     GridError, SampleGrid, TriangleMesh, bounding_box, components, edge_report,
     euler_characteristic, face_normal,
@@ -235,7 +236,7 @@ fn sphere_mesh() -> TriangleMesh {
 #[test]
 fn binary_stl_round_trips_and_a_solid_header_stays_binary() {
     let mesh = sphere_mesh();
-    let bytes = stl_bytes(&mesh);
+    let bytes = stl_bytes(&mesh, Lps);
     assert_eq!(bytes.len(), 84 + 50 * mesh.triangles.len());
     let back = parse_stl(&bytes, Path::new("sphere.stl")).unwrap();
     // Vertices are created in order of first use, so indexing them again gives the same ids.
@@ -261,7 +262,7 @@ fn binary_stl_round_trips_and_a_solid_header_stays_binary() {
     assert_eq!(again.triangles, mesh.triangles);
 
     let path = scratch("stl").join("sphere.stl");
-    angioscope::analysis::mesh::stl::write_stl(&mesh, &path).unwrap();
+    angioscope::analysis::mesh::stl::write_stl(&mesh, Lps, &path).unwrap();
     assert_eq!(read_stl(&path).unwrap().triangles, mesh.triangles);
 }
 
@@ -299,7 +300,7 @@ fn ascii_stl_is_read_with_shared_vertices_merged() {
 
 #[test]
 fn bad_stl_files_are_errors_naming_the_file() {
-    let good = stl_bytes(&sphere_mesh());
+    let good = stl_bytes(&sphere_mesh(), Lps);
     let mut wrong_count = good.clone();
     wrong_count[80..84].copy_from_slice(&1_000_000u32.to_le_bytes());
     let cases: Vec<(&str, Vec<u8>)> = vec![
@@ -824,8 +825,8 @@ fn export_mesh_of_the_tube_is_closed_on_the_surface_in_every_format() {
     let text = std::fs::read_to_string(&outputs[2]).unwrap();
     assert_eq!(
         text.lines().count(),
-        1 + 2 * vertices.len() + faces.len(),
-        "a comment, v and vn per vertex, f per triangle"
+        2 + 2 * vertices.len() + faces.len(),
+        "two comments, v and vn per vertex, f per triangle"
     );
 
     let ply = std::fs::read(&outputs[1]).unwrap();
@@ -856,13 +857,13 @@ fn export_mesh_of_the_tube_is_closed_on_the_surface_in_every_format() {
         "mesh volume {volume} against {expected} by cross-sections"
     );
     assert_eq!(
-        obj_text(&stl)
+        obj_text(&stl, Lps)
             .lines()
             .filter(|l| l.starts_with("f "))
             .count(),
         faces.len()
     );
-    assert!(ply_bytes(&stl).starts_with(b"ply\n"));
+    assert!(ply_bytes(&stl, Lps).starts_with(b"ply\n"));
 }
 
 #[test]
@@ -904,7 +905,7 @@ fn export_mesh_refuses_bad_arguments() {
     let out = out.to_str().unwrap();
     let format = angioscope(&["export-mesh", "scenes/tube.ron", "-o", "x.vtk", "--cpu"]);
     assert_eq!(format.status.code(), Some(1));
-    assert!(stderr(&format).contains(".stl, .ply or .obj"));
+    assert!(stderr(&format).contains(".stl, .ply, .obj or .vtp"));
     let voxel = angioscope(&["export-mesh", "scenes/tube.ron", "-o", out, "--voxel", "-1"]);
     assert_eq!(voxel.status.code(), Some(1), "{}", stderr(&voxel));
     let huge = angioscope(&[

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use angioscope::analysis::coordinates::CoordinateSystem::Lps;
 use angioscope::analysis::mesh::{TriangleMesh, stl::stl_bytes};
 use angioscope::analysis::validate::{
     ReferenceFrame, dice, discrete_aumc, implicit_aumc, implicit_mean_curvature, scene_skeleton,
@@ -316,7 +317,7 @@ fn cli_json_against_a_surface_and_errors() {
     let reference = scratch("cylinder.stl");
     std::fs::write(
         &reference,
-        stl_bytes(&cylinder(R + 0.2, 10.0, 30.0, 60, 40)),
+        stl_bytes(&cylinder(R + 0.2, 10.0, 30.0, 60, 40), Lps),
     )
     .unwrap();
     let reference = reference.to_str().unwrap();

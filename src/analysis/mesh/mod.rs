@@ -2,7 +2,9 @@
 //! for export and validation ([`surface`]; Hull, *Accurate geometry reconstruction of vascular
 //! structures using implicit splines*, section 5, polygonises its implicit models too, and
 //! table 5.1 splits the time into field evaluation and polygonisation), the files such
-//! surfaces come in and go out as ([`stl`], [`vtp`], [`ply`], [`obj`]), and the measures that
+//! surfaces come in and go out as ([`stl`], [`vtp`] and [`vtp_write`], [`ply`], [`obj`]; every
+//! writer takes the mesh in LPS and writes it in the frame asked for, saying which, see
+//! [`crate::analysis::coordinates`]), and the measures that
 //! tell whether a mesh is a closed surface at all (its edges, Euler characteristic, volume).
 //!
 //! A [`TriangleMesh`] is plain data: vertices, triangles as vertex indices, optional normals.
@@ -17,6 +19,7 @@ pub mod polygonise;
 pub mod stl;
 pub mod surface;
 pub mod vtp;
+pub mod vtp_write;
 
 use std::path::{Path, PathBuf};
 

@@ -1,18 +1,26 @@
 //! Wavefront OBJ writer: `v` lines (float64, shortest text that reads back exactly), `vn`
 //! lines where the mesh has a normal per vertex, and `f` lines with 1-based indices
 //! (`f a//a b//b c//c` with normals). Hand-written: the format is three kinds of text line.
+//! The frame is the second comment line, `# SPACE=LPS` or `# SPACE=RAS`
+//! ([`crate::analysis::coordinates`]).
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use super::{MeshError, TriangleMesh};
+use crate::analysis::coordinates::CoordinateSystem;
 use crate::files::write_atomically;
 
-/// The mesh as OBJ text. Triangles with an index past the vertices are left out.
-pub fn obj_text(mesh: &TriangleMesh) -> String {
+/// The mesh, given in LPS, as OBJ text in the frame `space`. Triangles with an index past the
+/// vertices are left out.
+pub fn obj_text(mesh: &TriangleMesh, space: CoordinateSystem) -> String {
+    let mesh = &space.mesh_from_lps(mesh);
     let n = mesh.vertices.len();
     let with_normals = mesh.normals.len() == n;
-    let mut text = String::from("# angioscope: the surface F = 0, mm\n");
+    let mut text = format!(
+        "# angioscope: the surface F = 0, mm\n# SPACE={}\n",
+        space.name()
+    );
     for p in &mesh.vertices {
         let _ = writeln!(text, "v {} {} {}", p.x, p.y, p.z);
     }
@@ -36,7 +44,12 @@ pub fn obj_text(mesh: &TriangleMesh) -> String {
     text
 }
 
-/// Writes the mesh to `path` as OBJ ([`obj_text`]), atomically.
-pub fn write_obj(mesh: &TriangleMesh, path: &Path) -> Result<(), MeshError> {
-    write_atomically(path, obj_text(mesh).as_bytes()).map_err(|e| MeshError::io(path, e))
+/// Writes the mesh, given in LPS, to `path` as OBJ in the frame `space` ([`obj_text`]),
+/// atomically.
+pub fn write_obj(
+    mesh: &TriangleMesh,
+    space: CoordinateSystem,
+    path: &Path,
+) -> Result<(), MeshError> {
+    write_atomically(path, obj_text(mesh, space).as_bytes()).map_err(|e| MeshError::io(path, e))
 }

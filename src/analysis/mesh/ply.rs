@@ -1,16 +1,20 @@
 //! PLY writer: binary little-endian, vertices as float64 (the exporter refines them onto F = 0
 //! to about 1e-10, which float32 would round to 1e-6 of the model's size), per-vertex unit
 //! normals as float32 where the mesh has them, faces as `list uchar int`. Hand-written: the
-//! header is a dozen lines of text and the body a packed array, less than a crate's API.
+//! header is a dozen lines of text and the body a packed array, less than a crate's API. The
+//! frame is a header comment, `comment SPACE=LPS` or `comment SPACE=RAS`
+//! ([`crate::analysis::coordinates`]).
 
 use std::path::Path;
 
 use super::{MeshError, TriangleMesh};
+use crate::analysis::coordinates::CoordinateSystem;
 use crate::files::write_atomically;
 
-/// The mesh as binary little-endian PLY. Triangles with an index past the vertices are left
-/// out; normals are written when there is one per vertex.
-pub fn ply_bytes(mesh: &TriangleMesh) -> Vec<u8> {
+/// The mesh, given in LPS, as binary little-endian PLY in the frame `space`. Triangles with an
+/// index past the vertices are left out; normals are written when there is one per vertex.
+pub fn ply_bytes(mesh: &TriangleMesh, space: CoordinateSystem) -> Vec<u8> {
+    let mesh = &space.mesh_from_lps(mesh);
     let n = mesh.vertices.len();
     let with_normals = mesh.normals.len() == n;
     let faces: Vec<[u32; 3]> = mesh
@@ -21,7 +25,9 @@ pub fn ply_bytes(mesh: &TriangleMesh) -> Vec<u8> {
         .collect();
     let mut header = format!(
         "ply\nformat binary_little_endian 1.0\ncomment angioscope: the surface F = 0, mm\n\
-         element vertex {n}\nproperty double x\nproperty double y\nproperty double z\n"
+         comment SPACE={space}\nelement vertex {n}\n\
+         property double x\nproperty double y\nproperty double z\n",
+        space = space.name()
     );
     if with_normals {
         header.push_str("property float nx\nproperty float ny\nproperty float nz\n");
@@ -52,7 +58,12 @@ pub fn ply_bytes(mesh: &TriangleMesh) -> Vec<u8> {
     bytes
 }
 
-/// Writes the mesh to `path` as binary PLY ([`ply_bytes`]), atomically.
-pub fn write_ply(mesh: &TriangleMesh, path: &Path) -> Result<(), MeshError> {
-    write_atomically(path, &ply_bytes(mesh)).map_err(|e| MeshError::io(path, e))
+/// Writes the mesh, given in LPS, to `path` as binary PLY in the frame `space`
+/// ([`ply_bytes`]), atomically.
+pub fn write_ply(
+    mesh: &TriangleMesh,
+    space: CoordinateSystem,
+    path: &Path,
+) -> Result<(), MeshError> {
+    write_atomically(path, &ply_bytes(mesh, space)).map_err(|e| MeshError::io(path, e))
 }

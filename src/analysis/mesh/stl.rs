@@ -7,11 +7,15 @@
 //! write that), which `stl_io`'s own probe would take for ASCII; the header is blanked before
 //! `stl_io` reads it. Otherwise a file starting with "solid" is ASCII, and anything else is a
 //! binary STL of the wrong size, refused with both sizes.
+//!
+//! Written files say their frame in the header, `SPACE=LPS` or `SPACE=RAS`, as Slicer reads
+//! it from an STL's header ([`crate::analysis::coordinates`]).
 
 use std::io::Cursor;
 use std::path::Path;
 
 use super::{MeshError, TriangleMesh, face_normal, first_invalid_triangle};
+use crate::analysis::coordinates::CoordinateSystem;
 use crate::files::write_atomically;
 
 /// Bytes before the first facet of a binary STL: the header and the facet count.
@@ -92,17 +96,19 @@ pub fn parse_stl(bytes: &[u8], path: &Path) -> Result<TriangleMesh, MeshError> {
     Ok(mesh)
 }
 
-/// The mesh as binary STL (f32 coordinates), one facet per triangle with index within the
-/// vertices, each with its unit normal from the triangle by the right-hand rule (zero for a
-/// degenerate one); the per-vertex normals are not stored, STL has no place for them.
-pub fn stl_bytes(mesh: &TriangleMesh) -> Vec<u8> {
+/// The mesh, given in LPS, as binary STL in the frame `space` (f32 coordinates), one facet per
+/// triangle with index within the vertices, each with its unit normal from the triangle by the
+/// right-hand rule (zero for a degenerate one); the per-vertex normals are not stored, STL has
+/// no place for them. The 80-byte header reads `angioscope: the surface F = 0, mm, SPACE=LPS`
+/// (or `RAS`), padded with zeros.
+pub fn stl_bytes(mesh: &TriangleMesh, space: CoordinateSystem) -> Vec<u8> {
     let n = mesh.vertices.len();
     let facets: Vec<stl_io::Triangle> = mesh
         .triangles
         .iter()
         .filter(|t| t.iter().all(|&i| (i as usize) < n))
         .map(|t| {
-            let corners = t.map(|i| mesh.vertices[i as usize]);
+            let corners = t.map(|i| space.point_from_lps(mesh.vertices[i as usize]));
             let normal = face_normal(corners).normalize_or_zero().as_vec3();
             stl_io::Triangle {
                 normal: stl_io::Normal::new(normal.to_array()),
@@ -113,10 +119,18 @@ pub fn stl_bytes(mesh: &TriangleMesh) -> Vec<u8> {
     let mut bytes = Vec::with_capacity(BINARY_HEADER + BINARY_FACET * facets.len());
     // Writing to a Vec cannot fail.
     let _ = stl_io::write_stl(&mut bytes, facets.iter());
+    let header = format!("angioscope: the surface F = 0, mm, SPACE={}", space.name());
+    bytes[..80].fill(0);
+    bytes[..header.len()].copy_from_slice(header.as_bytes());
     bytes
 }
 
-/// Writes the mesh to `path` as binary STL ([`stl_bytes`]), atomically.
-pub fn write_stl(mesh: &TriangleMesh, path: &Path) -> Result<(), MeshError> {
-    write_atomically(path, &stl_bytes(mesh)).map_err(|e| MeshError::io(path, e))
+/// Writes the mesh, given in LPS, to `path` as binary STL in the frame `space`
+/// ([`stl_bytes`]), atomically.
+pub fn write_stl(
+    mesh: &TriangleMesh,
+    space: CoordinateSystem,
+    path: &Path,
+) -> Result<(), MeshError> {
+    write_atomically(path, &stl_bytes(mesh, space)).map_err(|e| MeshError::io(path, e))
 }
