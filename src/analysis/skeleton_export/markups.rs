@@ -24,6 +24,7 @@ pub fn skeleton_markups(branches: &[BranchSkeleton], space: CoordinateSystem) ->
 
 /// The markups document as pretty-printed JSON text, ending in a newline.
 pub fn skeleton_markups_text(branches: &[BranchSkeleton], space: CoordinateSystem) -> String {
+    // Serialising a `Value` with string keys cannot fail; the empty object is never written.
     let mut text = serde_json::to_string_pretty(&skeleton_markups(branches, space))
         .unwrap_or_else(|_| String::from("{}"));
     text.push('\n');
