@@ -309,16 +309,8 @@ pub fn segment(
         voxel_volume,
         ..Run::default()
     };
-    evolve(
-        &mut level,
-        &mut region,
-        &intensity,
-        &edge,
-        parameters,
-        &mut run,
-        progress,
-    );
-    if region.settle_on_half_maximum(&level, &intensity) {
+    // The fitting model, then (the localized model's last stage) the half maximum.
+    loop {
         evolve(
             &mut level,
             &mut region,
@@ -328,6 +320,9 @@ pub fn segment(
             &mut run,
             progress,
         );
+        if !region.settle_on_half_maximum(&level, &intensity) {
+            break;
+        }
     }
     level.reinitialise();
     let components = components::keep_seeded(&mut level, image, seeds);

@@ -336,12 +336,20 @@ pub fn check_lengths(bytes: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
-fn text(object: &InMemDicomObject, tag: dicom_core::Tag) -> Result<String, String> {
-    let element = object
+/// The attribute `tag` of `object`, or what a message says of its absence.
+fn element(
+    object: &InMemDicomObject,
+    tag: dicom_core::Tag,
+) -> Result<&dicom_object::mem::InMemElement, String> {
+    object
         .element_opt(tag)
         .ok()
         .flatten()
-        .ok_or_else(|| format!("no {}", tag_name(tag)))?;
+        .ok_or_else(|| format!("no {}", tag_name(tag)))
+}
+
+fn text(object: &InMemDicomObject, tag: dicom_core::Tag) -> Result<String, String> {
+    let element = element(object, tag)?;
     element
         .to_str()
         .map(|s| s.trim().trim_end_matches('\0').to_string())
@@ -353,11 +361,7 @@ fn numbers(
     tag: dicom_core::Tag,
     count: usize,
 ) -> Result<Vec<f64>, String> {
-    let element = object
-        .element_opt(tag)
-        .ok()
-        .flatten()
-        .ok_or_else(|| format!("no {}", tag_name(tag)))?;
+    let element = element(object, tag)?;
     let values = element
         .to_multi_float64()
         .map_err(|e| format!("{}: {e}", tag_name(tag)))?;
@@ -371,11 +375,7 @@ fn numbers(
 }
 
 fn integer(object: &InMemDicomObject, tag: dicom_core::Tag) -> Result<usize, String> {
-    let element = object
-        .element_opt(tag)
-        .ok()
-        .flatten()
-        .ok_or_else(|| format!("no {}", tag_name(tag)))?;
+    let element = element(object, tag)?;
     element
         .to_int::<u32>()
         .map(|v| v as usize)
