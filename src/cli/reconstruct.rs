@@ -4,14 +4,19 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use angioscope::analysis::validate::polyline_distance;
+use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs};
 use angioscope::reconstruct::distance::plausible;
 use angioscope::reconstruct::labels::{segments_mask, select};
 use angioscope::reconstruct::model::{ModelOptions, model};
 use angioscope::reconstruct::volume::nrrd::read_segmentation;
 use angioscope::reconstruct::{Segmentation, Volume, read_volume_series, signed_distance};
+use angioscope::scene::Scene;
 use angioscope::scene::save_scene;
+use angioscope::segment::seeds::read_labelled_points;
 use anyhow::{Context, Result, anyhow, bail};
+use glam::DVec3;
 use indicatif::ProgressBar;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -111,9 +116,62 @@ pub struct Args {
     segment: bool,
     #[command(flatten)]
     segmenting: super::segment::SegmentArgs,
+    /// Name the branches from labelled points: a Slicer markups file (.mrk.json, each control
+    /// point's label) or a CSV table (`x,y,z,label`, LPS mm); each point names the branch
+    /// whose centreline passes nearest it, and must lie in the lumen.
+    #[arg(long, value_name = "POINTS.mrk.json|.csv")]
+    names: Option<PathBuf>,
     /// The scene to write (.ron).
     #[arg(short, long)]
     output: PathBuf,
+}
+
+/// Names `scene`'s branches from `points` (labelled, LPS mm): each names the branch whose
+/// centreline passes nearest it. Refused: an unlabelled point, one outside every lumen, and
+/// two points on one branch.
+fn name_branches(scene: &mut Scene, points: &[(DVec3, String)], file: &Path) -> Result<()> {
+    let field = VesselField::new(scene)?;
+    let lines: Vec<Vec<DVec3>> = scene
+        .branches
+        .iter()
+        .map(|b| b.centerline.iter().map(|&p| DVec3::from(p)).collect())
+        .collect();
+    let mut named: Vec<Option<&str>> = vec![None; scene.branches.len()];
+    for (n, (p, label)) in points.iter().enumerate() {
+        let point = format!(
+            "{}: point {} ({:.2}, {:.2}, {:.2})",
+            file.display(),
+            n + 1,
+            p.x,
+            p.y,
+            p.z
+        );
+        if label.is_empty() {
+            bail!("{point} has no label to name a branch by");
+        }
+        if field.value(*p) <= 0.0 {
+            bail!("{point} \"{label}\" lies outside every vessel of the reconstruction");
+        }
+        let nearest = (0..lines.len())
+            .min_by(|&a, &b| {
+                polyline_distance(*p, &lines[a..=a])
+                    .total_cmp(&polyline_distance(*p, &lines[b..=b]))
+            })
+            .expect("a reconstruction has a branch");
+        if let Some(other) = named.iter().flatten().find(|&&other| other == label) {
+            bail!("{point}: two points are labelled \"{other}\"; branch names must differ");
+        }
+        if let Some(other) = named[nearest] {
+            bail!("{point} \"{label}\" and \"{other}\" both name branch {nearest}");
+        }
+        named[nearest] = Some(label);
+    }
+    for (branch, name) in scene.branches.iter_mut().zip(named) {
+        if let Some(name) = name {
+            branch.name = name.to_string();
+        }
+    }
+    Ok(())
 }
 
 /// A spinner for one stage, cleared when it ends.
@@ -150,8 +208,10 @@ fn warn_non_finite(input: &Path, volume: &Volume) {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let mut inputs = vec![args.input.as_path()];
+    inputs.extend(args.names.as_deref());
     check_outputs(
-        &[&args.input],
+        &inputs,
         &[Output {
             flag: "-o",
             path: &args.output,
@@ -258,8 +318,12 @@ pub fn run(args: Args) -> Result<()> {
         },
     )
     .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
-    let (scene, reports, left_out) = (built.scene, built.branches, built.left_out);
+    let (mut scene, reports, left_out) = (built.scene, built.branches, built.left_out);
     bar.finish_and_clear();
+    if let Some(file) = &args.names {
+        let points = read_labelled_points(file)?;
+        name_branches(&mut scene, &points, file)?;
+    }
     save_scene(&scene, &args.output)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
     eprintln!(

@@ -22,6 +22,15 @@ pub enum SeedsError {
 
 /// The points of a `.mrk.json` markups file or a `.csv` table (by extension).
 pub fn read_seeds(path: &Path) -> Result<Vec<DVec3>, SeedsError> {
+    Ok(read_labelled_points(path)?
+        .into_iter()
+        .map(|(p, _)| p)
+        .collect())
+}
+
+/// The points of a `.mrk.json` markups file (each control point's `label`) or a `.csv` table
+/// (`x,y,z,label`, the label optional), with their labels ("" where none is given).
+pub fn read_labelled_points(path: &Path) -> Result<Vec<(DVec3, String)>, SeedsError> {
     let file = path.display().to_string();
     let text = crate::files::read_text(path, 1).map_err(|source| SeedsError::Read {
         file: file.clone(),
@@ -44,8 +53,8 @@ pub fn read_seeds(path: &Path) -> Result<Vec<DVec3>, SeedsError> {
 }
 
 /// The control points of every markup in a Slicer markups JSON file, brought to LPS from its
-/// `coordinateSystem` (RAS, the default of Slicer's older files, or LPS).
-pub fn markups(text: &str) -> Result<Vec<DVec3>, String> {
+/// `coordinateSystem` (RAS, the default of Slicer's older files, or LPS), with their labels.
+pub fn markups(text: &str) -> Result<Vec<(DVec3, String)>, String> {
     let json: serde_json::Value =
         serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
     let list = json
@@ -88,29 +97,39 @@ pub fn markups(text: &str) -> Result<Vec<DVec3>, String> {
                 .ok_or_else(|| {
                     format!("markup {m}, control point {c}: no \"position\" of three numbers")
                 })?;
-            points.push(DVec3::new(position[0], position[1], position[2]) * flip);
+            let label = control.get("label").and_then(|l| l.as_str()).unwrap_or("");
+            points.push((
+                DVec3::new(position[0], position[1], position[2]) * flip,
+                label.trim().to_string(),
+            ));
         }
     }
     Ok(points)
 }
 
-/// Points from a CSV table: one `x,y,z` (LPS, mm) a line; a first line that is not numbers
-/// is a header and skipped, blank lines and `#` comments too.
-pub fn csv_points(text: &str) -> Result<Vec<DVec3>, String> {
+/// Points from a CSV table: one `x,y,z` (LPS, mm) a line, with an optional fourth column, the
+/// point's label; a first line that is not numbers is a header and skipped, blank lines and
+/// `#` comments too.
+pub fn csv_points(text: &str) -> Result<Vec<(DVec3, String)>, String> {
     let mut points = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let values: Result<Vec<f64>, _> =
-            line.split(',').map(|x| x.trim().parse::<f64>()).collect();
+        let columns: Vec<&str> = line.splitn(4, ',').collect();
+        let values: Result<Vec<f64>, _> = columns
+            .iter()
+            .take(3)
+            .map(|x| x.trim().parse::<f64>())
+            .collect();
         match values {
             Ok(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
-                points.push(DVec3::new(v[0], v[1], v[2]));
+                let label = columns.get(3).map_or("", |l| l.trim().trim_matches('"'));
+                points.push((DVec3::new(v[0], v[1], v[2]), label.to_string()));
             }
             Err(_) if points.is_empty() && n == 0 => {}
-            _ => return Err(format!("line {}: {line:?} is not x,y,z", n + 1)),
+            _ => return Err(format!("line {}: {line:?} is not x,y,z[,label]", n + 1)),
         }
     }
     Ok(points)

@@ -280,7 +280,13 @@ fn the_skeleton_markups_are_slicer_curves_in_the_frame_they_state() {
         assert_eq!(l["measurements"], r["measurements"]);
     }
     // The project's own markups reader (segment's seeds) brings both back to the same LPS.
-    let read = |p: &Path| markups(&std::fs::read_to_string(p).unwrap()).unwrap();
+    let read = |p: &Path| -> Vec<glam::DVec3> {
+        markups(&std::fs::read_to_string(p).unwrap())
+            .unwrap()
+            .into_iter()
+            .map(|(p, _)| p)
+            .collect()
+    };
     assert_close(&read(&lps), &read(&ras_path), "read back in LPS");
     assert_close(&read(&lps), &poly.points, "read back against the VTP");
     let _ = std::fs::remove_dir_all(&dir);

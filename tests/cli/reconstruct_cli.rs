@@ -1281,3 +1281,47 @@ fn a_slicer_segmentation_is_read_by_its_segments_names() {
         "{refused}"
     );
 }
+
+/// `--names`: labelled points (one on the aorta, one on each iliac, from
+/// scenes/vmtk-aorta.ron's centrelines) name the branches they lie in.
+#[test]
+fn labelled_points_name_the_branches_they_lie_in() {
+    let dir = common::scratch("names", "points");
+    let names = dir.join("names.csv");
+    std::fs::write(
+        &names,
+        "x,y,z,label\n-221.545,-162.386,22.504,aorta\n-214.600,-122.191,26.928,left iliac\n\
+         -229.355,-122.355,24.654,right iliac\n",
+    )
+    .unwrap();
+    let scene = dir.join("aorta.ron");
+    let args = |names: &Path| {
+        common::angioscope(&[
+            "reconstruct",
+            "tests/data/vmtk-aorta/aorta-final-levelset.mha",
+            "--inside",
+            "negative",
+            "--names",
+            names.to_str().unwrap(),
+            "-o",
+            scene.to_str().unwrap(),
+        ])
+    };
+    let o = args(&names);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let loaded = angioscope::scene::load_scene(&scene).unwrap().scene;
+    let mut got: Vec<&str> = loaded.branches.iter().map(|b| b.name.as_str()).collect();
+    got.sort_unstable();
+    assert_eq!(got, ["aorta", "left iliac", "right iliac"]);
+    std::fs::remove_file(&scene).unwrap();
+    std::fs::write(&names, "0,0,0,nowhere\n").unwrap();
+    let o = args(&names);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        common::stderr(&o)
+            .contains("point 1 (0.00, 0.00, 0.00) \"nowhere\" lies outside every vessel"),
+        "{}",
+        common::stderr(&o)
+    );
+    assert!(!scene.exists());
+}

@@ -344,20 +344,28 @@ fn seeds_files_come_back_in_lps() {
     use angioscope::segment::seeds::{csv_points, markups};
     let ras = r#"{"markups": [{"type": "Fiducial", "coordinateSystem": "RAS",
         "controlPoints": [{"position": [1.0, 2.0, 3.0]}, {"position": [-4.0, 5.0, 6.5]}]}]}"#;
-    let points = markups(ras).unwrap();
+    let points: Vec<DVec3> = markups(ras).unwrap().into_iter().map(|(p, _)| p).collect();
     assert_eq!(
         points,
         vec![DVec3::new(-1.0, -2.0, 3.0), DVec3::new(4.0, -5.0, 6.5)]
     );
     let lps = ras.replace("RAS", "LPS");
-    assert_eq!(markups(&lps).unwrap()[0], DVec3::new(1.0, 2.0, 3.0));
+    assert_eq!(markups(&lps).unwrap()[0].0, DVec3::new(1.0, 2.0, 3.0));
+    let labelled = ras.replace(
+        r#""position": [1.0"#,
+        r#""label": "aorta", "position": [1.0"#,
+    );
+    assert_eq!(markups(&labelled).unwrap()[0].1, "aorta");
     let m = markups(&ras.replace("RAS", "IJK")).unwrap_err();
     assert!(m.contains("IJK"), "{m}");
     assert!(markups("{}").unwrap_err().contains("markups"));
-    let table = csv_points("x,y,z\n1,2,3\n\n# a comment\n4, 5, 6\n").unwrap();
+    let table = csv_points("x,y,z\n1,2,3\n\n# a comment\n4, 5, 6, left iliac\n").unwrap();
     assert_eq!(
         table,
-        vec![DVec3::new(1.0, 2.0, 3.0), DVec3::new(4.0, 5.0, 6.0)]
+        vec![
+            (DVec3::new(1.0, 2.0, 3.0), String::new()),
+            (DVec3::new(4.0, 5.0, 6.0), "left iliac".to_string())
+        ]
     );
     let m = csv_points("1,2,3\n1,2\n").unwrap_err();
     assert!(m.contains("line 2"), "{m}");
