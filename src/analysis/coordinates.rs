@@ -39,6 +39,12 @@ impl CoordinateSystem {
         }
     }
 
+    /// The point (or direction) `p`, given in this frame, in LPS (the same map: it is its own
+    /// inverse).
+    pub fn point_to_lps(self, p: DVec3) -> DVec3 {
+        self.point_from_lps(p)
+    }
+
     /// `mesh`, given in LPS, in this frame: vertices and normals mapped, triangles as they
     /// are (the map is a rotation, so their orientation is kept).
     pub fn mesh_from_lps(self, mesh: &TriangleMesh) -> TriangleMesh {

@@ -66,25 +66,6 @@ pub const MAX_VALIDATION_SAMPLES: usize = 256 * 256 * 256;
 /// The default sampling step of the scene's branch centrelines, mm.
 pub const SKELETON_STEP: f64 = 0.1;
 
-/// The frame a reference's coordinates are in. Scenes and volumes are LPS (as ITK reads
-/// images); VTK-based tools often write RAS.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum ReferenceFrame {
-    #[default]
-    Lps,
-    Ras,
-}
-
-impl ReferenceFrame {
-    /// `p` in LPS: RAS negates x and y.
-    pub fn to_lps(self, p: DVec3) -> DVec3 {
-        match self {
-            ReferenceFrame::Lps => p,
-            ReferenceFrame::Ras => DVec3::new(-p.x, -p.y, p.z),
-        }
-    }
-}
-
 /// Why validation could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum ValidateError {

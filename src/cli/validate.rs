@@ -25,12 +25,13 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use angioscope::analysis::coordinates::CoordinateSystem;
 use angioscope::analysis::curvature_map::{CurvaturePanel, plot_curvature_map};
 use angioscope::analysis::mesh::{TriangleMesh, read_vtp, stl::read_stl};
 use angioscope::analysis::validate::{
-    ReferenceFrame, SKELETON_STEP, VALIDATION_VOXEL, dice, discrete_aumc_of,
-    discrete_mean_curvature, implicit_aumc_of, implicit_curvatures, scene_skeleton,
-    skeleton_distance, summarise, surface_distances, surface_mesh,
+    SKELETON_STEP, VALIDATION_VOXEL, dice, discrete_aumc_of, discrete_mean_curvature,
+    implicit_aumc_of, implicit_curvatures, scene_skeleton, skeleton_distance, summarise,
+    surface_distances, surface_mesh,
 };
 use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs};
@@ -129,10 +130,7 @@ pub fn run(args: Args) -> Result<()> {
     if !(args.voxel > 0.0 && args.voxel.is_finite()) {
         bail!("--voxel {} must be a positive number of mm", args.voxel);
     }
-    let frame = match args.reference_frame {
-        FrameArg::Lps => ReferenceFrame::Lps,
-        FrameArg::Ras => ReferenceFrame::Ras,
-    };
+    let frame = super::coordinate_system(args.reference_frame);
     let outputs: Vec<Output<'_>> = args
         .curvature_map
         .iter()
@@ -263,7 +261,7 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 /// Reads the reference by its extension, in LPS.
-fn read_reference(path: &Path, frame: ReferenceFrame) -> Result<Reference> {
+fn read_reference(path: &Path, frame: CoordinateSystem) -> Result<Reference> {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().to_ascii_lowercase())
@@ -273,7 +271,7 @@ fn read_reference(path: &Path, frame: ReferenceFrame) -> Result<Reference> {
     }
     let to_lps = |points: &mut Vec<DVec3>| {
         for p in points.iter_mut() {
-            *p = frame.to_lps(*p);
+            *p = frame.point_to_lps(*p);
         }
     };
     if name.ends_with(".stl") {

@@ -8,8 +8,8 @@ use std::process::Command;
 use angioscope::analysis::coordinates::CoordinateSystem::Lps;
 use angioscope::analysis::mesh::{TriangleMesh, stl::stl_bytes};
 use angioscope::analysis::validate::{
-    ReferenceFrame, dice, discrete_aumc, implicit_aumc, implicit_mean_curvature, scene_skeleton,
-    skeleton_distance, summarise, surface_distances, surface_mesh,
+    dice, discrete_aumc, implicit_aumc, implicit_mean_curvature, scene_skeleton, skeleton_distance,
+    summarise, surface_distances, surface_mesh,
 };
 use angioscope::field::VesselField;
 use angioscope::reconstruct::{Segmentation, Volume};
@@ -297,7 +297,11 @@ fn skeleton_distance_of_the_scene_itself_in_both_frames() {
 
     let ras_lines: Vec<Vec<DVec3>> = lines
         .iter()
-        .map(|l| l.iter().map(|&p| ReferenceFrame::Ras.to_lps(p)).collect())
+        .map(|l| {
+            l.iter()
+                .map(|&p| angioscope::analysis::coordinates::CoordinateSystem::Ras.point_to_lps(p))
+                .collect()
+        })
         .collect();
     let ras = scratch("centerline-ras.vtp");
     write_lines_vtp(&ras, &ras_lines);
