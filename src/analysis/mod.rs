@@ -19,6 +19,6 @@ pub use area::{
     branch_centerline, cross_section, sample_positions, section_in_plane,
 };
 pub use lesions::{Lesion, LesionConfig, LesionKind, Trend, find_lesions, healthy_trend, median};
-pub use plot::{PlotCurve, plot_area};
+pub use plot::{PlotPath, PlotSegment, plot_area};
 pub use profile::{BranchProfile, MAX_PROFILE_SAMPLES, PROFILE_STEP};
 pub use wall::nearest_wall;

@@ -1,4 +1,4 @@
-//! `angioscope area FILE [--branch N] [--step MM] [--csv F] [--plot F] [--json]`
+//! `angioscope area FILE [--branch N | --path A,B,...] [--step MM] [--csv F] [--plot F] [--json]`
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use angioscope::analysis::area::DEFAULT_STEP;
 use angioscope::analysis::lesions::{Trend, healthy_trend};
 use angioscope::analysis::{
-    AreaCurve, Lesion, LesionConfig, LesionKind, area_curve, branch_centerline, find_lesions,
-    plot_area,
+    AreaCurve, Lesion, LesionConfig, LesionKind, PlotPath, PlotSegment, area_curve,
+    branch_centerline, find_lesions, plot_area,
 };
 use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs, write_atomically};
@@ -22,8 +22,13 @@ pub struct Args {
     /// Scene file (.ron); the embedded default scene without it.
     file: Option<PathBuf>,
     /// Only this branch: its index, as `info` lists them, or its name.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "path")]
     branch: Option<String>,
+    /// Only these branches, root first, each the child of the one before (indices or names,
+    /// comma separated), plotted on one s axis: each child's s continues from where it
+    /// leaves its parent. Without --branch and --path the plot has every root-to-leaf path.
+    #[arg(long, value_delimiter = ',')]
+    path: Option<Vec<String>>,
     /// Sample spacing along the centreline, mm.
     #[arg(long, default_value_t = DEFAULT_STEP)]
     step: f64,
@@ -31,7 +36,8 @@ pub struct Args {
     /// ce_diameter, feret_min, feret_max, area_stenosis, ce_diameter_stenosis, junction.
     #[arg(long)]
     csv: Option<PathBuf>,
-    /// Plot area and diameter against s, lesions marked (.png or .svg).
+    /// Plot area and diameter against s along each path, the healthy trend dashed, stenoses
+    /// red and dilations blue (.png or .svg).
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Print the curves and their lesions as JSON instead of the table.
@@ -63,11 +69,16 @@ pub struct PlacedLesion {
 
 /// The branch `--branch` names: an index, else a name (exactly one branch must have it).
 pub fn branch_by_name(scene: &Scene, text: &str) -> Result<usize> {
+    branch_named(scene, "--branch", text)
+}
+
+/// The branch `text` names for `flag`, as [`branch_by_name`].
+fn branch_named(scene: &Scene, flag: &str, text: &str) -> Result<usize> {
     let count = scene.branches.len();
     if let Ok(b) = text.parse::<usize>() {
         if b >= count {
             bail!(
-                "--branch {b}: the scene has {count} branches (0..{})",
+                "{flag} {b}: the scene has {count} branches (0..{})",
                 count.saturating_sub(1)
             );
         }
@@ -79,7 +90,7 @@ pub fn branch_by_name(scene: &Scene, text: &str) -> Result<usize> {
     match named[..] {
         [b] => Ok(b),
         [] => bail!(
-            "--branch \"{text}\": no branch has that name; the scene's branches: {}",
+            "{flag} \"{text}\": no branch has that name; the scene's branches: {}",
             scene
                 .branches
                 .iter()
@@ -88,22 +99,23 @@ pub fn branch_by_name(scene: &Scene, text: &str) -> Result<usize> {
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
-        _ => bail!("--branch \"{text}\": branches {named:?} all have that name; give the index"),
+        _ => bail!("{flag} \"{text}\": branches {named:?} all have that name; give the index"),
     }
 }
 
-/// Area curves of `branches` (all when `None`) at `step` mm, with a progress bar.
+/// Area curves of `branches` (all when `None`), in that order, at `step` mm, with a
+/// progress bar.
 pub fn measure(
     scene: &Scene,
     field: &VesselField,
-    branches: Option<usize>,
+    branches: Option<&[usize]>,
     step: f64,
 ) -> Result<Vec<BranchArea>> {
     if !(step > 0.0 && step.is_finite()) {
         bail!("--step {step} must be a positive number of mm");
     }
     let ids: Vec<usize> = match branches {
-        Some(b) => vec![b],
+        Some(b) => b.to_vec(),
         None => (0..scene.branches.len()).collect(),
     };
     let bar = ProgressBar::new(ids.len() as u64).with_style(
@@ -162,12 +174,14 @@ pub fn run(args: Args) -> Result<()> {
     let inputs: Vec<&Path> = args.file.as_deref().into_iter().collect();
     check_outputs(&inputs, &outputs)?;
     let (scene, field) = super::open(args.file.as_deref())?;
-    let branch = args
-        .branch
-        .as_deref()
-        .map(|b| branch_by_name(&scene, b))
-        .transpose()?;
-    let areas = measure(&scene, &field, branch, args.step)?;
+    let paths = match (&args.branch, &args.path) {
+        (Some(b), _) => vec![vec![branch_by_name(&scene, b)?]],
+        (None, Some(names)) => vec![path_by_names(&scene, names)?],
+        (None, None) => root_to_leaf_paths(&scene),
+    };
+    let selected = args.branch.is_some() || args.path.is_some();
+    let ids: Option<Vec<usize>> = selected.then(|| paths.concat());
+    let areas = measure(&scene, &field, ids.as_deref(), args.step)?;
     if let Some(path) = &args.csv {
         let text = csv(&areas);
         if path.as_os_str() == "-" {
@@ -183,12 +197,42 @@ pub fn run(args: Args) -> Result<()> {
             .iter()
             .map(|a| a.lesions.iter().map(|l| l.lesion).collect())
             .collect();
-        let curves: Vec<_> = areas
-            .iter()
-            .zip(&lesions)
-            .map(|(a, l)| (a.curve.name.as_str(), &a.curve, l.as_slice()))
-            .collect();
-        plot_area(&curves, path)?;
+        let mut plotted = Vec::new();
+        for branches in &paths {
+            let mut segments = Vec::new();
+            let mut offset = 0.0;
+            for (k, &b) in branches.iter().enumerate() {
+                let i = areas
+                    .iter()
+                    .position(|a| a.curve.branch == b)
+                    .context("a path's branch was not measured")?;
+                let length = areas[i].curve.length;
+                let cut = match branches.get(k + 1) {
+                    Some(&child) => Some(leaves_at(&scene, b, child)?),
+                    None => None,
+                };
+                // The path enters a branch at its start, except a first branch whose child
+                // leaves nearer its start than its end: that one is run from its end.
+                let (from, to, reversed) = match cut {
+                    Some(cut) if k == 0 && cut < length / 2.0 => (cut, length, true),
+                    Some(cut) => (0.0, cut, false),
+                    None => (0.0, length, false),
+                };
+                segments.push(PlotSegment {
+                    name: &areas[i].curve.name,
+                    curve: &areas[i].curve,
+                    lesions: &lesions[i],
+                    trend: areas[i].trend,
+                    offset,
+                    from,
+                    to,
+                    reversed,
+                });
+                offset += to - from;
+            }
+            plotted.push(PlotPath { segments });
+        }
+        plot_area(&scene.name, &plotted, path)?;
         eprintln!("wrote {}", path.display());
     }
     let to_stdout = args.csv.as_deref().is_some_and(|p| p.as_os_str() == "-");
@@ -202,6 +246,83 @@ pub fn run(args: Args) -> Result<()> {
     }
     Ok(())
 }
+
+/// The branches `--path` names, checked to run root first, each the child of the one before.
+fn path_by_names(scene: &Scene, names: &[String]) -> Result<Vec<usize>> {
+    let list = names.join(",");
+    let path = names
+        .iter()
+        .map(|n| branch_named(scene, "--path", n.trim()))
+        .collect::<Result<Vec<usize>>>()?;
+    let describe = |b: usize| format!("{} (branch {b})", scene.branches[b].name);
+    for pair in path.windows(2) {
+        let (parent, child) = (pair[0], pair[1]);
+        if scene.branches[child].parent != Some(parent) {
+            let actual = scene.branches[child]
+                .parent
+                .map_or("it is a root".to_owned(), |p| {
+                    format!("its parent is {}", describe(p))
+                });
+            bail!(
+                "--path {list}: {} is not a child of {}; {actual}. A path runs root first, \
+                 each branch the child of the one before",
+                describe(child),
+                describe(parent)
+            );
+        }
+    }
+    Ok(path)
+}
+
+/// Every path from a root (a branch without a parent) to a leaf (a branch without children),
+/// roots and children in index order.
+fn root_to_leaf_paths(scene: &Scene) -> Vec<Vec<usize>> {
+    let children = |b: usize| -> Vec<usize> {
+        (0..scene.branches.len())
+            .filter(|&c| scene.branches[c].parent == Some(b))
+            .collect()
+    };
+    let mut paths = Vec::new();
+    let mut stack: Vec<Vec<usize>> = (0..scene.branches.len())
+        .rev()
+        .filter(|&b| scene.branches[b].parent.is_none())
+        .map(|b| vec![b])
+        .collect();
+    while let Some(path) = stack.pop() {
+        let last = path[path.len() - 1];
+        let next = children(last);
+        for &c in next.iter().rev() {
+            let mut longer = path.clone();
+            longer.push(c);
+            stack.push(longer);
+        }
+        if next.is_empty() {
+            paths.push(path);
+        }
+    }
+    paths
+}
+
+/// Where `child` leaves `parent`: the parent's s (sampled every [`LEAVE_STEP`] mm) whose
+/// centreline point is nearest the child's first centreline point.
+fn leaves_at(scene: &Scene, parent: usize, child: usize) -> Result<f64> {
+    let parent_line = branch_centerline(scene, parent)?;
+    let start = branch_centerline(scene, child)?.point(0.0);
+    let length = parent_line.length();
+    let n = (length / LEAVE_STEP).ceil().max(1.0) as usize;
+    let nearest = (0..=n)
+        .map(|k| length * k as f64 / n as f64)
+        .min_by(|&a, &b| {
+            let da = parent_line.point(a).distance_squared(start);
+            let db = parent_line.point(b).distance_squared(start);
+            da.total_cmp(&db)
+        })
+        .unwrap_or(length);
+    Ok(nearest)
+}
+
+/// The spacing at which [`leaves_at`] samples the parent's centreline, mm.
+const LEAVE_STEP: f64 = 0.05;
 
 /// The CSV's columns: those of 3D Slicer's Cross-Section Analysis table (distance, CE
 /// diameter, area, stenosis by area and by CE diameter, junction), with the branch, its name

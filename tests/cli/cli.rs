@@ -239,6 +239,53 @@ fn area_refuses_bad_branch_and_step() {
 }
 
 #[test]
+fn area_plots_a_path_and_refuses_one_that_is_not_parent_to_child() {
+    let dir = scratch("area-path");
+    let png = dir.join("cca-ica.png");
+    let out = angioscope(&[
+        "area",
+        "scenes/carotid.ron",
+        "--path",
+        "CCA,ICA",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let out = angioscope(&["area", "scenes/carotid.ron", "--path", "0,1", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(v["branches"].as_array().unwrap().len(), 2);
+    let out = angioscope(&["area", "scenes/carotid.ron", "--path", "ICA,ECA"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains(
+            "--path ICA,ECA: ECA (branch 2) is not a child of ICA (branch 1); its parent is CCA \
+             (branch 0)"
+        ),
+        "{}",
+        stderr(&out)
+    );
+    let out = angioscope(&["area", "scenes/carotid.ron", "--path", "CCA,VA"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("--path \"VA\": no branch"),
+        "{}",
+        stderr(&out)
+    );
+    let out = angioscope(&[
+        "area",
+        "scenes/carotid.ron",
+        "--path",
+        "CCA",
+        "--branch",
+        "ICA",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+}
+
+#[test]
 fn without_a_display_the_explorer_says_what_it_needs() {
     for args in [&[][..], &["view", "scenes/tube.ron"][..]] {
         let out = Command::new(env!("CARGO_BIN_EXE_angioscope"))

@@ -5,8 +5,9 @@ use crate::common;
 use std::f64::consts::{PI, TAU};
 
 use angioscope::analysis::{
-    AreaCurve, AreaError, Lesion, LesionConfig, LesionKind, SectionPlane, SectionStatus,
-    area_curve, cross_section, find_lesions, plot_area, section_in_plane,
+    AreaCurve, AreaError, Lesion, LesionConfig, LesionKind, PlotPath, PlotSegment, SectionPlane,
+    SectionStatus, area_curve, cross_section, find_lesions, healthy_trend, plot_area,
+    section_in_plane,
 };
 use angioscope::field::VesselField;
 use angioscope::geometry::{Centerline, Frame, rotation_minimising_frames};
@@ -371,16 +372,29 @@ fn plots_write_png_and_svg() {
     std::fs::create_dir_all(&dir).unwrap();
     let png = dir.join("area.png");
     let svg = dir.join("area.svg");
-    let curves = [("tube", &curve, lesions.as_slice())];
-    plot_area(&curves, &png).unwrap();
-    plot_area(&curves, &svg).unwrap();
+    let trend = healthy_trend(&curve, &LesionConfig::default());
+    assert!(trend.is_some());
+    let paths = [PlotPath {
+        segments: vec![PlotSegment {
+            name: "tube",
+            curve: &curve,
+            lesions: &lesions,
+            trend,
+            offset: 0.0,
+            from: 0.0,
+            to: curve.length,
+            reversed: false,
+        }],
+    }];
+    plot_area("tube", &paths, &png).unwrap();
+    plot_area("tube", &paths, &svg).unwrap();
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     assert!(bytes.len() > 10_000, "{} bytes", bytes.len());
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.contains("<svg") && text.len() > 10_000);
-    assert!(plot_area(&curves, &dir.join("area.txt")).is_err());
-    plot_area(&[], &dir.join("empty.png")).unwrap();
+    assert!(plot_area("tube", &paths, &dir.join("area.txt")).is_err());
+    plot_area("empty", &[], &dir.join("empty.png")).unwrap();
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 3);
     std::fs::remove_dir_all(&dir).unwrap();
 }
