@@ -24,6 +24,8 @@ const TITLE_HEIGHT: u32 = 50;
 const MARGIN: u32 = 12;
 const Y_LABEL_AREA: u32 = 60;
 const X_LABEL_AREA: u32 = 40;
+/// Width of the key right of each panel.
+const LEGEND_WIDTH: u32 = 150;
 /// Height of one row of lesion labels in the band above a panel.
 const LABEL_ROW: f64 = 22.0;
 /// Horizontal gap kept between labels in one row.
@@ -100,7 +102,8 @@ impl PlotPath<'_> {
 /// Writes a plot of `paths` to `path`, PNG or SVG by its extension, `title` (the scene's
 /// name) on top. Per path, stacked: area (mm^2, upper panel) and circle-equivalent diameter
 /// (mm, lower panel) against the path's s, one colour per branch; each branch's healthy trend
-/// dashed (d_trend in the diameter panel, pi/4 d_trend^2 in the area panel); lesion extents
+/// dashed (d_trend in the diameter panel, pi/4 d_trend^2 in the area panel), a key on the
+/// right; lesion extents
 /// shaded, stenoses red and dilations or aneurysms blue, each labelled with % area and %
 /// diameter stenosis (or % dilation) in a band above the panel, on a leader to its extreme
 /// ([`layout_labels`]: labels never overlap the curves or each other); junction samples grey,
@@ -344,7 +347,7 @@ where
     // y-label area and the right margin, so s maps to x there.
     let (width, _) = area.dim_in_pixel();
     let left = f64::from(MARGIN + Y_LABEL_AREA);
-    let right = f64::from(width) - f64::from(MARGIN);
+    let right = f64::from(width) - f64::from(MARGIN + LEGEND_WIDTH);
     let x_of = |s: f64| left + (right - left) * s / s_max;
     let font = ("sans-serif", LABEL_FONT).into_font();
     let mut labels = Vec::new();
@@ -370,6 +373,7 @@ where
     let mut chart = ChartBuilder::on(area)
         .margin(MARGIN)
         .margin_top(MARGIN + band)
+        .margin_right(MARGIN + LEGEND_WIDTH)
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(0.0..s_max, 0.0..y_max)?;
@@ -417,20 +421,7 @@ where
                 line,
             ))?;
         }
-        chart
-            .draw_series(LineSeries::new(std::iter::empty(), colour.stroke_width(2)))?
-            .label(g.name)
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
     }
-    chart
-        .draw_series(DashedLineSeries::new(
-            std::iter::empty(),
-            8,
-            6,
-            BLACK.mix(0.8).stroke_width(1),
-        ))?
-        .label("healthy trend")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 8, y)], BLACK.mix(0.8).stroke_width(1)));
     for (&(l, s, ref text, _), b) in labels.iter().zip(&boxes) {
         let colour = kind_colour(l.kind);
         let value = quantity.of_diameter(2.0 * (l.area / std::f64::consts::PI).sqrt());
@@ -459,12 +450,54 @@ where
             font.clone().color(&colour),
         ))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    legend(area, path, (right as i32 + 16, (MARGIN + band) as i32))?;
+    Ok(())
+}
+
+/// The key, in the margin right of the plot from `corner` down: the path's branches in their
+/// colours, the trend, junction samples and the two lesion colours.
+fn legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    path: &PlotPath<'_>,
+    (x, y): (i32, i32),
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let font = ("sans-serif", LABEL_FONT).into_font();
+    let mut entries: Vec<(&str, RGBColor, bool)> = path
+        .segments
+        .iter()
+        .enumerate()
+        .map(|(i, g)| (g.name, BRANCH_COLOURS[i % BRANCH_COLOURS.len()], false))
+        .collect();
+    entries.push(("junction", JUNCTION_COLOUR, false));
+    entries.push(("stenosis", STENOSIS_COLOUR, true));
+    entries.push(("dilation", DILATION_COLOUR, true));
+    let row = LABEL_ROW as i32;
+    for (k, &(name, colour, swatch)) in entries.iter().enumerate() {
+        let y = y + k as i32 * row;
+        if swatch {
+            area.draw(&Rectangle::new(
+                [(x, y + 3), (x + 22, y + row - 5)],
+                colour.mix(0.3).filled(),
+            ))?;
+        } else {
+            area.draw(&PathElement::new(
+                [(x, y + row / 2), (x + 22, y + row / 2)],
+                colour.stroke_width(2),
+            ))?;
+        }
+        area.draw(&Text::new(name.to_owned(), (x + 30, y + 2), font.clone()))?;
+    }
+    let y = y + entries.len() as i32 * row + row / 2;
+    for dash in 0..3 {
+        area.draw(&PathElement::new(
+            [(x + 9 * dash, y), (x + 9 * dash + 5, y)],
+            BLACK.mix(0.8).stroke_width(1),
+        ))?;
+    }
+    area.draw(&Text::new("healthy trend", (x + 30, y - row / 2 + 2), font))?;
     Ok(())
 }
 
