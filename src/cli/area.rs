@@ -457,3 +457,35 @@ pub fn describe(l: &Lesion) -> String {
         ),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(name: &str) -> Scene {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}.ron"));
+        super::super::open(Some(&path)).unwrap().0
+    }
+
+    /// The carotid's two paths and the tree's four, root first; children leave the CCA near
+    /// its end, and VMTK's aorta branches all start where the root does.
+    #[test]
+    fn paths_run_root_to_leaf_and_children_leave_where_they_start() {
+        let carotid = scene("carotid");
+        assert_eq!(root_to_leaf_paths(&carotid), [vec![0, 1], vec![0, 2]]);
+        let tree = scene("tree");
+        assert_eq!(
+            root_to_leaf_paths(&tree),
+            [vec![0, 1, 2], vec![0, 1, 3], vec![0, 4, 5], vec![0, 4, 6]]
+        );
+        let cca = branch_centerline(&carotid, 0).unwrap().length();
+        let ica = leaves_at(&carotid, 0, 1).unwrap();
+        assert!(ica > 0.8 * cca && ica <= cca, "{ica} of {cca}");
+        assert!(leaves_at(&scene("vmtk-aorta"), 0, 1).unwrap() < 1.0);
+        assert_eq!(
+            path_by_names(&carotid, &["CCA".into(), "2".into()]).unwrap(),
+            [0, 2]
+        );
+        assert!(path_by_names(&carotid, &["ICA".into(), "ECA".into()]).is_err());
+    }
+}
