@@ -83,7 +83,8 @@ impl PlotSegment<'_> {
     }
 }
 
-/// Branches root first, each the child of the one before, on one continuous s axis.
+/// Branches, each the child of the one before (a root first for a whole path), on one
+/// continuous s axis.
 pub struct PlotPath<'a> {
     pub segments: Vec<PlotSegment<'a>>,
 }

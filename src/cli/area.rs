@@ -24,9 +24,10 @@ pub struct Args {
     /// Only this branch: its index, as `info` lists them, or its name.
     #[arg(long, conflicts_with = "path")]
     branch: Option<String>,
-    /// Only these branches, root first, each the child of the one before (indices or names,
-    /// comma separated), plotted on one s axis: each child's s continues from where it
-    /// leaves its parent. Without --branch and --path the plot has every root-to-leaf path.
+    /// Only these branches, each the child of the one before (a root first for the whole
+    /// path; indices or names, comma separated), plotted on one s axis: each child's s
+    /// continues from where it leaves its parent. Without --branch and --path the plot has
+    /// every root-to-leaf path.
     #[arg(long, value_delimiter = ',')]
     path: Option<Vec<String>>,
     /// Sample spacing along the centreline, mm.
@@ -247,7 +248,7 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// The branches `--path` names, checked to run root first, each the child of the one before.
+/// The branches `--path` names, checked to run each the child of the one before.
 fn path_by_names(scene: &Scene, names: &[String]) -> Result<Vec<usize>> {
     let list = names.join(",");
     let path = names
