@@ -247,10 +247,10 @@ impl LabelBox {
     }
 }
 
-/// Places labels in rows of height [`LABEL_ROW`] from y = 0 down, for a band `band_width`
+/// Places labels in rows of height `LABEL_ROW` from y = 0 down, for a band `band_width`
 /// wide: label i (anchor x `anchors[i].0`, width `anchors[i].1`) is centred on its anchor,
 /// moved inside [0, band_width] where it would stick out, and put in the first row where it
-/// keeps [`LABEL_GAP`] from every label already there (anchors taken left to right). Returns
+/// keeps `LABEL_GAP` from every label already there (anchors taken left to right). Returns
 /// the boxes in the order of `anchors`; no two intersect, whatever the anchors.
 pub fn layout_labels(anchors: &[(f64, f64)], band_width: f64) -> Vec<LabelBox> {
     let mut order: Vec<usize> = (0..anchors.len()).collect();
