@@ -2,6 +2,7 @@
 
 mod area;
 mod bench;
+mod centerlines;
 mod check;
 mod export_mesh;
 mod export_skeleton;

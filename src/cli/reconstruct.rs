@@ -1,5 +1,5 @@
 //! `angioscope reconstruct IN -o OUT.ron [--label N | --inside negative|positive | --fraction]
-//! [--seed X,Y,Z]`: a SIS scene from a segmented volume.
+//! [--seed X,Y,Z | --centerlines FILE.vtp]`: a SIS scene from a segmented volume.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -9,7 +9,7 @@ use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs};
 use angioscope::reconstruct::distance::plausible;
 use angioscope::reconstruct::labels::{segments_mask, select};
-use angioscope::reconstruct::model::{ModelOptions, model};
+use angioscope::reconstruct::model::{ModelOptions, model, model_on_centerlines};
 use angioscope::reconstruct::volume::nrrd::read_segmentation;
 use angioscope::reconstruct::{Segmentation, Volume, read_volume_series, signed_distance};
 use angioscope::scene::Scene;
@@ -121,6 +121,15 @@ pub struct Args {
     /// whose centreline passes nearest it, and must lie in the lumen.
     #[arg(long, value_name = "POINTS.mrk.json|.csv")]
     names: Option<PathBuf>,
+    /// Fit the sections along these centrelines instead of the probing sphere's skeleton:
+    /// VTK PolyData (.vtp) polylines, one per path as vmtk's `vmtkcenterlines` and
+    /// SlicerVMTK's Extract Centerline write them (shared up to each division), or one per
+    /// branch; radii from `MaximumInscribedSphereRadius` where given.
+    #[arg(long, value_name = "FILE.vtp")]
+    centerlines: Option<PathBuf>,
+    /// The frame of the --centerlines file's points (vmtk's files are RAS).
+    #[arg(long, value_enum, default_value = "lps", requires = "centerlines")]
+    centerlines_frame: super::validate::FrameArg,
     /// The scene to write (.ron).
     #[arg(short, long)]
     output: PathBuf,
@@ -210,6 +219,7 @@ fn warn_non_finite(input: &Path, volume: &Volume) {
 pub fn run(args: Args) -> Result<()> {
     let mut inputs = vec![args.input.as_path()];
     inputs.extend(args.names.as_deref());
+    inputs.extend(args.centerlines.as_deref());
     check_outputs(
         &inputs,
         &[Output {
@@ -240,6 +250,12 @@ pub fn run(args: Args) -> Result<()> {
                 "--seeds, --roi, --method, --threshold, --iterations and --allow-unconverged need --segment"
             );
         }
+        if args.centerlines.is_some() && !args.segmenting.seed.is_empty() {
+            bail!(
+                "--seed starts the probing sphere, which --centerlines replaces (with --segment, \
+                 the seeds are the segmentation's)"
+            );
+        }
         if args.segmenting.seed.len() > 1 {
             bail!("one --seed only (where the probing sphere starts), unless --segment");
         }
@@ -263,11 +279,34 @@ pub fn run(args: Args) -> Result<()> {
     let name = args.input.file_stem().map_or("reconstruction".into(), |s| {
         s.to_string_lossy().into_owned()
     });
+    let given = match &args.centerlines {
+        Some(file) => {
+            let frame = super::coordinate_system(args.centerlines_frame);
+            Some(super::centerlines::given_skeleton(file, frame, &distance)?)
+        }
+        None => None,
+    };
+    let skeleton_note = match &given {
+        Some((_, note)) => note.clone(),
+        None => format!(
+            "Skeleton by a probing sphere ({} local radii, divisions seen at {}, a second \
+             vessel at least {} as deep), seed {}, smoothed over {} median radius (doubled up \
+             to {} times while no point comes {} voxel shallower)",
+            options.probe.sphere,
+            options.probe.divide_sphere,
+            options.probe.branch_ratio,
+            seed.map_or("the deepest voxel".into(), |p| format!(
+                "({:.2}, {:.2}, {:.2})",
+                p.x, p.y, p.z
+            )),
+            options.skeleton_smoothing,
+            options.straightening,
+            options.depth_loss,
+        ),
+    };
     let notes = format!(
         "Reconstructed by `angioscope reconstruct` from {} ({}x{}x{} voxels of {:.3} x {:.3} x \
-         {:.3} mm, {}). Skeleton by a probing sphere ({} local radii, divisions seen at {}, \
-         a second vessel at least {} as deep), seed {}, smoothed over {} median radius (doubled \
-         up to {} times while no point comes {} voxel shallower); knots at most {} of the branch's radius \
+         {:.3} mm, {}). {skeleton_note}; knots at most {} of the branch's radius \
          apart and {} rad of bend, at least a voxel's largest side; contours by marching \
          squares on the signed distance by cubic convolution, sampled every voxel/4 over a square of 3 r + 1 voxel, points beyond its \
          inscribed circle dropped; polygons fitted in place, smoothing {} of the local radius, \
@@ -280,16 +319,6 @@ pub fn run(args: Args) -> Result<()> {
         volume.spacing.y,
         volume.spacing.z,
         segmentation,
-        options.probe.sphere,
-        options.probe.divide_sphere,
-        options.probe.branch_ratio,
-        seed.map_or("the deepest voxel".into(), |p| format!(
-            "({:.2}, {:.2}, {:.2})",
-            p.x, p.y, p.z
-        )),
-        options.skeleton_smoothing,
-        options.straightening,
-        options.depth_loss,
         options.spacing,
         options.bend,
         options.section_smoothing,
@@ -306,17 +335,21 @@ pub fn run(args: Args) -> Result<()> {
         Some(edge) => Some(edge),
         None => (segmentation == Segmentation::Fraction).then_some(&volume),
     };
-    let built = model(
-        &distance,
-        fractions,
-        &name,
-        notes,
-        &options,
-        &mut |done, total| {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-        },
-    )
+    let mut progress = |done: usize, total: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let built = match &given {
+        Some((tree, _)) => model_on_centerlines(
+            &distance,
+            fractions,
+            tree,
+            (&name, notes),
+            &options,
+            &mut progress,
+        ),
+        None => model(&distance, fractions, &name, notes, &options, &mut progress),
+    }
     .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
     let (mut scene, reports, left_out) = (built.scene, built.branches, built.left_out);
     bar.finish_and_clear();

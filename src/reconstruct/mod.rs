@@ -6,6 +6,7 @@
 //! blurred edge shows, [`labels`] the labels of a label map, [`sections`] a branch's sections fitted in place (phantoms use it for
 //! their designed lumens), and [`model`] puts them together into a scene.
 
+pub mod centerlines;
 pub mod contour;
 pub mod distance;
 pub mod fit;

@@ -1,6 +1,7 @@
 //! From a signed distance map to a format-1 scene (thesis chapter 4): the skeleton by the
 //! probing sphere ([`super::probe`]), each branch smoothed into a C^2 centreline (more
-//! where D's ridge is flat, [`ModelOptions::straightening`]), knots
+//! where D's ridge is flat, [`ModelOptions::straightening`]), or centrelines given
+//! ([`super::centerlines`], [`model_on_centerlines`]), knots
 //! along it, the lumen's contour in each knot's normal plane ([`super::contour`]) and a
 //! polygon fitted in place through it ([`super::sections`]).
 
@@ -164,11 +165,21 @@ const EDGE_BAND: f64 = 2.0;
 /// grid's phase under their planes differ, the lumen's size changes more slowly.
 const EDGE_WINDOW: f64 = 3.0;
 
+/// A branch of the skeleton the sections are fitted along: its centreline (points evenly
+/// spaced, a C^2 spline through them), its parent and which of its ends are free (see
+/// [`ProbedBranch::free_ends`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkeletonBranch {
+    pub line: Vec<DVec3>,
+    pub parent: Option<usize>,
+    pub free_ends: [bool; 2],
+}
+
 /// The scene of the vessel tree in `distance` (signed distance, mm, positive inside), named
-/// `name`, its notes `notes`. `fractions`, the fractional segmentation `distance` was made
-/// from (same grid), if it was: the contours are refined by fitting its edge
-/// ([`super::partial_volume`]) and the notes say by how much. `progress(done, total)` counts
-/// branches.
+/// `name`, its notes `notes`, its skeleton found by the probing sphere. `fractions`, the
+/// fractional segmentation `distance` was made from (same grid), if it was: the contours are
+/// refined by fitting its edge ([`super::partial_volume`]) and the notes say by how much.
+/// `progress(done, total)` counts branches.
 pub fn model(
     distance: &Volume,
     fractions: Option<&Volume>,
@@ -179,10 +190,136 @@ pub fn model(
 ) -> Result<Model, ModelError> {
     let voxel = distance.spacing.min_element();
     let d = |p: DVec3| distance.sample(p);
-    // Sections read D by cubic convolution: trilinear interpolation of a distance map, concave
-    // across a convex lumen, would shrink every contour by about h^2 / 8R (1.4% of the area
-    // of a 3 mm lumen at 0.5 mm voxels). The probe only seeks D's maxima; trilinear serves it.
     let cubic = |p: DVec3| distance.sample_cubic(p);
+    let skeleton = probed_tree(distance, options)?
+        .iter()
+        .map(|probe| {
+            let mut line = straightest(&d, probe, options, voxel);
+            unhook_free_ends(&cubic, &mut line, probe, voxel, options.probe.min_radius);
+            SkeletonBranch {
+                line,
+                parent: probe.parent,
+                free_ends: probe.free_ends,
+            }
+        })
+        .collect();
+    model_on(
+        distance, fractions, skeleton, name, notes, options, progress,
+    )
+}
+
+/// As [`model`], along the skeleton `given` (centrelines another tool computed, as
+/// [`super::centerlines::skeleton_tree`] makes them a tree): each branch's points resampled
+/// along the polyline every voxel (at least 0.5 mm) and smoothed as the probe's are, by
+/// [`ModelOptions::skeleton_smoothing`] of its median radius (without the straightening
+/// and the free ends' unhooking, which mend the probe's own faults). vmtk's lines, traced
+/// through a Voronoi diagram, kink by a few degrees from point to point; sections along
+/// them tilt against each other and the PSP weights' partition of unity breaks (vmtk's
+/// aorta along its own unsmoothed lines: dips of 25% in area on a healthy aorta, surface
+/// 95th percentile 1.8 mm from vmtk's).
+pub fn model_on_centerlines(
+    distance: &Volume,
+    fractions: Option<&Volume>,
+    given: &[ProbedBranch],
+    (name, notes): (&str, String),
+    options: &ModelOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Model, ModelError> {
+    let step = distance.spacing.min_element().max(0.5);
+    let d = |p: DVec3| distance.sample(p);
+    let skeleton = given
+        .iter()
+        .map(|b| {
+            let even = ProbedBranch {
+                points: resampled(&b.points, step),
+                ..b.clone()
+            };
+            let passes = smoothing_passes(&even, options.skeleton_smoothing);
+            let mut line = smooth(&even.points, passes, step);
+            let reach = even.median_radius().unwrap_or(step);
+            for end in [0, 1].into_iter().filter(|&end| b.free_ends[end]) {
+                run_on(&d, &mut line, end, reach, options.probe.min_radius);
+            }
+            SkeletonBranch {
+                line,
+                parent: b.parent,
+                free_ends: b.free_ends,
+            }
+        })
+        .collect();
+    model_on(
+        distance, fractions, skeleton, name, notes, options, progress,
+    )
+}
+
+/// The free end `end` (0 the start, 1 the end) of the evenly spaced `line` run on straight,
+/// along its heading over the last `reach` mm, in steps of its spacing while D stays above
+/// `min_radius`: to where the lumen (or the image) ends, as the probe's traces run out.
+/// vmtk's lines stop at the centre of an outlet's last Voronoi ball, short of the
+/// segmentation's end (vmtk's aorta: 3 to 7 mm, and 7% of its surface beyond them).
+fn run_on(
+    d: &dyn Fn(DVec3) -> Option<f64>,
+    line: &mut Vec<DVec3>,
+    end: usize,
+    reach: f64,
+    min_radius: f64,
+) {
+    if end == 0 {
+        line.reverse();
+    }
+    let n = line.len();
+    if n >= 2 {
+        let step = line[n - 1].distance(line[n - 2]);
+        let back = ((reach / step).round() as usize).clamp(1, n - 1);
+        let heading = (line[n - 1] - line[n - 1 - back]).normalize_or_zero();
+        if step > 0.0 && heading != DVec3::ZERO {
+            let limit = (4.0 * reach / step).ceil() as usize;
+            let start = line[n - 1];
+            line.extend(
+                (1..=limit)
+                    .map(|k| start + heading * (step * k as f64))
+                    .take_while(|&q| d(q).is_some_and(|v| v > min_radius)),
+            );
+        }
+    }
+    if end == 0 {
+        line.reverse();
+    }
+}
+
+/// The polyline `points` (at least two distinct ones) resampled at even arc length, about
+/// `step` apart, its ends kept.
+fn resampled(points: &[DVec3], step: f64) -> Vec<DVec3> {
+    let lengths: Vec<f64> = std::iter::once(0.0)
+        .chain(points.windows(2).scan(0.0, |s, w| {
+            *s += w[0].distance(w[1]);
+            Some(*s)
+        }))
+        .collect();
+    let total = lengths.last().copied().unwrap_or(0.0);
+    let n = (total / step).ceil().max(1.0) as usize;
+    let mut segment = 0;
+    (0..=n)
+        .map(|i| {
+            let s = total * i as f64 / n as f64;
+            while segment + 2 < points.len() && lengths[segment + 1] < s {
+                segment += 1;
+            }
+            let (a, b) = (lengths[segment], lengths[segment + 1]);
+            let t = if b > a {
+                ((s - a) / (b - a)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            points[segment].lerp(points[segment + 1], t)
+        })
+        .collect()
+}
+
+/// The probing sphere's skeleton of `distance` from the seed of `options` (or the deepest
+/// voxel): the probe, the vessels it passed by, its spurs pruned.
+fn probed_tree(distance: &Volume, options: &ModelOptions) -> Result<Vec<ProbedBranch>, ModelError> {
+    let d = |p: DVec3| distance.sample(p);
     let seed = match options.seed {
         Some(seed) if distance.sample(seed).is_none() => {
             let (min, max) = distance.centre_box();
@@ -225,26 +362,35 @@ pub fn model(
         }
     }
     prune_spurs(&mut probed, options.probe.divide_sphere);
+    Ok(probed)
+}
+
+/// The scene along `skeleton` ([`model`]'s contract).
+fn model_on(
+    distance: &Volume,
+    fractions: Option<&Volume>,
+    skeleton: Vec<SkeletonBranch>,
+    name: &str,
+    notes: String,
+    options: &ModelOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Model, ModelError> {
+    // Sections read D by cubic convolution: trilinear interpolation of a distance map, concave
+    // across a convex lumen, would shrink every contour by about h^2 / 8R (1.4% of the area
+    // of a 3 mm lumen at 0.5 mm voxels). The probe only seeks D's maxima; trilinear serves it.
+    let cubic = |p: DVec3| distance.sample_cubic(p);
     let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
-    let skeleton: Vec<Vec<DVec3>> = probed
-        .iter()
-        .map(|probe| {
-            let mut line = straightest(&d, probe, options, voxel);
-            unhook_free_ends(&cubic, &mut line, probe, voxel, options.probe.min_radius);
-            line
-        })
-        .collect();
     // Every centreline point with D there: how near each branch's neighbours' lumens come.
     let axes: Vec<Vec<(DVec3, f64)>> = skeleton
         .iter()
-        .map(|points| {
+        .map(|branch| {
             let depth = |p: DVec3| cubic(p).unwrap_or(0.0).max(0.0);
-            points.iter().map(|&p| (p, depth(p))).collect()
+            branch.line.iter().map(|&p| (p, depth(p))).collect()
         })
         .collect();
     let mut planned = Vec::new();
-    for (b, probe) in probed.iter().enumerate() {
-        progress(b, probed.len());
+    for (b, branch) in skeleton.iter().enumerate() {
+        progress(b, skeleton.len());
         let neighbours: Vec<(DVec3, f64)> = axes
             .iter()
             .enumerate()
@@ -253,8 +399,8 @@ pub fn model(
             .collect();
         planned.push(branch_knots(
             &cubic,
-            &skeleton[b],
-            (probe.parent, probe.free_ends),
+            &branch.line,
+            (branch.parent, branch.free_ends),
             b,
             distance.spacing,
             &kernel,
@@ -276,7 +422,7 @@ pub fn model(
         );
     }
     let branches = fit_branches(&planned, &skeleton)?;
-    progress(probed.len(), probed.len());
+    progress(skeleton.len(), skeleton.len());
     let reports: Vec<BranchReport> = planned.into_iter().map(|plan| plan.report).collect();
     let camera = camera(&branches, &reports);
     let mut scene = Scene {
@@ -470,12 +616,12 @@ fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolum
 }
 
 /// Every branch of `planned` fitted ([`fit_sections`]), its centreline `skeleton`'s.
-fn fit_branches(planned: &[Plan], skeleton: &[Vec<DVec3>]) -> Result<Vec<Branch>, ModelError> {
+fn fit_branches(planned: &[Plan], skeleton: &[SkeletonBranch]) -> Result<Vec<Branch>, ModelError> {
     planned
         .iter()
         .zip(skeleton)
         .enumerate()
-        .map(|(index, (plan, points))| {
+        .map(|(index, (plan, branch))| {
             let sections =
                 fit_sections(&plan.knots, &plan.layout).map_err(|(s, e)| ModelError::Fit {
                     branch: index,
@@ -485,7 +631,7 @@ fn fit_branches(planned: &[Plan], skeleton: &[Vec<DVec3>]) -> Result<Vec<Branch>
             Ok(Branch {
                 name: format!("branch {index}"),
                 parent: plan.parent,
-                centerline: points.iter().map(|&p| p.into()).collect(),
+                centerline: branch.line.iter().map(|&p| p.into()).collect(),
                 sections,
             })
         })

@@ -1325,3 +1325,144 @@ fn labelled_points_name_the_branches_they_lie_in() {
     );
     assert!(!scene.exists());
 }
+
+/// `--centerlines`: vmtk's own centrelines of the aorta (two paths, RAS, shared up to the
+/// iliac division) become the skeleton: a trunk and two iliacs leaving its end, along vmtk's
+/// lines (smoothed: within 0.2 mm on average, 0.51 at most, measured), with a surface as
+/// close to vmtk's as the probing sphere's (measured: Dice 0.989 against its level set, mean
+/// distance 0.055 mm and 95th percentile 0.20 mm from its surface; the probe's committed
+/// scene 0.991, 0.051 and 0.19). Read in the wrong frame, or with no lines, they are refused
+/// saying why.
+#[test]
+fn vmtk_centerlines_become_the_skeleton_of_the_reconstruction() {
+    let dir = common::scratch("centerlines", "aorta");
+    let scene = dir.join("aorta.ron");
+    let centerlines = "tests/data/vmtk-aorta/aorta-centerline.vtp";
+    let reconstruct = |extra: &[&str]| {
+        let mut args = vec![
+            "reconstruct",
+            "tests/data/vmtk-aorta/aorta-final-levelset.mha",
+            "--inside",
+            "negative",
+            "-o",
+            scene.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        common::angioscope(&args)
+    };
+    let o = reconstruct(&["--centerlines", centerlines, "--centerlines-frame", "ras"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let made = angioscope::scene::load_scene(&scene).unwrap().scene;
+    assert_eq!(made.branches.len(), 3, "{}", common::stderr(&o));
+    assert_eq!(made.branches[0].parent, None);
+    assert_eq!(made.branches[1].parent, Some(0));
+    assert_eq!(made.branches[2].parent, Some(0));
+    assert!(
+        made.notes
+            .as_deref()
+            .unwrap()
+            .contains("Skeleton from the centrelines in")
+    );
+    let validate = |against: &str, extra: [&str; 2]| {
+        // A coarse mesh for the AUMC, which is not asserted here.
+        let o = common::angioscope(&[
+            "validate",
+            scene.to_str().unwrap(),
+            "--against",
+            against,
+            extra[0],
+            extra[1],
+            "--voxel",
+            "0.8",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        eprintln!("{against}: {json}");
+        json
+    };
+    // vmtk's points lie on the scene's centrelines, to the smoothing of vmtk's kinks (the
+    // scene's run on beyond vmtk's ends, to the lumen's).
+    let skeleton = validate(centerlines, ["--reference-frame", "ras"]);
+    assert!(
+        skeleton["reference_to_scene_mean"].as_f64().unwrap() < 0.3,
+        "{skeleton}"
+    );
+    assert!(
+        skeleton["reference_to_scene_max"].as_f64().unwrap() < 0.75,
+        "{skeleton}"
+    );
+    let volume = validate(
+        "tests/data/vmtk-aorta/aorta-final-levelset.mha",
+        ["--inside", "negative"],
+    );
+    assert!(volume["dice"].as_f64().unwrap() >= 0.98, "{volume}");
+    let surface = validate(
+        "tests/data/vmtk-aorta/aorta-surface.stl",
+        ["--reference-frame", "ras"],
+    );
+    assert!(surface["mean"].as_f64().unwrap() <= 0.1, "{surface}");
+    assert!(surface["p95"].as_f64().unwrap() <= 0.3, "{surface}");
+
+    // The round trip: the scene's own skeleton (a polyline per branch, the children starting
+    // at the trunk's end) gives back its tree, along its lines.
+    let exported = dir.join("skeleton.vtp");
+    let o = common::angioscope(&[
+        "export-skeleton",
+        scene.to_str().unwrap(),
+        "-o",
+        exported.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let o = reconstruct(&["--centerlines", exported.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let again = angioscope::scene::load_scene(&scene).unwrap().scene;
+    let parents: Vec<Option<usize>> = again.branches.iter().map(|b| b.parent).collect();
+    assert_eq!(parents, [None, Some(0), Some(0)]);
+    let skeleton = validate(exported.to_str().unwrap(), ["--reference-frame", "lps"]);
+    assert!(
+        skeleton["reference_to_scene_mean"].as_f64().unwrap() < 0.2,
+        "{skeleton}"
+    );
+    std::fs::remove_file(&scene).unwrap();
+
+    let o = reconstruct(&["--centerlines", centerlines]);
+    assert_eq!(o.status.code(), Some(1));
+    let message = common::stderr(&o);
+    assert!(
+        message.contains("aorta-centerline.vtp: only 0% of the centrelines' points lie inside")
+            && message.contains("give --centerlines-frame ras"),
+        "{message}"
+    );
+    let surface = dir.join("surface.vtp");
+    let o = common::angioscope(
+        &[
+            "export-mesh",
+            "scenes/tube.ron",
+            "--voxel",
+            "0.5",
+            "--cpu",
+            "-o",
+        ]
+        .iter()
+        .copied()
+        .chain([surface.to_str().unwrap()])
+        .collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let o = reconstruct(&["--centerlines", surface.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        common::stderr(&o).contains("surface.vtp: no polylines"),
+        "{}",
+        common::stderr(&o)
+    );
+    let o = reconstruct(&["--centerlines", centerlines, "--seed=-221.5,-162.4,22.5"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        common::stderr(&o).contains("--centerlines replaces"),
+        "{}",
+        common::stderr(&o)
+    );
+    assert!(!scene.exists());
+}
