@@ -1,4 +1,4 @@
-// The SIS field F of docs/sis-math.md in float32: the same functions, names and structure as
+// The SIS field F of docs/field-math.md in float32: the same functions, names and structure as
 // src/field/ (kernel.rs, weight.rs, section.rs, union.rs, placement.rs, vessel.rs), so that a
 // change to one shows where the other must change. Coordinates are scene-local: the packer
 // (src/render/pack.rs) subtracts the scene's centre, so that world offsets cost no precision.

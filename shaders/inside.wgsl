@@ -164,7 +164,7 @@ const DONE: u32 = 5u;
 // bracket behind a wall thinner than it) and is refined by regula falsi. Where the tent keeps
 // rejecting because L far exceeds the slope along the ray (grazing rays), the secant through
 // the step's ends predicts the wall and one probe just past it tries to bracket it there, or,
-// failing that, to pass the tent test with the longer step. F's jumps (sis-math.md section 6)
+// failing that, to pass the tent test with the longer step. F's jumps (field-math.md section 6)
 // happen only where F < -h + delta_b, never between a wall and the camera's side.
 //
 // Accelerated, L is the bound of the ray's current cell, steps end just past the cell's far

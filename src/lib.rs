@@ -1,6 +1,6 @@
 //! angioscope: virtual angioscopy of vessels modelled as skeleton-based implicit splines.
 //!
-//! - [`field`]: the SIS field F of `docs/sis-math.md` (float64 reference path).
+//! - [`field`]: the SIS field F of `docs/field-math.md` (float64 reference path).
 //! - [`geometry`]: centrelines, frames and planar polygons the field and its tools stand on.
 //! - [`scene`]: scene files, format 1; [`phantom`]: scenes with known ground truth.
 //! - [`analysis`]: area curves along branches, lesion detection and plots.

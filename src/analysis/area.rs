@@ -1,4 +1,4 @@
-//! Cross-section area along a branch skeleton (`docs/sis-math.md` section 8).
+//! Cross-section area along a branch skeleton (`docs/field-math.md` section 8).
 //!
 //! A(s) is the area of the connected component of { x in the plane through S(s) with normal
 //! T(s) : F(x) > 0 } that contains S(s). It is found without gridding the plane:
@@ -493,7 +493,7 @@ pub fn sample_positions(length: f64, step: f64) -> Result<Vec<f64>, AreaError> {
 }
 
 /// The area curve of branch `branch`: A(s) at [`sample_positions`]`(length, step)` of its
-/// centreline (sis-math.md section 8), with planes' axes carried by rotation-minimising
+/// centreline (field-math.md section 8), with planes' axes carried by rotation-minimising
 /// frames that start from the first section's normal. Samples run in parallel; the result
 /// does not depend on the thread count.
 pub fn area_curve(

@@ -25,7 +25,7 @@
 //!    between the two windows' mean positions (one side alone where only one has healthy
 //!    samples; the trend's area where neither has). Area stenosis 1 - A_min / A_ref,
 //!    diameter stenosis 1 - d_min / d_ref with d_ref = 2 sqrt(A_ref / pi)
-//!    (sis-math.md section 8). The extent is the contiguous run of used samples around s_min
+//!    (field-math.md section 8). The extent is the contiguous run of used samples around s_min
 //!    with d < extent_fraction * d_ref. It is reported as [`LesionKind::Stenosis`] when the
 //!    area stenosis is at least [`LesionConfig::min_area_stenosis`].
 //! 4. **Dilation.** Likewise with the largest area; the extent is where

@@ -1,5 +1,5 @@
 //! Measurements on the field: cross-section area along branch skeletons
-//! (`docs/sis-math.md` section 8), automatic lesion detection on the area curves, plots
+//! (`docs/field-math.md` section 8), automatic lesion detection on the area curves, plots
 //! (area curves; curvature maps of surfaces), and what goes out to other programs: meshes
 //! ([`mesh`]) and sampled centrelines ([`skeleton_export`]), in LPS or RAS ([`coordinates`]).
 

@@ -1,8 +1,8 @@
 //! The kernel K_m, the smooth unit step H_m and the smooth absolute value's A
-//! (sis-math.md sections 1 and 6), with the Gauss-Legendre rule that integrates
+//! (field-math.md sections 1 and 6), with the Gauss-Legendre rule that integrates
 //! the section field's polynomial pieces exactly (section 3).
 
-/// Smoothness m of the kernel, 1..=4 (sis-math.md section 1).
+/// Smoothness m of the kernel, 1..=4 (field-math.md section 1).
 pub const SMOOTHNESS_RANGE: std::ops::RangeInclusive<u32> = 1..=4;
 
 /// Most Gauss-Legendre nodes any smoothness needs: 2m + 1 for m = 4.
@@ -10,7 +10,7 @@ const MAX_NODES: usize = 9;
 
 /// K_m, H_m and A for one smoothness m, with their polynomial coefficients precomputed.
 ///
-/// All functions take the unscaled argument u; the scaled forms of sis-math.md are
+/// All functions take the unscaled argument u; the scaled forms of field-math.md are
 /// K_delta(u) = `k(u / delta) / delta` and H_delta(u) = `h(u / delta)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Kernel {
@@ -136,7 +136,7 @@ impl Kernel {
     }
 
     /// A(w) of the smooth absolute value, w >= 0: A0 + integral_0^w (2 H_m - 1) below 1,
-    /// w from 1 on (sis-math.md section 6).
+    /// w from 1 on (field-math.md section 6).
     #[inline]
     pub fn smooth_abs_unit(&self, w: f64) -> f64 {
         if w >= 1.0 {

@@ -1,6 +1,6 @@
-//! The SIS field F of `docs/sis-math.md`, float64.
+//! The SIS field F of `docs/field-math.md`, float64.
 //!
-//! One module per building block, in the order of sis-math.md: the kernel [`Kernel`]
+//! One module per building block, in the order of field-math.md: the kernel [`Kernel`]
 //! (section 1), the PSP weight [`psp_weight`] (2), the section field [`section_field`] (3),
 //! the section frame [`Placement`] (4), the smooth maximum [`smooth_max`] (6) and the whole
 //! field [`VesselField`] (5-7), with [`SectionIndex`] the support-box grid that keeps

@@ -1,4 +1,4 @@
-//! Where a section sits in the world: its local coordinates u, v, t (sis-math.md section 4).
+//! Where a section sits in the world: its local coordinates u, v, t (field-math.md section 4).
 
 use glam::{DMat3, DVec3};
 

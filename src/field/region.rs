@@ -1,4 +1,4 @@
-//! Bounds of F over a box, tighter than sis-math.md section 7's per-section constants: the
+//! Bounds of F over a box, tighter than field-math.md section 7's per-section constants: the
 //! same sum over the sections whose support boxes meet the region, with each section's
 //! terms bounded over the region instead of everywhere. This is what lets rays leap
 //! through the lumen (render::accel) and collision sweeps take long steps.
@@ -99,7 +99,7 @@ fn constant_section_field(polygon: &[DVec2], delta: f64, lo: DVec2, hi: DVec2) -
 }
 
 /// A bound on |grad S_i| over the (u, v) box `lo..=hi`: at most sqrt(2) c_m / delta, half
-/// of sis-math.md section 7's constant, and less where the boundary keeps away from the box.
+/// of field-math.md section 7's constant, and less where the boundary keeps away from the box.
 /// With the kernel separable, dS/du is the integral over y of K_delta(v - y) sum_c
 /// +-K_delta(u - x_c(y)), the x_c being where the line at height y crosses the polygon's
 /// boundary. Along a line the crossings alternate in sign (in, out, ...), and an alternating

@@ -1,5 +1,5 @@
 //! The section field S: a polygon's indicator convolved with the separable kernel
-//! (sis-math.md section 3, thesis eq. 4.4), evaluated exactly edge by edge.
+//! (field-math.md section 3, thesis eq. 4.4), evaluated exactly edge by edge.
 
 use glam::DVec2;
 
@@ -22,7 +22,7 @@ pub fn section_field_grad(
     polygon_sum::<true>(kernel, polygon, delta, at)
 }
 
-/// The bound on |grad S| of sis-math.md section 7: 2 sqrt(2) c_m / delta.
+/// The bound on |grad S| of field-math.md section 7: 2 sqrt(2) c_m / delta.
 pub fn section_field_lipschitz(kernel: &Kernel, delta: f64) -> f64 {
     2.0 * std::f64::consts::SQRT_2 * kernel.peak() / delta
 }

@@ -1,4 +1,4 @@
-//! Union of branches by the smooth maximum (sis-math.md section 6, thesis eq. 4.9-4.10).
+//! Union of branches by the smooth maximum (field-math.md section 6, thesis eq. 4.9-4.10).
 
 use super::Kernel;
 

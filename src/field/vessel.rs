@@ -1,4 +1,4 @@
-//! F, the field of a whole scene: branch fields (sis-math.md section 5) united by the
+//! F, the field of a whole scene: branch fields (field-math.md section 5) united by the
 //! smooth maximum (section 6), with its gradient, Lipschitz bounds (section 7) and the
 //! support boxes that let an evaluation visit only the sections that matter.
 
@@ -39,7 +39,7 @@ pub struct PlacedSection {
     pub local_max: DVec3,
     /// The support box in world coordinates.
     pub world_box: Aabb,
-    /// Bound on |grad (W_i S_i)|: |grad W_i| + |grad S_i| (sis-math.md section 7).
+    /// Bound on |grad (W_i S_i)|: |grad W_i| + |grad S_i| (field-math.md section 7).
     pub lipschitz: f64,
 }
 
@@ -212,7 +212,7 @@ impl VesselField {
             .unwrap_or(Aabb::EMPTY)
     }
 
-    /// F(p) (sis-math.md section 6), visiting only the indexed candidates of p.
+    /// F(p) (field-math.md section 6), visiting only the indexed candidates of p.
     #[inline]
     pub fn value(&self, p: DVec3) -> f64 {
         self.fold::<false>(self.index.candidates(p).iter().map(|&i| i as usize), p)
@@ -264,7 +264,7 @@ impl VesselField {
         self.fold::<false>(0..self.sections.len(), p).0
     }
 
-    /// f_j(p), the field of branch `branch` alone (sis-math.md section 5); -h where it is
+    /// f_j(p), the field of branch `branch` alone (field-math.md section 5); -h where it is
     /// inactive or does not exist.
     pub fn branch_value(&self, branch: usize, p: DVec3) -> f64 {
         let ids = self.branches.get(branch).cloned().unwrap_or(0..0);
@@ -371,7 +371,7 @@ impl VesselField {
         union.unwrap_or((-self.level, DVec3::ZERO))
     }
 
-    /// L(region) of sis-math.md section 7: the largest over branches of the summed bounds
+    /// L(region) of field-math.md section 7: the largest over branches of the summed bounds
     /// of that branch's sections whose boxes meet `region`. |F(p) - F(q)| <= L |p - q| for
     /// p, q in the region wherever the set of active branches is the same at p and q.
     pub fn lipschitz(&self, region: &Aabb) -> f64 {

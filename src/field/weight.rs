@@ -1,4 +1,4 @@
-//! The PSP weight of a section along the skeleton (sis-math.md section 2, thesis eq. 4.6-4.7).
+//! The PSP weight of a section along the skeleton (field-math.md section 2, thesis eq. 4.6-4.7).
 
 use super::Kernel;
 
@@ -20,7 +20,7 @@ pub fn psp_weight_grad(kernel: &Kernel, extent: (f64, f64), falloff: f64, t: f64
     (w, dw)
 }
 
-/// The bound on |dW/dt| of sis-math.md section 7: 2 c_m / delta_t, or c_m / delta_t when
+/// The bound on |dW/dt| of field-math.md section 7: 2 c_m / delta_t, or c_m / delta_t when
 /// the two kernel ramps do not overlap (b - a >= 2 delta_t).
 pub fn psp_weight_lipschitz(kernel: &Kernel, extent: (f64, f64), falloff: f64) -> f64 {
     let ramps = if extent.1 - extent.0 >= 2.0 * falloff {

@@ -1,5 +1,5 @@
 //! Branch centrelines: the C^2 interpolating cubic spline through a branch's skeleton points,
-//! parameterised by arc length s in mm (`docs/sis-math.md` section 8).
+//! parameterised by arc length s in mm (`docs/field-math.md` section 8).
 //!
 //! The spline is written by hand: the project needs an exact arc-length parameterisation and
 //! frames by double reflection (see [`super::frames`]), which no well-kept crate provides in

@@ -1,6 +1,6 @@
 //! Rotation-minimising frames along a centreline by the double reflection method of Wang,
 //! Juttler, Zheng and Liu, "Computation of rotation minimizing frames", ACM Trans. Graph. 27(1),
-//! 2008. Sections are placed with these frames (`docs/sis-math.md` section 4) instead of the
+//! 2008. Sections are placed with these frames (`docs/field-math.md` section 4) instead of the
 //! Frenet frame, which flips at inflections and is undefined on straight runs.
 
 use glam::DVec3;
@@ -8,7 +8,7 @@ use glam::DVec3;
 use super::Centerline;
 
 /// A point on a curve with a right-handed orthonormal frame (N, B, T), B = T x N
-/// (`docs/sis-math.md` section 4).
+/// (`docs/field-math.md` section 4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame {
     pub point: DVec3,

@@ -45,7 +45,7 @@ fn safe_step(field: &VesselField, p: DVec3, f: f64, margin: f64, scratch: &mut V
 /// the way. `from` must have F > margin (else the camera stays there, blocked).
 ///
 /// Each step s from p satisfies s <= (F(p) - margin) / L with L bounding |grad F| within
-/// REACH of p, so F > margin on the whole step (F's jumps, sis-math.md section 6, happen only
+/// REACH of p, so F > margin on the whole step (F's jumps, field-math.md section 6, happen only
 /// where F < 0 <= margin; a negative or NaN margin counts as 0). Steps shrink geometrically
 /// towards the wall; a step below [`MIN_STEP`] ends the sweep there.
 pub fn sweep(field: &VesselField, from: DVec3, to: DVec3, margin: f64) -> Sweep {

@@ -170,7 +170,7 @@ pub const TRUTH_STEP: f64 = 0.25;
 ///
 /// Knots are spaced uniformly along each branch, at `sampling.spacing` of the smallest lumen
 /// feature on that branch, so that abutting extents (-d/2, d/2) with one falloff make the
-/// weights a partition of unity (sis-math.md section 2) along the whole branch.
+/// weights a partition of unity (field-math.md section 2) along the whole branch.
 pub fn build(design: &Design, sampling: &Sampling) -> Result<Phantom, BuildError> {
     let kernel = Kernel::new(PHANTOM_FIELD.smoothness).expect("phantom smoothness is valid");
     let mut branches = Vec::new();

@@ -1,7 +1,7 @@
 //! Fitting a section polygon to a lumen contour.
 //!
 //! The level-h curve of a smoothed polygon is not the polygon: convex parts shrink and
-//! concave parts fill (sis-math.md section 3). [`fit_polygon`] moves the polygon's vertices
+//! concave parts fill (field-math.md section 3). [`fit_polygon`] moves the polygon's vertices
 //! until the curve S = h passes through the contour at every vertex's target point, so that
 //! the section's F = 0 curve lies on the lumen rather than near it.
 
@@ -70,7 +70,7 @@ pub fn fit_polygon(contour: &[DVec2], fit: &SectionFit) -> Result<FittedPolygon,
 /// As [`fit_polygon`], for a section whose field is seen with `weight` W over a fixed
 /// `background` (the other sections' terms at the same point): solves
 /// W S(q) + background(q) = h at each target q. This is how a section is fitted in place,
-/// with its neighbours along the skeleton blended in (sis-math.md section 5).
+/// with its neighbours along the skeleton blended in (field-math.md section 5).
 pub fn fit_polygon_over(
     contour: &[DVec2],
     fit: &SectionFit,

@@ -1,7 +1,7 @@
 //! From knots (a frame on the skeleton and the lumen's contour in its plane) to a branch's
 //! format-1 sections, each polygon fitted so that the branch field's F = 0 curve in the
 //! knot's plane passes through the contour, with the neighbouring sections blended in
-//! (sis-math.md section 5). Phantoms give designed contours; reconstruction, contours found
+//! (field-math.md section 5). Phantoms give designed contours; reconstruction, contours found
 //! in images.
 
 use glam::{DVec2, DVec3};
@@ -43,7 +43,7 @@ pub struct Layout {
 impl Layout {
     /// How far past a branch's end knot its F = 0 crosses the axis where the section field
     /// is 1: the tip of the cap the PSP weight's falloff closes the vessel with
-    /// (sis-math.md sections 2 and 5: the end section's weight falls to the level h there),
+    /// (field-math.md sections 2 and 5: the end section's weight falls to the level h there),
     /// mm. A free end's last knot sits this far before where the lumen ends.
     pub fn cap_reach(&self, kernel: &Kernel) -> f64 {
         let extent = (-0.5 * self.spacing, 0.5 * self.spacing);

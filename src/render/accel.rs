@@ -1,5 +1,5 @@
 //! The acceleration grid baked on load: a uniform grid over the field's support, every cell
-//! holding a Lipschitz bound of F over it ([`region_bound`], tighter than sis-math.md
+//! holding a Lipschitz bound of F over it ([`region_bound`], tighter than field-math.md
 //! section 7's constants) and, where that bound proves it, that F keeps one sign on the whole
 //! cell. Rays cross cells of their own side without evaluating F and march the others with
 //! steps the cell's bound certifies (`march` in `shaders/inside.wgsl`).
@@ -76,7 +76,7 @@ fn f32_up(x: f64) -> f32 {
 ///
 /// With r the half-diagonal, F(p) >= low = F(c) - L r on the cell, or, where the region's
 /// Hessian bound M2 exists, the larger F(c) - r |grad F(c)| - M2 r^2 / 2 (and then L is at
-/// most |grad F(c)| + M2 r too). A cell is [`INSIDE`] when low > 0: F's jumps (sis-math.md
+/// most |grad F(c)| + M2 r too). A cell is [`INSIDE`] when low > 0: F's jumps (field-math.md
 /// section 6) happen only where F < 0, so they cannot intervene. It is [`OUTSIDE`] when no
 /// section reaches it, or when F(c) < -(L r + J), J the largest total jump: A0 delta_b / 2
 /// for each branch that reaches the cell.

@@ -11,7 +11,7 @@ pub type Vec3 = [f64; 3];
 /// A polygon vertex `(u, v)` in a section's local millimetres.
 pub type Vec2 = [f64; 2];
 
-/// One vessel model: the SIS field of `sis-math.md` plus what navigation needs.
+/// One vessel model: the SIS field of `field-math.md` plus what navigation needs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
@@ -35,7 +35,7 @@ impl Scene {
     }
 }
 
-/// Global parameters of the field (sis-math.md sections 1, 5, 6).
+/// Global parameters of the field (field-math.md sections 1, 5, 6).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Field {
@@ -59,7 +59,7 @@ pub struct Branch {
     pub sections: Vec<Section>,
 }
 
-/// One freeform cross-section (sis-math.md sections 2-4).
+/// One freeform cross-section (field-math.md sections 2-4).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Section {

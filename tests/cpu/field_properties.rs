@@ -1,4 +1,4 @@
-//! Properties of the field that sis-math.md states, checked on random inputs.
+//! Properties of the field that field-math.md states, checked on random inputs.
 
 use crate::common;
 
@@ -22,7 +22,7 @@ fn square(lo: DVec2, hi: DVec2) -> Vec<DVec2> {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(300))]
 
-    /// sis-math.md section 2: weights of abutting intervals with one falloff sum to 1.
+    /// field-math.md section 2: weights of abutting intervals with one falloff sum to 1.
     #[test]
     fn psp_weights_partition_unity(
         m in 1u32..=4,
@@ -159,7 +159,7 @@ fn scenes() -> Vec<(String, VesselField)> {
         .collect()
 }
 
-/// sis-math.md section 5: the index finds exactly the sections the definition sums, so F
+/// field-math.md section 5: the index finds exactly the sections the definition sums, so F
 /// via the index equals F by brute force bit for bit, also on box faces.
 #[test]
 fn index_equals_brute_force() {

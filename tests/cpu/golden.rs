@@ -1,5 +1,5 @@
 //! Reproduces every reference value in `tests/golden/` (computed independently from
-//! sis-math.md, see its README) with the float64 path, to 1e-12 absolute.
+//! field-math.md, see its README) with the float64 path, to 1e-12 absolute.
 
 use std::collections::HashMap;
 

@@ -121,7 +121,7 @@ fn gpu_field_matches_cpu_float64() {
             let c = field.value(p);
             let mut err = (g as f64 - c).abs();
             if err > TOLERANCE {
-                // sis-math.md section 6 makes F jump where the set of active branches changes
+                // field-math.md section 6 makes F jump where the set of active branches changes
                 // (far from the wall); float32 and float64 box tests may put a point within
                 // rounding of a box face on different sides. Compare with the CPU value just
                 // across the face, on the side the GPU took.
