@@ -404,23 +404,11 @@ fn shade(n: vec3<f32>, d: vec3<f32>, t: f32, base: vec3<f32>) -> vec3<f32> {
     return mix(FOG, lit, exp(-t / view.fog_distance));
 }
 
-// sRGB encoding of a linear colour, as the Rgba8Unorm target stores it.
-fn encode_srgb(c: vec3<f32>) -> vec3<f32> {
-    let x = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
-    return select(1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - 0.055, 12.92 * x, x <= vec3<f32>(0.0031308));
-}
-
 struct Pixel {
     @location(0) colour: vec4<f32>,
     @location(1) depth: f32,
     @location(2) evaluations: u32,
     @location(3) cells: u32,
-}
-
-@vertex
-fn full_screen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
-    let uv = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
-    return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
 }
 
 @fragment

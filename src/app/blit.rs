@@ -28,7 +28,7 @@ impl Blit {
     pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat, decode: bool) -> Blit {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("blit.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/blit.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(crate::render::shaders::blit_program().into()),
         });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("blit"),
@@ -61,7 +61,7 @@ impl Blit {
             layout: Some(&pipeline_layout),
             vertex: wgpu::VertexState {
                 module: &module,
-                entry_point: Some("full_viewport"),
+                entry_point: Some("full_screen"),
                 compilation_options: Default::default(),
                 buffers: &[],
             },

@@ -299,9 +299,9 @@ pub fn run(args: Args) -> Result<()> {
                 "({:.2}, {:.2}, {:.2})",
                 p.x, p.y, p.z
             )),
-            options.skeleton_smoothing,
-            options.straightening,
-            options.depth_loss,
+            options.smoothing.fraction,
+            options.smoothing.straightening,
+            options.smoothing.depth_loss,
         ),
     };
     let notes = format!(

@@ -200,18 +200,6 @@ impl VesselField {
             .fold(Aabb::EMPTY, |b, s| b.union(&s.world_box))
     }
 
-    /// Branch j's support box: the union of its sections' boxes.
-    pub fn branch_box(&self, branch: usize) -> Aabb {
-        self.branches
-            .get(branch)
-            .map(|r| {
-                self.sections[r.clone()]
-                    .iter()
-                    .fold(Aabb::EMPTY, |b, s| b.union(&s.world_box))
-            })
-            .unwrap_or(Aabb::EMPTY)
-    }
-
     /// F(p) (field-math.md section 6), visiting only the indexed candidates of p.
     #[inline]
     pub fn value(&self, p: DVec3) -> f64 {

@@ -2,8 +2,9 @@
 //! contour of the signed distance D, sampled on a square grid in the plane at sub-voxel
 //! spacing and traced by marching squares, the component around the skeleton point kept.
 
-use glam::{DVec2, DVec3};
+use glam::DVec2;
 
+use super::DistanceAt;
 use crate::geometry::Frame;
 use crate::geometry::polygon::{signed_area, winding_number};
 
@@ -19,7 +20,7 @@ pub const SUBDIVISION: f64 = 4.0;
 /// edge, not to this lumen. `None` where no closed curve encloses the point or fewer than 8
 /// points remain.
 pub fn section_contour(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     frame: &Frame,
     radius: f64,
     voxel: f64,
@@ -39,7 +40,7 @@ pub const MAX_DOUBLINGS: usize = 3;
 /// the thesis's, clipped where the neighbour's lumen merges). Also says whether the contour
 /// still reaches the last square's edge.
 pub fn whole_contour(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     frame: &Frame,
     radius: f64,
     voxel: f64,
@@ -64,7 +65,7 @@ pub fn whole_contour(
 /// its points beyond the inscribed circle dropped, and whether the traced curve reached the
 /// square's edge (the lumen goes on beyond it).
 fn contour_in_square(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     frame: &Frame,
     side: f64,
     voxel: f64,

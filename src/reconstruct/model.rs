@@ -1,7 +1,6 @@
-//! From a signed distance map to a format-1 scene (thesis chapter 4): the skeleton by the
-//! probing sphere ([`super::probe`]), each branch smoothed into a C^2 centreline (more
-//! where D's ridge is flat, [`ModelOptions::straightening`]), or centrelines given
-//! ([`super::centerlines`], [`model_on_centerlines`]), knots
+//! From a signed distance map to a format-1 scene (thesis chapter 4): the skeleton
+//! ([`super::skeleton`]: the probing sphere's, or centrelines given, [`super::centerlines`]
+//! and [`model_on_centerlines`]), each branch's centreline ([`super::centerline`]), knots
 //! along it, the lumen's contour in each knot's normal plane ([`super::contour`]) and a
 //! polygon fitted in place through it ([`super::sections`]).
 
@@ -10,18 +9,19 @@ use std::f64::consts::TAU;
 use glam::DVec3;
 use rayon::prelude::*;
 
+use super::DistanceAt;
+use super::centerline::{SkeletonBranch, Smoothing, given_centerline, probed_centerline};
 use super::contour::whole_contour;
 use super::partial_volume::{
     EdgeSamples, axial_shapes, edge_offset, edge_spread, equivalent_radius, moved, quadratic_at,
 };
-use super::probe::{
-    Missed, ProbeError, ProbeOptions, ProbedBranch, add_missed, probe_skeleton, prune_spurs, smooth,
-};
+use super::probe::{ProbeOptions, ProbedBranch};
 use super::sections::{Knot, Layout, fit_sections};
+use super::skeleton::{SkeletonError, probed_tree};
 use super::volume::Volume;
 use crate::field::Kernel;
 use crate::geometry::polygon::signed_area;
-use crate::geometry::{Centerline, Frame, any_normal, rotation_minimising_frames};
+use crate::geometry::{Centerline, any_normal, rotation_minimising_frames};
 use crate::scene::{Branch, CameraStart, Field, Place, Scene, SceneError};
 
 /// How a distance map becomes a scene.
@@ -30,27 +30,7 @@ pub struct ModelOptions {
     /// The probe's seed, world mm; `None`: the voxel deepest inside.
     pub seed: Option<DVec3>,
     pub probe: ProbeOptions,
-    /// The skeleton's smoothing: Laplacian passes over the probe's points amounting to a
-    /// Gaussian of this fraction of the branch's median radius. A whole radius: a child
-    /// leaves its parent's axis at the division point, and a sharper turn there tilts its
-    /// knots' planes against each other by more than their spacing across the merged lumen
-    /// (the vmtk iliacs' first knots turned 9 to 11 degrees in 1.5 mm at 6 mm from the axis),
-    /// which breaks the PSP weights' partition of unity into ridges. Half a radius left the
-    /// vmtk aorta's AUMC at 0.124 per mm, above vmtk's 0.119; one and a half straightened the
-    /// stenosis phantom's eccentric lesion off its lumen.
-    pub skeleton_smoothing: f64,
-    /// ... and more where D's ridge is flat (`straightest`): the smoothing is doubled, at
-    /// most `straightening` times, while every point of the smoother centreline is at most
-    /// `depth_loss` voxels (the smallest side) shallower than the `skeleton_smoothing` one.
-    /// A crescent's medial surface is a ridge of D as deep all along its arc (to the
-    /// distance map's own error, about a fifth of a voxel), and the probe's maxima zig-zag
-    /// across it from step to step (the crescent phantom's centreline tilted its planes by
-    /// 25 degrees either way, and its area was 8.5% out); a bend or an eccentric lesion is
-    /// deeper on its axis than off it and keeps the lighter smoothing (a fifth of the median
-    /// radius instead of 0.3 voxel let the noisy stenosis phantom's lesion flanks go from
-    /// 2.8% to 3.8%, and the vmtk aorta's AUMC above vmtk's).
-    pub straightening: usize,
-    pub depth_loss: f64,
+    pub smoothing: Smoothing,
     /// Knots at most this fraction of the branch's radius apart (thesis: half the local
     /// radius), and closer where the centreline bends (at most `bend` radians between
     /// knots), but never closer than the image's largest voxel side.
@@ -74,9 +54,11 @@ impl ModelOptions {
         ModelOptions {
             seed: None,
             probe: ProbeOptions::for_voxel(voxel),
-            skeleton_smoothing: 1.0,
-            straightening: 3,
-            depth_loss: 0.3,
+            smoothing: Smoothing {
+                fraction: 1.0,
+                straightening: 3,
+                depth_loss: 0.3,
+            },
             spacing: 0.5,
             bend: 0.1,
             change: 0.5,
@@ -95,25 +77,9 @@ impl ModelOptions {
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     #[error(transparent)]
-    Probe(#[from] ProbeError),
-    #[error("the distance map has no voxel inside the lumen")]
-    Empty,
-    #[error(
-        "the seed ({:.2}, {:.2}, {:.2}) is outside the image: its voxel centres lie within x \
-         {:.2} to {:.2}, y {:.2} to {:.2}, z {:.2} to {:.2} mm (give --seed in world mm, LPS)",
-        seed.x, seed.y, seed.z, min.x, max.x, min.y, max.y, min.z, max.z
-    )]
-    SeedOutsideImage { seed: DVec3, min: DVec3, max: DVec3 },
-    #[error(
-        "the lumen is at most {depth:.3} mm deep (at {:.2}, {:.2}, {:.2}), no deeper than the \
-         probe's smallest radius of {min_radius:.3} mm (a voxel): no vessel to follow",
-        at.x, at.y, at.z
-    )]
-    TooThin {
-        depth: f64,
-        at: DVec3,
-        min_radius: f64,
-    },
+    Skeleton(#[from] SkeletonError),
+    #[error("the field's smoothness m = {0} is not 1, 2, 3 or 4")]
+    Smoothness(u32),
     #[error("branch {branch}: its centreline cannot be built: {why}")]
     Centerline { branch: usize, why: String },
     #[error("branch {branch}, section at s = {s:.2} mm: {why}")]
@@ -165,16 +131,6 @@ const EDGE_BAND: f64 = 2.0;
 /// grid's phase under their planes differ, the lumen's size changes more slowly.
 const EDGE_WINDOW: f64 = 3.0;
 
-/// A branch of the skeleton the sections are fitted along: its centreline (points evenly
-/// spaced, a C^2 spline through them), its parent and which of its ends are free (see
-/// [`ProbedBranch::free_ends`]).
-#[derive(Clone, Debug, PartialEq)]
-pub struct SkeletonBranch {
-    pub line: Vec<DVec3>,
-    pub parent: Option<usize>,
-    pub free_ends: [bool; 2],
-}
-
 /// The scene of the vessel tree in `distance` (signed distance, mm, positive inside), named
 /// `name`, its notes `notes`, its skeleton found by the probing sphere. `fractions`, the
 /// fractional segmentation `distance` was made from (same grid), if it was: the contours are
@@ -191,16 +147,17 @@ pub fn model(
     let voxel = distance.spacing.min_element();
     let d = |p: DVec3| distance.sample(p);
     let cubic = |p: DVec3| distance.sample_cubic(p);
-    let skeleton = probed_tree(distance, options)?
+    let skeleton = probed_tree(distance, options.seed, &options.probe)?
         .iter()
         .map(|probe| {
-            let mut line = straightest(&d, probe, options, voxel);
-            unhook_free_ends(&cubic, &mut line, probe, voxel, options.probe.min_radius);
-            SkeletonBranch {
-                line,
-                parent: probe.parent,
-                free_ends: probe.free_ends,
-            }
+            probed_centerline(
+                &d,
+                &cubic,
+                probe,
+                &options.smoothing,
+                voxel,
+                options.probe.min_radius,
+            )
         })
         .collect();
     model_on(
@@ -209,14 +166,8 @@ pub fn model(
 }
 
 /// As [`model`], along the skeleton `given` (centrelines another tool computed, as
-/// [`super::centerlines::skeleton_tree`] makes them a tree): each branch's points resampled
-/// along the polyline every voxel (at least 0.5 mm) and smoothed as the probe's are, by
-/// [`ModelOptions::skeleton_smoothing`] of its median radius (without the straightening
-/// and the free ends' unhooking, which mend the probe's own faults). vmtk's lines, traced
-/// through a Voronoi diagram, kink by a few degrees from point to point; sections along
-/// them tilt against each other and the PSP weights' partition of unity breaks (vmtk's
-/// aorta along its own unsmoothed lines: dips of 25% in area on a healthy aorta, surface
-/// 95th percentile 1.8 mm from vmtk's).
+/// [`super::centerlines::skeleton_tree`] makes them a tree), each branch's centreline as
+/// [`given_centerline`] makes it.
 pub fn model_on_centerlines(
     distance: &Volume,
     fractions: Option<&Volume>,
@@ -230,139 +181,18 @@ pub fn model_on_centerlines(
     let skeleton = given
         .iter()
         .map(|b| {
-            let even = ProbedBranch {
-                points: resampled(&b.points, step),
-                ..b.clone()
-            };
-            let passes = smoothing_passes(&even, options.skeleton_smoothing);
-            let mut line = smooth(&even.points, passes, step);
-            let reach = even.median_radius().unwrap_or(step);
-            for end in [0, 1].into_iter().filter(|&end| b.free_ends[end]) {
-                run_on(&d, &mut line, end, reach, options.probe.min_radius);
-            }
-            SkeletonBranch {
-                line,
-                parent: b.parent,
-                free_ends: b.free_ends,
-            }
+            given_centerline(
+                &d,
+                b,
+                options.smoothing.fraction,
+                step,
+                options.probe.min_radius,
+            )
         })
         .collect();
     model_on(
         distance, fractions, skeleton, name, notes, options, progress,
     )
-}
-
-/// The free end `end` (0 the start, 1 the end) of the evenly spaced `line` run on straight,
-/// along its heading over the last `reach` mm, in steps of its spacing while D stays above
-/// `min_radius`: to where the lumen (or the image) ends, as the probe's traces run out.
-/// vmtk's lines stop at the centre of an outlet's last Voronoi ball, short of the
-/// segmentation's end (vmtk's aorta: 3 to 7 mm, and 7% of its surface beyond them).
-fn run_on(
-    d: &dyn Fn(DVec3) -> Option<f64>,
-    line: &mut Vec<DVec3>,
-    end: usize,
-    reach: f64,
-    min_radius: f64,
-) {
-    if end == 0 {
-        line.reverse();
-    }
-    let n = line.len();
-    if n >= 2 {
-        let step = line[n - 1].distance(line[n - 2]);
-        let back = ((reach / step).round() as usize).clamp(1, n - 1);
-        let heading = (line[n - 1] - line[n - 1 - back]).normalize_or_zero();
-        if step > 0.0 && heading != DVec3::ZERO {
-            let limit = (4.0 * reach / step).ceil() as usize;
-            let start = line[n - 1];
-            line.extend(
-                (1..=limit)
-                    .map(|k| start + heading * (step * k as f64))
-                    .take_while(|&q| d(q).is_some_and(|v| v > min_radius)),
-            );
-        }
-    }
-    if end == 0 {
-        line.reverse();
-    }
-}
-
-/// The polyline `points` (at least two distinct ones) resampled at even arc length, about
-/// `step` apart, its ends kept.
-fn resampled(points: &[DVec3], step: f64) -> Vec<DVec3> {
-    let lengths: Vec<f64> = std::iter::once(0.0)
-        .chain(points.windows(2).scan(0.0, |s, w| {
-            *s += w[0].distance(w[1]);
-            Some(*s)
-        }))
-        .collect();
-    let total = lengths.last().copied().unwrap_or(0.0);
-    let n = (total / step).ceil().max(1.0) as usize;
-    let mut segment = 0;
-    (0..=n)
-        .map(|i| {
-            let s = total * i as f64 / n as f64;
-            while segment + 2 < points.len() && lengths[segment + 1] < s {
-                segment += 1;
-            }
-            let (a, b) = (lengths[segment], lengths[segment + 1]);
-            let t = if b > a {
-                ((s - a) / (b - a)).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            points[segment].lerp(points[segment + 1], t)
-        })
-        .collect()
-}
-
-/// The probing sphere's skeleton of `distance` from the seed of `options` (or the deepest
-/// voxel): the probe, the vessels it passed by, its spurs pruned.
-fn probed_tree(distance: &Volume, options: &ModelOptions) -> Result<Vec<ProbedBranch>, ModelError> {
-    let d = |p: DVec3| distance.sample(p);
-    let seed = match options.seed {
-        Some(seed) if distance.sample(seed).is_none() => {
-            let (min, max) = distance.centre_box();
-            return Err(ModelError::SeedOutsideImage { seed, min, max });
-        }
-        Some(seed) => seed,
-        None => {
-            let seed = deepest(distance).ok_or(ModelError::Empty)?;
-            let depth = distance.sample(seed).unwrap_or(f64::NEG_INFINITY);
-            if depth <= options.probe.min_radius {
-                return Err(ModelError::TooThin {
-                    depth,
-                    at: seed,
-                    min_radius: options.probe.min_radius,
-                });
-            }
-            seed
-        }
-    };
-    let mut probed = probe_skeleton(&d, seed, &options.probe)?;
-    // Vessels the probe passed by (a daughter leaving a division backwards), each from the
-    // deepest point of the lumen that no branch's inscribed balls reach, until there is
-    // none. A vessel that meets no branch (one of its own: another vessel of the
-    // segmentation, or a blob of noise) is left out, and so is its lumen from the search.
-    let mut apart: Vec<(DVec3, f64)> = Vec::new();
-    for _ in 0..2 * options.probe.max_branches {
-        if probed.len() + 2 > options.probe.max_branches {
-            break;
-        }
-        let balls: Vec<(DVec3, f64)> = probed
-            .iter()
-            .flat_map(|b| b.points.iter().copied().zip(b.radii.iter().copied()))
-            .chain(apart.iter().copied())
-            .collect();
-        let Some(seed) = missed_vessel(distance, &balls, 2.0 * options.probe.min_radius) else {
-            break;
-        };
-        if let Missed::Apart(traced) = add_missed(&d, &mut probed, seed, &options.probe) {
-            apart.extend(traced);
-        }
-    }
-    prune_spurs(&mut probed, options.probe.divide_sphere);
-    Ok(probed)
 }
 
 /// The scene along `skeleton` ([`model`]'s contract).
@@ -379,7 +209,8 @@ fn model_on(
     // across a convex lumen, would shrink every contour by about h^2 / 8R (1.4% of the area
     // of a 3 mm lumen at 0.5 mm voxels). The probe only seeks D's maxima; trilinear serves it.
     let cubic = |p: DVec3| distance.sample_cubic(p);
-    let kernel = Kernel::new(options.field.smoothness).ok_or(ModelError::Empty)?;
+    let kernel = Kernel::new(options.field.smoothness)
+        .ok_or(ModelError::Smoothness(options.field.smoothness))?;
     // Every centreline point with D there: how near each branch's neighbours' lumens come.
     let axes: Vec<Vec<(DVec3, f64)>> = skeleton
         .iter()
@@ -399,8 +230,7 @@ fn model_on(
             .collect();
         planned.push(branch_knots(
             &cubic,
-            &branch.line,
-            (branch.parent, branch.free_ends),
+            branch,
             b,
             distance.spacing,
             &kernel,
@@ -638,213 +468,6 @@ fn fit_branches(planned: &[Plan], skeleton: &[SkeletonBranch]) -> Result<Vec<Bra
         .collect()
 }
 
-/// Laplacian passes (each point halfway to its neighbours' mean, a binomial filter of
-/// variance h^2 / 2 for points h apart) that amount to a Gaussian of standard deviation
-/// `fraction` of the branch's median radius: the probe's points, a voxel apart and each
-/// off the axis by a fraction of a voxel, would otherwise bend the centreline at every
-/// point.
-fn smoothing_passes(probe: &ProbedBranch, fraction: f64) -> usize {
-    let n = probe.points.len();
-    if n < 3 {
-        return 0;
-    }
-    let length: f64 = probe.points.windows(2).map(|w| w[0].distance(w[1])).sum();
-    let h = length / (n - 1) as f64;
-    let sigma = fraction * probe.median_radius().unwrap_or(0.0);
-    if !(h > 0.0 && sigma > 0.0) {
-        return 0;
-    }
-    ((2.0 * (sigma / h).powi(2)).ceil() as usize).min(4 * n)
-}
-
-/// The centreline of `probe`, points a voxel (at least 0.5 mm) apart: its points smoothed
-/// by [`ModelOptions::skeleton_smoothing`], or by twice that, four times..., at most
-/// [`ModelOptions::straightening`] doublings, while every point of the smoother line is no
-/// more than [`ModelOptions::depth_loss`] voxels shallower than the nearest point of the
-/// line smoothed by `skeleton_smoothing`.
-fn straightest(
-    d: &dyn Fn(DVec3) -> Option<f64>,
-    probe: &ProbedBranch,
-    options: &ModelOptions,
-    voxel: f64,
-) -> Vec<DVec3> {
-    let smoothed = |fraction: f64| {
-        smooth(
-            &probe.points,
-            smoothing_passes(probe, fraction),
-            voxel.max(0.5),
-        )
-    };
-    let depth = |p: DVec3| d(p).unwrap_or(f64::NEG_INFINITY);
-    let loss = options.depth_loss * voxel;
-    let mut fraction = options.skeleton_smoothing;
-    let base = smoothed(fraction);
-    let as_deep = |line: &[DVec3]| {
-        line.iter().all(|&q| {
-            let nearest = base
-                .iter()
-                .min_by(|a, b| a.distance_squared(q).total_cmp(&b.distance_squared(q)));
-            nearest.is_some_and(|&p| depth(q) >= depth(p) - loss)
-        })
-    };
-    let mut line = base.clone();
-    for _ in 0..options.straightening {
-        fraction *= 2.0;
-        let smoother = smoothed(fraction);
-        if !as_deep(&smoother) {
-            break;
-        }
-        line = smoother;
-    }
-    line
-}
-
-/// How far from a free end [`unhook_free_ends`] looks for a hook, in median radii: a flat
-/// lumen's horn is a few of its half-widths from its axis.
-const HOOK_REACH: f64 = 4.0;
-
-/// The free ends of the centreline `points` of `probe` (evenly spaced) that hook, made
-/// straight: from a median radius inside the innermost point within [`HOOK_REACH`] median
-/// radii of the end where the line bends more tightly than its lumen is wide (the
-/// curvature times the lumen's extent towards the centre of curvature, from its contour in
-/// the normal plane, above 1), the line runs on along its tangent there while D stays above
-/// `min_radius`.
-///
-/// Normal planes of a line bent to radius rho cross rho from it, towards the centre of
-/// curvature: a lumen reaching further has its sections crossing inside it, and the PSP
-/// weights' partition of unity breaks. No vessel bends so; a probe does, at the end of a
-/// lumen wider one way than the other (a crescent, an ellipse), where D's ridge runs on
-/// sideways along the end's face and the probe with it, into a horn. The sections' planes
-/// there lie along the vessel and their weights reach over its whole width (the crescent
-/// phantom's area was 2 to 5% out up to 12 mm from its ends).
-fn unhook_free_ends(
-    d: &dyn Fn(DVec3) -> Option<f64>,
-    points: &mut Vec<DVec3>,
-    probe: &ProbedBranch,
-    voxel: f64,
-    min_radius: f64,
-) {
-    let (Ok(line), Some(median)) = (Centerline::new(points), probe.median_radius()) else {
-        return;
-    };
-    let n = points.len();
-    let step = line.length() / (n - 1) as f64;
-    let m = (median / step).ceil();
-    if !m.is_finite() || m < 1.0 || n as f64 <= 3.0 * m + 1.0 {
-        return;
-    }
-    let m = m as usize;
-    // Each end's search stays in its half of the line, so the two stretches never meet.
-    let reach = ((HOOK_REACH * m as f64) as usize).min(((n - 1) / 2).saturating_sub(2 * m));
-    let hooks = |s: f64| {
-        let bend = line.curvature_vector(s);
-        let tangent = line.tangent(s);
-        let frame = Frame {
-            point: line.point(s),
-            tangent,
-            normal: any_normal(tangent),
-        };
-        let towards = glam::DVec2::new(bend.dot(frame.normal), bend.dot(frame.binormal()));
-        let r = d(frame.point).unwrap_or(0.0).max(voxel);
-        whole_contour(d, &frame, r, voxel, f64::INFINITY).is_some_and(|(contour, _)| {
-            contour.iter().map(|q| q.dot(towards)).fold(0.0, f64::max) > 1.0
-        })
-    };
-    // Per end: how many of its points go, and the straight run that replaces them.
-    let unhooked = |end: usize| -> (usize, Vec<DVec3>) {
-        let index = |i: usize| if end == 0 { i } else { n - 1 - i };
-        let hook = probe.free_ends[end]
-            .then(|| (0..=reach).rev().find(|&i| hooks(step * index(i) as f64)))
-            .flatten();
-        let Some(hook) = hook else {
-            return (0, Vec::new());
-        };
-        let stretch = hook + m;
-        let anchor = points[index(stretch)];
-        let tangent = line.tangent(step * index(stretch) as f64);
-        let outward = if end == 0 { -tangent } else { tangent };
-        let run = (1..=n)
-            .map(|j| anchor + outward * (step * j as f64))
-            .take_while(|&q| d(q).is_some_and(|v| v > min_radius))
-            .collect();
-        (stretch, run)
-    };
-    let [(cut_front, front), (cut_back, back)] = [0, 1].map(unhooked);
-    *points = front
-        .into_iter()
-        .rev()
-        .chain(points[cut_front..n - cut_back].iter().copied())
-        .chain(back)
-        .collect();
-}
-
-/// The world position of the deepest voxel, at least `depth` mm deep, whose inscribed ball
-/// (radius D there), grown to twice its radius, meets none of `balls` (centres and radii:
-/// the branches' points and their D): the middle of a lumen the probe did not trace. A lumen the
-/// branches run through has its balls near theirs (an ellipse's long axis: at 3 mm along
-/// the 4 mm semi-axis D is about 1 mm, 3 mm from the axis's ball of 2 mm); one that leaves a
-/// division is clear of them a few radii on.
-fn missed_vessel(distance: &Volume, balls: &[(DVec3, f64)], depth: f64) -> Option<DVec3> {
-    use std::collections::HashMap;
-    let largest = balls.iter().map(|b| b.1).fold(0.0, f64::max);
-    let deepest = distance
-        .data
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .fold(f32::MIN, f32::max);
-    // Cells as wide as the longest reach between a voxel and a branch point (2 D + D',
-    // both at most the largest radius), so that only the 27 cells around a voxel matter.
-    let cell = 3.0 * largest.max(f64::from(deepest)).max(1e-3);
-    let key = |p: DVec3| (p / cell).floor().as_ivec3();
-    let mut grid: HashMap<glam::IVec3, Vec<(DVec3, f64)>> = HashMap::new();
-    for &(p, r) in balls {
-        grid.entry(key(p)).or_default().push((p, r));
-    }
-    let clear = |p: DVec3, r: f64| {
-        let k = key(p);
-        (-1..=1).all(|x| {
-            (-1..=1).all(|y| {
-                (-1..=1).all(|z| {
-                    grid.get(&(k + glam::IVec3::new(x, y, z)))
-                        .is_none_or(|cell| cell.iter().all(|&(q, s)| p.distance(q) > 2.0 * r + s))
-                })
-            })
-        })
-    };
-    distance
-        .data
-        .par_iter()
-        .enumerate()
-        .filter(|(_, v)| v.is_finite() && f64::from(**v) >= depth)
-        .map(|(o, &v)| (voxel_centre(distance, o), f64::from(v)))
-        .filter(|&(p, r)| clear(p, r))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(p, _)| p)
-}
-
-/// The world position of the voxel deepest inside.
-fn deepest(distance: &Volume) -> Option<DVec3> {
-    let (k, _) = distance
-        .data
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.is_finite())
-        .max_by(|a, b| a.1.total_cmp(b.1))?;
-    Some(voxel_centre(distance, k))
-}
-
-/// The world position of the centre of the voxel at memory offset `o`.
-fn voxel_centre(distance: &Volume, o: usize) -> DVec3 {
-    let [nx, ny, _] = distance.dims;
-    let index = DVec3::new(
-        (o % nx) as f64,
-        ((o / nx) % ny) as f64,
-        (o / (nx * ny)) as f64,
-    );
-    distance.world(index)
-}
-
 /// One branch's knots, before their polygons are fitted: its parent, its knots with their
 /// contours and whether each lumen stands clear of every other and of the branch's free ends
 /// (a whole contour, no other branch's lumen and no cap within [`EDGE_BAND`] of it),
@@ -857,115 +480,59 @@ struct Plan {
     report: BranchReport,
 }
 
-/// The knots of the branch along `points` (its centreline), of parent `parent` and with
-/// free ends `free_ends` (see [`super::probe::ProbedBranch::free_ends`]), from D as `d` reads
-/// it in an image of voxel sides `voxels`; `neighbours` are the other branches' centreline
-/// points with D there, which bound how far a knot's contour may be sought
-/// ([`whole_contour`]).
-#[allow(clippy::too_many_arguments)]
+/// D and the centreline's curvature at one point of a branch's axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct AxisSample {
+    /// Arc length, mm.
+    s: f64,
+    /// D there, at least a voxel: the inscribed radius.
+    radius: f64,
+    /// The centreline's curvature there, 1/mm.
+    curvature: f64,
+}
+
+/// The knots of `branch` (index `index`), from D as `d` reads it in an image of voxel sides
+/// `voxels`; `neighbours` are the other branches' centreline points with D there, which bound
+/// how far a knot's contour may be sought ([`whole_contour`]).
 fn branch_knots(
-    d: &dyn Fn(DVec3) -> Option<f64>,
-    points: &[DVec3],
-    (parent, free_ends): (Option<usize>, [bool; 2]),
+    d: &DistanceAt<'_>,
+    branch: &SkeletonBranch,
     index: usize,
     voxels: DVec3,
     kernel: &Kernel,
     options: &ModelOptions,
     neighbours: &[(DVec3, f64)],
 ) -> Result<Plan, ModelError> {
-    let centerline = &Centerline::new(points).map_err(|e| ModelError::Centerline {
+    let centerline = &Centerline::new(&branch.line).map_err(|e| ModelError::Centerline {
         branch: index,
         why: e.to_string(),
     })?;
     let (voxel, coarsest) = (voxels.min_element(), voxels.max_element());
     let length = centerline.length();
     let probes = (length / voxel).ceil().max(1.0) as usize;
-    let samples: Vec<(f64, f64, f64)> = (0..=probes)
+    let samples: Vec<AxisSample> = (0..=probes)
         .map(|i| {
             let s = length * i as f64 / probes as f64;
-            let r = d(centerline.point(s)).unwrap_or(0.0).max(voxel);
-            (s, r, centerline.curvature_vector(s).length())
+            AxisSample {
+                s,
+                radius: d(centerline.point(s)).unwrap_or(0.0).max(voxel),
+                curvature: centerline.curvature_vector(s).length(),
+            }
         })
         .collect();
-    // Near a free end D is the distance to the end's face, not the vessel's radius: the
-    // spacing's statistics, and each knot's radius, come from the interior, a median radius
-    // clear of free ends.
-    let interior = {
-        let mut all: Vec<f64> = samples.iter().map(|x| x.1).collect();
-        all.sort_by(f64::total_cmp);
-        let margin = all[all.len() / 2];
-        let range = (
-            if free_ends[0] { margin } else { 0.0 },
-            if free_ends[1] {
-                length - margin
-            } else {
-                length
-            },
-        );
-        if range.0 < range.1 {
-            range
-        } else {
-            (0.5 * length, 0.5 * length)
-        }
-    };
-    let samples: Vec<(f64, f64, f64)> = {
+    let interior = interior(&samples, branch.free_ends, length);
+    let samples: Vec<AxisSample> = {
         let inner: Vec<_> = samples
             .iter()
-            .filter(|x| x.0 >= interior.0 && x.0 <= interior.1)
+            .filter(|x| x.s >= interior.0 && x.s <= interior.1)
             .copied()
             .collect();
         if inner.len() >= 2 { inner } else { samples }
     };
-    let mut radii: Vec<f64> = samples.iter().map(|x| x.1).collect();
+    let mut radii: Vec<f64> = samples.iter().map(|x| x.radius).collect();
     radii.sort_by(f64::total_cmp);
-    // The tenth percentile: a narrowing sets the spacing, a closed tip's last voxels do not.
-    let small = radii[radii.len() / 10];
-    let bent = samples.iter().map(|x| x.2).fold(0.0, f64::max);
-    let mut spacing = options.spacing * small;
-    if bent > 0.0 {
-        spacing = spacing.min(options.bend / bent);
-    }
-    // Where the lumen widens or narrows, knots close enough that the wall moves at most
-    // `change` of the smoothing between them (blending sections further apart steps rather
-    // than glides): the radius's slope, averaged over a window of the smallest radius
-    // (the distance map's voxel steps average out).
-    let window = ((small / voxel).round() as usize).max(2);
-    let mean: Vec<f64> = (0..samples.len())
-        .map(|i| {
-            let (a, b) = (
-                i.saturating_sub(window),
-                (i + window).min(samples.len() - 1),
-            );
-            samples[a..=b].iter().map(|x| x.1).sum::<f64>() / (b - a + 1) as f64
-        })
-        .collect();
-    let ds = samples.get(1).map_or(length, |x| x.0) - samples[0].0;
-    let slope = mean
-        .windows(2)
-        .map(|w| (w[1] - w[0]).abs() / ds)
-        .fold(0.0, f64::max);
-    if slope > 0.0 {
-        spacing = spacing.min(options.change * options.section_smoothing * small / slope);
-    }
-    // Knots no closer than the image's coarsest voxel side: each contour carries the distance
-    // map's own error, independent between knots a voxel apart, and sections fitted exactly
-    // through contours closer than that fit the error. The PSP blend of their alternating
-    // sizes then ribs the wall, with a curvature that grows as the inverse square of the
-    // spacing (the vmtk aorta's iliacs, knots 0.9 mm apart in 1.5 mm slices: AUMC 0.34 1/mm
-    // against the reference's 0.12 near the division).
-    // The floor gives way to half the coarsest side where, at the floor, the wall would move
-    // by more than the whole smoothing between knots (a lesion's flank steeper than the
-    // smoothing over a voxel): sections that far apart step the flank by more than the map's
-    // error (the carotid phantom's lesion flanks, slope 0.42 at 0.5 mm voxels: area 5.2% out,
-    // 2.9% with knots half a voxel apart; the vmtk iliacs' 0.27 at 1.5 mm moves 0.7 of it).
-    let floor = if slope * coarsest > options.section_smoothing * small {
-        0.5 * coarsest
-    } else {
-        coarsest
-    };
-    let spacing = spacing.clamp(floor.min(length), length);
-    let (s_knots, step) = knot_places(d, centerline, free_ends, spacing, kernel, options);
-
+    let spacing = knot_spacing(&samples, &radii, voxels, length, options);
+    let (s_knots, step) = knot_places(d, centerline, branch.free_ends, spacing, kernel, options);
     let frames =
         rotation_minimising_frames(centerline, &s_knots, any_normal(centerline.tangent(0.0)));
     let mut without_contour = 0;
@@ -985,8 +552,8 @@ fn branch_knots(
                     let reach = contour.iter().map(|q| q.length()).fold(0.0, f64::max);
                     let clear = !clipped
                         && room > reach + 2.0 * band
-                        && (!free_ends[0] || s > interior.0 + reach + band)
-                        && (!free_ends[1] || s < interior.1 - reach - band);
+                        && (!branch.free_ends[0] || s > interior.0 + reach + band)
+                        && (!branch.free_ends[1] || s < interior.1 - reach - band);
                     (contour, clear)
                 }
                 None => {
@@ -1014,12 +581,95 @@ fn branch_knots(
         without_contour,
     };
     Ok(Plan {
-        parent,
+        parent: branch.parent,
         knots,
         clear,
         layout: layout(options, step),
         report,
     })
+}
+
+/// The stretch of a branch `length` mm long whose D is the vessel's radius: near a free end
+/// D is the distance to the end's face instead, so the spacing's statistics, and each knot's
+/// radius, come from the interior, a median radius clear of free ends (the middle point where
+/// the branch is shorter than that).
+fn interior(samples: &[AxisSample], free_ends: [bool; 2], length: f64) -> (f64, f64) {
+    let mut all: Vec<f64> = samples.iter().map(|x| x.radius).collect();
+    all.sort_by(f64::total_cmp);
+    let margin = all[all.len() / 2];
+    let range = (
+        if free_ends[0] { margin } else { 0.0 },
+        if free_ends[1] {
+            length - margin
+        } else {
+            length
+        },
+    );
+    if range.0 < range.1 {
+        range
+    } else {
+        (0.5 * length, 0.5 * length)
+    }
+}
+
+/// The knots' largest spacing along a branch `length` mm long, from its interior `samples`
+/// (their radii sorted, `radii`) in an image of voxel sides `voxels`: [`ModelOptions::spacing`]
+/// of the small radius, closer where the centreline bends or the lumen changes, no closer
+/// than a voxel.
+fn knot_spacing(
+    samples: &[AxisSample],
+    radii: &[f64],
+    voxels: DVec3,
+    length: f64,
+    options: &ModelOptions,
+) -> f64 {
+    let (voxel, coarsest) = (voxels.min_element(), voxels.max_element());
+    // The tenth percentile: a narrowing sets the spacing, a closed tip's last voxels do not.
+    let small = radii[radii.len() / 10];
+    let bent = samples.iter().map(|x| x.curvature).fold(0.0, f64::max);
+    let mut spacing = options.spacing * small;
+    if bent > 0.0 {
+        spacing = spacing.min(options.bend / bent);
+    }
+    // Where the lumen widens or narrows, knots close enough that the wall moves at most
+    // `change` of the smoothing between them (blending sections further apart steps rather
+    // than glides): the radius's slope, averaged over a window of the smallest radius
+    // (the distance map's voxel steps average out).
+    let window = ((small / voxel).round() as usize).max(2);
+    let mean: Vec<f64> = (0..samples.len())
+        .map(|i| {
+            let (a, b) = (
+                i.saturating_sub(window),
+                (i + window).min(samples.len() - 1),
+            );
+            samples[a..=b].iter().map(|x| x.radius).sum::<f64>() / (b - a + 1) as f64
+        })
+        .collect();
+    let ds = samples.get(1).map_or(length, |x| x.s) - samples[0].s;
+    let slope = mean
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs() / ds)
+        .fold(0.0, f64::max);
+    if slope > 0.0 {
+        spacing = spacing.min(options.change * options.section_smoothing * small / slope);
+    }
+    // Knots no closer than the image's coarsest voxel side: each contour carries the distance
+    // map's own error, independent between knots a voxel apart, and sections fitted exactly
+    // through contours closer than that fit the error. The PSP blend of their alternating
+    // sizes then ribs the wall, with a curvature that grows as the inverse square of the
+    // spacing (the vmtk aorta's iliacs, knots 0.9 mm apart in 1.5 mm slices: AUMC 0.34 1/mm
+    // against the reference's 0.12 near the division).
+    // The floor gives way to half the coarsest side where, at the floor, the wall would move
+    // by more than the whole smoothing between knots (a lesion's flank steeper than the
+    // smoothing over a voxel): sections that far apart step the flank by more than the map's
+    // error (the carotid phantom's lesion flanks, slope 0.42 at 0.5 mm voxels: area 5.2% out,
+    // 2.9% with knots half a voxel apart; the vmtk iliacs' 0.27 at 1.5 mm moves 0.7 of it).
+    let floor = if slope * coarsest > options.section_smoothing * small {
+        0.5 * coarsest
+    } else {
+        coarsest
+    };
+    spacing.clamp(floor.min(length), length)
 }
 
 /// The sections' layout for knots `step` apart.
@@ -1038,7 +688,7 @@ fn layout(options: &ModelOptions, step: f64) -> Layout {
 /// on), so that the model's cap closes where the segmentation does rather than a cap's
 /// length beyond or short of it.
 fn knot_places(
-    d: &dyn Fn(DVec3) -> Option<f64>,
+    d: &DistanceAt<'_>,
     centerline: &Centerline,
     free_ends: [bool; 2],
     spacing: f64,

@@ -17,6 +17,7 @@ use std::f64::consts::PI;
 
 use glam::DVec3;
 
+use super::DistanceAt;
 use super::contour::{section_contour, whole_contour};
 use crate::geometry::polygon::centroid;
 use crate::geometry::{Frame, any_normal};
@@ -142,7 +143,7 @@ struct Maximum {
 /// region that reaches the rim but is deepest within the cap (a division's merged lumen,
 /// wider than the sphere) is kept.
 fn maxima(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     p: DVec3,
     radius: f64,
     ahead: Option<DVec3>,
@@ -209,7 +210,7 @@ fn maxima(
 /// `q` moved to the deepest point of D in the plane through it normal to `normal`, within
 /// `reach` (pattern search, to a twentieth of `min_step`).
 fn centre(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     q: DVec3,
     normal: DVec3,
     reach: f64,
@@ -254,7 +255,7 @@ struct Start {
 /// point, positive inside, `None` outside the image. The first branch runs through the seed
 /// (its two directions joined); every other branch starts at its parent's end.
 pub fn probe_skeleton(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     seed: DVec3,
     options: &ProbeOptions,
 ) -> Result<Vec<ProbedBranch>, ProbeError> {
@@ -347,7 +348,7 @@ pub fn probe_skeleton(
 
 /// The deepest point near `seed` (D there `d0`): the seed re-centred along 200 directions.
 fn deepest_near(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     seed: DVec3,
     d0: f64,
     directions: &[DVec3],
@@ -369,7 +370,7 @@ fn deepest_near(
 /// lumen on it is one region with one maximum; the way back is then the deepest within the
 /// cap about the opposite direction.
 fn ways(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     seed: DVec3,
     r0: f64,
     directions: &[DVec3],
@@ -411,7 +412,7 @@ fn ways(
 /// index, start and parent, and the second half and the new vessel are its children.
 /// Returns [`Missed::Joined`] when it did, else what was traced ([`Missed::Apart`]).
 pub fn add_missed(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     branches: &mut Vec<ProbedBranch>,
     seed: DVec3,
     options: &ProbeOptions,
@@ -636,7 +637,7 @@ struct Traced {
 /// Follows the vessel from `from` towards `first` until it ends, divides, leaves the image
 /// or meets one of `branches`.
 fn trace(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     from: DVec3,
     from_radius: f64,
     first: Maximum,
@@ -753,7 +754,7 @@ fn trace(
 /// maximum, which near a blunt end is the point farthest from the end's face, not the axis;
 /// [`centred`] puts them on the axis.
 fn run_out(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     points: &mut Vec<DVec3>,
     radii: &mut Vec<f64>,
     heading: DVec3,
@@ -782,7 +783,7 @@ fn run_out(
 /// contour is sub-voxel. Joined ends stay put: a child starts exactly where its parent ends;
 /// free ends are made straight ([`straighten_free_ends`]).
 fn centred(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     branch: ProbedBranch,
     options: &ProbeOptions,
 ) -> ProbedBranch {
@@ -853,7 +854,7 @@ const FLAT: f64 = 1.5;
 /// with a median radius's stretch. Points of the straight run where D is below 0 (outside
 /// the lumen; not where D is unknown, past the image's edge) are dropped.
 fn straighten_free_ends(
-    distance: &dyn Fn(DVec3) -> Option<f64>,
+    distance: &DistanceAt<'_>,
     points: &mut Vec<DVec3>,
     branch: &ProbedBranch,
     step: f64,

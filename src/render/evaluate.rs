@@ -17,21 +17,14 @@ pub struct FieldEvaluator {
     packed: PackedField,
 }
 
-/// The shader source: the packed field's source followed by evaluate.wgsl.
-pub fn evaluate_source(packed: &PackedField) -> String {
-    format!(
-        "{}\n{}",
-        packed.source,
-        include_str!("../../shaders/evaluate.wgsl")
-    )
-}
-
 impl FieldEvaluator {
     pub fn new(gpu: &Gpu, packed: PackedField) -> FieldEvaluator {
         let device = &gpu.device;
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("evaluate.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(evaluate_source(&packed).into()),
+            source: wgpu::ShaderSource::Wgsl(
+                super::shaders::evaluate_program(&packed.kernel).into(),
+            ),
         });
         let mut entries = field_layout_entries(wgpu::ShaderStages::COMPUTE);
         for (binding, read_only) in [(5, true), (6, false)] {

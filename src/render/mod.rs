@@ -11,27 +11,23 @@ mod image;
 mod lines;
 mod pack;
 mod reference;
+pub mod shaders;
 mod tint;
 mod view;
 
 pub use camera::{Camera, CameraBasis, DEFAULT_FOV_Y};
-pub use evaluate::{FieldEvaluator, evaluate_source};
+pub use evaluate::FieldEvaluator;
 pub use gpu::{Gpu, GpuError};
 pub use image::{encode_png, save_png};
 pub use lines::{ARROW, ROUTE, SKELETON};
-pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField, kernel_wgsl};
+pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField};
 pub use reference::{REFERENCE_STEP, reference_hit};
 pub use tint::{
-    AreaTint, NO_STENOSIS, TINT_STOPS, TintSection, WallColour, area_tint, tint_colour, tint_wgsl,
+    AreaTint, NO_STENOSIS, TINT_STOPS, TintSection, WallColour, area_tint, tint_colour,
 };
-pub use view::{
-    Frame, MISS, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind, inside_source,
-};
+pub use view::{Frame, MISS, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind};
 
 use wgpu::util::DeviceExt;
-
-/// `shaders/field.wgsl`: the field, bindings 0-4 of group 0.
-pub const FIELD_WGSL: &str = include_str!("../../shaders/field.wgsl");
 
 /// A read-only storage buffer holding `bytes`. A zero-sized storage binding is invalid, so an
 /// empty array gets 256 zero bytes, more than one element of any array the shaders declare.

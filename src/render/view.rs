@@ -9,7 +9,7 @@ use wgpu::util::DeviceExt;
 
 use super::accel::{Acceleration, bake};
 use super::lines::{GpuLineView, Segment, camera_arrow, route_segments, skeleton_segments};
-use super::tint::{AreaTint, WallColour, tint_wgsl};
+use super::tint::{AreaTint, WallColour};
 use super::{
     Camera, FieldBuffers, Gpu, GpuError, PackedField, field_bind_group_entries,
     field_layout_entries, storage_buffer,
@@ -20,26 +20,26 @@ use crate::scene::Scene;
 /// `View` of inside.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct GpuView {
-    position: [f32; 3],
-    tan_half_fov: f32,
-    forward: [f32; 3],
-    aspect: f32,
-    right: [f32; 3],
-    far: f32,
-    up: [f32; 3],
-    resolution: f32,
-    accelerated: u32,
-    width: u32,
-    height: u32,
-    max_steps: u32,
-    global_lipschitz: f32,
-    light_falloff: f32,
-    fog_distance: f32,
-    overview: u32,
-    bracket: f32,
-    wall_colour: u32,
-    pad: [f32; 2],
+pub(super) struct GpuView {
+    pub(super) position: [f32; 3],
+    pub(super) tan_half_fov: f32,
+    pub(super) forward: [f32; 3],
+    pub(super) aspect: f32,
+    pub(super) right: [f32; 3],
+    pub(super) far: f32,
+    pub(super) up: [f32; 3],
+    pub(super) resolution: f32,
+    pub(super) accelerated: u32,
+    pub(super) width: u32,
+    pub(super) height: u32,
+    pub(super) max_steps: u32,
+    pub(super) global_lipschitz: f32,
+    pub(super) light_falloff: f32,
+    pub(super) fog_distance: f32,
+    pub(super) overview: u32,
+    pub(super) bracket: f32,
+    pub(super) wall_colour: u32,
+    pub(super) pad: [f32; 2],
 }
 
 /// Which view a [`Shot`] renders.
@@ -198,16 +198,6 @@ pub struct Renderer {
     arrow_length: f64,
 }
 
-/// The march shader's source: the packed field's source, the tint's constants, inside.wgsl.
-pub fn inside_source(packed: &PackedField) -> String {
-    format!(
-        "{}\n{}\n{}",
-        packed.source,
-        tint_wgsl(),
-        include_str!("../../shaders/inside.wgsl")
-    )
-}
-
 fn layout_entry(
     binding: u32,
     visibility: wgpu::ShaderStages,
@@ -288,7 +278,7 @@ impl Renderer {
         );
         let march_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("inside.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(inside_source(&packed).into()),
+            source: wgpu::ShaderSource::Wgsl(super::shaders::inside_program(&packed.kernel).into()),
         });
         let stages = wgpu::ShaderStages::FRAGMENT;
         let mut entries = field_layout_entries(stages);
@@ -319,7 +309,7 @@ impl Renderer {
         );
         let lines_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("lines.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/lines.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(super::shaders::LINES.into()),
         });
         let vertex_fragment = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
         let lines_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
