@@ -1,4 +1,4 @@
-//! `angioscope reconstruct IN -o OUT.ron [--label N | --inside negative|positive | --fraction]
+//! `angioscope reconstruct IN... -o OUT.ron [--label N | --inside negative|positive | --fraction]
 //! [--seed X,Y,Z]`: a SIS scene from a segmented volume.
 
 use std::path::{Path, PathBuf};
@@ -10,8 +10,9 @@ use angioscope::files::{Output, check_outputs};
 use angioscope::reconstruct::distance::plausible;
 use angioscope::reconstruct::labels::{segments_mask, select};
 use angioscope::reconstruct::model::{ModelOptions, model};
+use angioscope::reconstruct::volume::name_inputs;
 use angioscope::reconstruct::volume::nrrd::read_segmentation;
-use angioscope::reconstruct::{Segmentation, Volume, read_volume_series, signed_distance};
+use angioscope::reconstruct::{Segmentation, Volume, read_volume_files, signed_distance};
 use angioscope::scene::Scene;
 use angioscope::scene::save_scene;
 use angioscope::segment::seeds::read_labelled_points;
@@ -46,13 +47,17 @@ pub struct SegmentationArgs {
 }
 
 impl SegmentationArgs {
-    /// The volume at `path` (`series` choosing a DICOM series) as the segmentation these
-    /// describe: a label map, a level set, a fractional segmentation, else a binary mask;
-    /// several labels become the binary mask of their union, and a 3D Slicer segmentation
-    /// (`.seg.nrrd`) the mask of its chosen segments.
-    pub fn read(&self, path: &Path, series: Option<&str>) -> Result<(Volume, Segmentation)> {
-        let name = path.to_string_lossy().to_ascii_lowercase();
-        if name.ends_with(".seg.nrrd") {
+    /// The volume at `paths` (one file or directory, or a DICOM series' files; `series`
+    /// choosing a DICOM series) as the segmentation these describe: a label map, a level set,
+    /// a fractional segmentation, else a binary mask; several labels become the binary mask of
+    /// their union, and a 3D Slicer segmentation (`.seg.nrrd`) the mask of its chosen segments.
+    pub fn read(&self, paths: &[PathBuf], series: Option<&str>) -> Result<(Volume, Segmentation)> {
+        if let [path] = paths
+            && path
+                .to_string_lossy()
+                .to_ascii_lowercase()
+                .ends_with(".seg.nrrd")
+        {
             if self.inside.is_some() || self.fraction {
                 bail!(
                     "{}: a Slicer segmentation is read by its segments (--label NAME), not \
@@ -65,7 +70,7 @@ impl SegmentationArgs {
                 .map_err(|m| anyhow!("{}: {m}", path.display()))?;
             return Ok((mask, Segmentation::Mask));
         }
-        let volume = read_volume_series(path, series)?;
+        let volume = read_volume_files(paths, series)?;
         let labels = self
             .label
             .iter()
@@ -103,9 +108,11 @@ impl SegmentationArgs {
 #[derive(clap::Args)]
 pub struct Args {
     /// The segmentation: MetaImage (.mha, .mhd), NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd,
-    /// .nhdr) or DICOM (a .dcm file or a directory of a series' files). Without --label,
-    /// --inside or --fraction, a binary mask (inside above 0.5).
-    input: PathBuf,
+    /// .nhdr) or DICOM (a file, a directory of a series' files, or the files themselves,
+    /// several paths). Without --label, --inside or --fraction, a binary mask (inside above
+    /// 0.5).
+    #[arg(required = true, value_name = "INPUT")]
+    input: Vec<PathBuf>,
     #[command(flatten)]
     series: super::parse::SeriesArg,
     #[command(flatten)]
@@ -208,8 +215,9 @@ fn warn_non_finite(input: &Path, volume: &Volume) {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut inputs = vec![args.input.as_path()];
+    let mut inputs: Vec<&Path> = args.input.iter().map(PathBuf::as_path).collect();
     inputs.extend(args.names.as_deref());
+    let input = name_inputs(&args.input);
     check_outputs(
         &inputs,
         &[Output {
@@ -221,8 +229,8 @@ pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let (volume, segmentation, seed, segmented, edge) = if args.segment {
         let seeds = args.segmenting.all_seeds()?;
-        let image = read_volume_series(&args.input, args.series.series.as_deref())?;
-        let (method, s) = args.segmenting.segment(&image, &seeds, &args.input)?;
+        let image = read_volume_files(&args.input, args.series.series.as_deref())?;
+        let (method, s) = args.segmenting.segment(&image, &seeds, &input)?;
         let notes = super::segment::notes(method, &seeds, &s);
         let positive = Segmentation::LevelSet {
             inside_negative: false,
@@ -252,15 +260,20 @@ pub fn run(args: Args) -> Result<()> {
         (volume, segmentation, seed, None, None)
     };
     let bar = stage("checking the segmentation");
-    plausible(&volume, &segmentation).map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
+    plausible(&volume, &segmentation).map_err(|e| anyhow!("{}: {e}", input.display()))?;
     bar.set_message("signed distance");
-    let distance = signed_distance(&volume, &segmentation)
-        .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
+    let distance =
+        signed_distance(&volume, &segmentation).map_err(|e| anyhow!("{}: {e}", input.display()))?;
     bar.finish_and_clear();
-    warn_non_finite(&args.input, &volume);
+    warn_non_finite(&input, &volume);
     let mut options = ModelOptions::for_voxel(volume.spacing.min_element());
     options.seed = seed;
-    let name = args.input.file_stem().map_or("reconstruction".into(), |s| {
+    // Several files: the series' folder names it.
+    let name = match &args.input[..] {
+        [one] => one.file_stem(),
+        several => several[0].parent().and_then(Path::file_name),
+    }
+    .map_or("reconstruction".into(), |s| {
         s.to_string_lossy().into_owned()
     });
     let notes = format!(
@@ -272,7 +285,7 @@ pub fn run(args: Args) -> Result<()> {
          squares on the signed distance by cubic convolution, sampled every voxel/4 over a square of 3 r + 1 voxel, points beyond its \
          inscribed circle dropped; polygons fitted in place, smoothing {} of the local radius, \
          falloff {} of the spacing.",
-        args.input.display(),
+        input.display(),
         volume.dims[0],
         volume.dims[1],
         volume.dims[2],
@@ -317,7 +330,7 @@ pub fn run(args: Args) -> Result<()> {
             bar.set_position(done as u64);
         },
     )
-    .map_err(|e| anyhow!("{}: {e}", args.input.display()))?;
+    .map_err(|e| anyhow!("{}: {e}", input.display()))?;
     let (mut scene, reports, left_out) = (built.scene, built.branches, built.left_out);
     bar.finish_and_clear();
     if let Some(file) = &args.names {

@@ -1,12 +1,13 @@
-//! `angioscope segment IN --seed X,Y,Z [...] -o OUT.mha`: the vessels of a raw CT/MR
+//! `angioscope segment IN... --seed X,Y,Z [...] -o OUT.mha`: the vessels of a raw CT/MR
 //! angiogram by the localized hybrid level set (docs/segmentation.md).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use angioscope::files::{Output, check_outputs};
+use angioscope::reconstruct::volume::name_inputs;
 use angioscope::reconstruct::volume::{WRITTEN, write_volume};
-use angioscope::reconstruct::{Volume, read_volume_series};
+use angioscope::reconstruct::{Volume, read_volume_files};
 use angioscope::render::save_png;
 use angioscope::segment::preview::preview;
 use angioscope::segment::seeds::read_seeds;
@@ -185,8 +186,10 @@ pub fn notes(method: Method, seeds: &[DVec3], s: &Segmented) -> String {
 #[derive(clap::Args)]
 pub struct Args {
     /// The image: MetaImage (.mha, .mhd), NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd, .nhdr) or
-    /// DICOM (a .dcm file or a directory of a series' files).
-    input: PathBuf,
+    /// DICOM (a file, a directory of a series' files, or the files themselves, several
+    /// paths).
+    #[arg(required = true, value_name = "INPUT")]
+    input: Vec<PathBuf>,
     #[command(flatten)]
     series: super::parse::SeriesArg,
     #[command(flatten)]
@@ -220,11 +223,13 @@ pub fn run(args: Args) -> Result<()> {
             extensions: &["png"],
         });
     }
-    check_outputs(&[&args.input], &outputs)?;
+    let inputs: Vec<&Path> = args.input.iter().map(PathBuf::as_path).collect();
+    check_outputs(&inputs, &outputs)?;
+    let input = name_inputs(&args.input);
     let seeds = args.segmenting.all_seeds()?;
     let started = Instant::now();
-    let image = read_volume_series(&args.input, args.series.series.as_deref())?;
-    let (method, segmented) = args.segmenting.segment(&image, &seeds, &args.input)?;
+    let image = read_volume_files(&args.input, args.series.series.as_deref())?;
+    let (method, segmented) = args.segmenting.segment(&image, &seeds, &input)?;
     let out = if args.mask {
         Volume {
             data: segmented
@@ -254,11 +259,11 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     let seconds = started.elapsed().as_secs_f64();
-    report(&args, &segmented, method, seeds.len(), seconds);
+    report(&args, &input, &segmented, method, seeds.len(), seconds);
     Ok(())
 }
 
-fn report(args: &Args, s: &Segmented, method: Method, seeds: usize, seconds: f64) {
+fn report(args: &Args, input: &Path, s: &Segmented, method: Method, seeds: usize, seconds: f64) {
     let c = &s.components;
     let voxel = s.level_set.spacing.element_product();
     for &n in &c.seeds_lost {
@@ -266,7 +271,7 @@ fn report(args: &Args, s: &Segmented, method: Method, seeds: usize, seconds: f64
     }
     if args.json {
         let summary = serde_json::json!({
-            "input": args.input.display().to_string(),
+            "input": input.display().to_string(),
             "output": args.output.display().to_string(),
             "method": method.to_string(),
             "seeds": seeds,

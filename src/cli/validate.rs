@@ -1,4 +1,4 @@
-//! `angioscope validate SCENE.ron --against REF [--reference-frame lps|ras]
+//! `angioscope validate SCENE.ron --against REF... [--reference-frame lps|ras]
 //! [--label N | --inside negative|positive] [--voxel MM] [--json] [--curvature-map OUT.png]`:
 //! the scene's F = 0 against a reference, the figures of Hull's table 4.1 (section
 //! 4.3.5.2), by the reference's kind:
@@ -7,7 +7,8 @@
 //!   F = 0 (mean, median, 95th percentile, max, mm; unprojected vertices counted), and the
 //!   AUMC of both surfaces (ours from F's derivatives on a mesh of F = 0, the reference's by
 //!   Meyer et al.'s cotangent Laplacian);
-//! - a segmentation volume (`.mha`, `.mhd`, `.nii`, `.nii.gz`, `.nrrd`, `.nhdr`; `--label` or
+//! - a segmentation volume (`.mha`, `.mhd`, `.nii`, `.nii.gz`, `.nrrd`, `.nhdr`, DICOM: a file,
+//!   a directory or several files of one series, `--series` choosing one; `--label` or
 //!   `--inside` as for `reconstruct`, else a binary mask): the Dice coefficient over its
 //!   voxels, and the AUMC of our surface;
 //! - a centreline (`.vtp` with lines and no polygons): the distance between skeletons, from
@@ -35,6 +36,7 @@ use angioscope::analysis::validate::{
 };
 use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs};
+use angioscope::reconstruct::volume::name_inputs;
 use anyhow::{Context, Result, anyhow, bail};
 use glam::DVec3;
 use indicatif::ProgressBar;
@@ -55,9 +57,12 @@ pub struct Args {
     /// Scene file (.ron).
     scene: PathBuf,
     /// The reference: a surface (.stl, .vtp), a centreline (.vtp with lines) or a segmentation
-    /// volume (.mha, .mhd, .nii, .nii.gz, .nrrd, .nhdr).
-    #[arg(long, value_name = "REF")]
-    against: PathBuf,
+    /// volume (.mha, .mhd, .nii, .nii.gz, .nrrd, .nhdr, or DICOM: a file, a directory, or
+    /// several files of one series, as `--against slices/*.dcm` gives them).
+    #[arg(long, value_name = "REF", required = true, num_args = 1..)]
+    against: Vec<PathBuf>,
+    #[command(flatten)]
+    series: super::parse::SeriesArg,
     /// The frame of a surface or centreline reference.
     #[arg(long, value_enum, default_value = "lps")]
     reference_frame: FrameArg,
@@ -80,7 +85,8 @@ pub struct Args {
 enum Reference {
     Surface(TriangleMesh),
     Centerline(Vec<Vec<DVec3>>),
-    Volume(PathBuf),
+    /// The volume's paths (several: a DICOM series' files).
+    Volume(Vec<PathBuf>),
 }
 
 /// One figure of the report: JSON key, table label, value, unit.
@@ -140,12 +146,18 @@ pub fn run(args: Args) -> Result<()> {
             extensions: &["png"],
         })
         .collect();
-    check_outputs(&[&args.scene, &args.against], &outputs)?;
-    let reference = read_reference(&args.against, frame)?;
+    let mut inputs = vec![args.scene.as_path()];
+    inputs.extend(args.against.iter().map(PathBuf::as_path));
+    check_outputs(&inputs, &outputs)?;
+    let against = name_inputs(&args.against);
+    let reference = match &args.against[..] {
+        [one] => read_reference(one, frame)?,
+        several => Reference::Volume(several.to_vec()),
+    };
     if args.curvature_map.is_some() && !matches!(reference, Reference::Surface(_)) {
         bail!(
             "--curvature-map needs a surface reference (.stl, or .vtp with polygons); {} is not one",
-            args.against.display()
+            against.display()
         );
     }
     let (scene, field) = super::open(Some(&args.scene))?;
@@ -158,7 +170,7 @@ pub fn run(args: Args) -> Result<()> {
         Reference::Centerline(lines) => lines.iter().flatten().copied().collect(),
         Reference::Volume(_) => Vec::new(),
     };
-    check_frame(&field, &points, args.reference_frame, &args.against)?;
+    check_frame(&field, &points, args.reference_frame, &against)?;
     let figures = match reference {
         Reference::Surface(mesh) => {
             surface_figures(&field, &mesh, args.voxel, args.curvature_map.as_deref())?
@@ -203,8 +215,11 @@ pub fn run(args: Args) -> Result<()> {
                 ),
             ]
         }
-        Reference::Volume(path) => {
-            let (volume, segmentation) = args.segmentation.read(&path, None)?;
+        Reference::Volume(paths) => {
+            let (volume, segmentation) = args
+                .segmentation
+                .read(&paths, args.series.series.as_deref())?;
+            let path = name_inputs(&paths);
             angioscope::reconstruct::distance::plausible(&volume, &segmentation)
                 .map_err(|e| anyhow!("{}: {e}", path.display()))?;
             let t = Instant::now();
@@ -247,7 +262,7 @@ pub fn run(args: Args) -> Result<()> {
             .collect();
         println!("{}", serde_json::Value::Object(object));
     } else {
-        println!("{name} against {}", args.against.display());
+        println!("{name} against {}", against.display());
         let width = figures.iter().map(|f| f.label.len()).max().unwrap_or(0);
         for f in &figures {
             let value = match f.value {
@@ -267,7 +282,7 @@ fn read_reference(path: &Path, frame: CoordinateSystem) -> Result<Reference> {
         .map(|n| n.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     if angioscope::reconstruct::volume::is_volume(path) {
-        return Ok(Reference::Volume(path.to_path_buf()));
+        return Ok(Reference::Volume(vec![path.to_path_buf()]));
     }
     let to_lps = |points: &mut Vec<DVec3>| {
         for p in points.iter_mut() {

@@ -18,4 +18,4 @@ pub mod volume;
 
 pub use distance::{DistanceError, Segmentation, signed_distance, signed_distance_f64};
 pub use fit::{FitError, FittedPolygon, SectionFit, fit_polygon, fit_polygon_over, level_offset};
-pub use volume::{Volume, VolumeError, read_volume, read_volume_series};
+pub use volume::{Volume, VolumeError, read_volume, read_volume_files, read_volume_series};

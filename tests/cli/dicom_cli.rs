@@ -1,5 +1,6 @@
 //! DICOM directories through the binary: the same scene from a series as from a MetaImage of
-//! the same values, and a directory of two series refused with their list, nothing written.
+//! the same values, a directory of two series refused with their list, nothing written, and
+//! a series given as its files (any other file among them refused).
 
 use angioscope::reconstruct::read_volume;
 use angioscope::reconstruct::volume::write_metaimage;
@@ -89,4 +90,37 @@ fn two_series_in_one_directory_are_listed_and_nothing_is_written() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(out.exists());
+}
+
+#[test]
+fn a_list_of_files_is_one_series_and_any_other_file_is_refused() {
+    let dir = scratch("dicom", "list");
+    let image = read_volume("tests/data/vmtk-aorta/aorta.mha".as_ref()).unwrap();
+    let options = SeriesOptions::covering(&image, "1.2.826.0.1.3680043.10.23");
+    let files = write_series(&image, &dir.join("slices"), &options);
+    let notes = dir.join("slices/notes.txt");
+    std::fs::write(&notes, "not DICOM").unwrap();
+    let out = dir.join("seg.mha");
+    let run = |inputs: &[&std::path::Path]| {
+        let mut args = vec!["segment".to_string()];
+        args.extend(inputs.iter().map(|p| p.to_str().unwrap().to_string()));
+        args.extend(["--seed=-221.545,-162.386,22.504", "-o"].map(String::from));
+        args.push(out.to_str().unwrap().into());
+        angioscope(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let mut listed: Vec<&std::path::Path> = files.iter().map(|f| f.as_path()).collect();
+    listed.push(&notes);
+    let o = run(&listed);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let message = stderr(&o);
+    assert!(
+        message.contains(&format!("{}: is not a DICOM file", notes.display())),
+        "{message}"
+    );
+    assert!(!out.exists());
+    listed.pop();
+    let o = run(&listed);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let from_files = read_volume(&out).unwrap();
+    assert_eq!(from_files.dims, image.dims);
 }

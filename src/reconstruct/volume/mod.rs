@@ -252,7 +252,7 @@ pub fn is_volume(path: &Path) -> bool {
 /// directory holds several (ignored by the other formats).
 pub fn read_volume_series(path: &Path, series: Option<&str>) -> Result<Volume, VolumeError> {
     if dicom::is_dicom(path) {
-        return dicom::read(path, series);
+        return dicom::read_files(&[path.to_path_buf()], series);
     }
     let name = path
         .file_name()
@@ -268,6 +268,34 @@ pub fn read_volume_series(path: &Path, series: Option<&str>) -> Result<Volume, V
         Err(VolumeError::UnknownFormat {
             path: path.to_path_buf(),
         })
+    }
+}
+
+/// The volume `paths` hold: one path as [`read_volume_series`] reads it; several, the files
+/// of one DICOM series (each must be a DICOM file, whatever its name), read as the same files
+/// in a directory would be ([`dicom::read_files`]).
+pub fn read_volume_files(paths: &[PathBuf], series: Option<&str>) -> Result<Volume, VolumeError> {
+    match paths {
+        [path] => read_volume_series(path, series),
+        several => dicom::read_files(several, series),
+    }
+}
+
+/// How messages name the inputs `paths`: one path as it is; several as the first and last
+/// in sorted order and their count (`a/IM001 ... a/IM120 (120 files)`).
+pub fn name_inputs(paths: &[PathBuf]) -> PathBuf {
+    let mut sorted: Vec<&PathBuf> = paths.iter().collect();
+    sorted.sort();
+    sorted.dedup();
+    match sorted[..] {
+        [] => PathBuf::from("(no input)"),
+        [one] => one.clone(),
+        [first, .., last] => PathBuf::from(format!(
+            "{} ... {} ({} files)",
+            first.display(),
+            last.display(),
+            sorted.len()
+        )),
     }
 }
 

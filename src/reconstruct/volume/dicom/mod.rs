@@ -1,8 +1,10 @@
-//! DICOM series: a directory of slice files (recursively), or one file, single- or
-//! multi-frame, read through dicom-rs (`dicom-object` parses the files, `dicom-pixeldata`
-//! decodes the pixel data in every transfer syntax its pure-Rust codecs cover: explicit and
-//! implicit little endian, deflate, JPEG baseline and lossless, RLE). The parsing of DICOM is
-//! that crate's; what is this module's is the geometry.
+//! DICOM series: a directory of slice files (recursively), one file, or a list of files,
+//! single- or multi-frame, read through dicom-rs (`dicom-object` parses the files,
+//! `dicom-pixeldata` decodes the pixel data in every transfer syntax its pure-Rust codecs
+//! cover: [`check_decodable`] says which). The parsing of DICOM is that crate's; what is this
+//! module's is the geometry, and the checks that keep a corrupted file from panicking or
+//! exhausting memory in it ([`check_lengths`]; the RLE and JPEG fragments checked before
+//! they are decoded).
 //!
 //! Geometry (DICOM PS3.3 C.7.6.2, patient coordinates, which are LPS as ITK's): the i axis runs
 //! along a row (ImageOrientationPatient's first vector), j down the columns (its second), k
@@ -12,18 +14,24 @@
 //! tilt) or skip a slice is refused: either would put voxels where they are not. Values are
 //! the modality's (RescaleSlope and RescaleIntercept applied).
 //!
-//! A directory holding several series is refused with the list of them (UID, description,
-//! slice count), unless one is chosen by its SeriesInstanceUID.
+//! Files holding several series are refused with the list of them (UID, description, slice
+//! count), unless one is chosen by its SeriesInstanceUID.
+
+mod encapsulated;
+mod lengths;
+
+pub use encapsulated::check_decodable;
+pub use lengths::check_lengths;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use dicom_dictionary_std::tags;
-use dicom_object::{InMemDicomObject, OpenFileOptions};
+use dicom_object::{DefaultDicomObject, FileMetaTable, InMemDicomObject, OpenFileOptions};
 use dicom_pixeldata::PixelDecoder;
 use glam::{DMat3, DVec3};
 
-use super::{Volume, VolumeError};
+use super::{Volume, VolumeError, name_inputs};
 
 /// The most files a directory is searched for (a whole PACS export is not a series).
 const MAX_FILES: usize = 100_000;
@@ -32,13 +40,13 @@ const MAX_FILES: usize = 100_000;
 /// differ from the median step by this fraction (or 0.01 mm, whichever is more).
 const SPACING_TOLERANCE: f64 = 0.01;
 
-/// One series found in a directory.
+/// One series among the files read.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Series {
-    pub uid: String,
-    pub description: String,
+struct Series {
+    uid: String,
+    description: String,
     /// Slice files (a multi-frame file counts once).
-    pub files: Vec<PathBuf>,
+    files: Vec<PathBuf>,
 }
 
 /// One slice of the volume: a frame of a file, where it lies.
@@ -61,30 +69,37 @@ struct Plane {
     spacing: [f64; 2],
 }
 
-/// Whether `path` is read as DICOM: a directory, or a file named `.dcm` / `.dicom`.
+/// Whether `path` is read as DICOM: a directory, a file named `.dcm` / `.dicom`, or any file
+/// with DICOM's magic (slice files are often named `IM00001`, without an extension).
 pub fn is_dicom(path: &Path) -> bool {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    path.is_dir() || name.ends_with(".dcm") || name.ends_with(".dicom")
+    path.is_dir() || name.ends_with(".dcm") || name.ends_with(".dicom") || has_magic(path)
 }
 
-/// Reads the series at `path` (a directory or one file); `series` chooses one by its UID where
-/// the directory holds several.
-pub fn read(path: &Path, series: Option<&str>) -> Result<Volume, VolumeError> {
-    let found = find_series(path)?;
+/// Reads the series that `paths` hold: one directory (its DICOM files, recursively; other
+/// files are passed over), one file, or several files, each of which must be a DICOM file
+/// (DICM after the 128-byte preamble; a directory or any other file among them is refused,
+/// naming it). The files are sorted and grouped by SeriesInstanceUID alike in every case;
+/// `series` chooses one by its UID where they hold several, which are refused with their
+/// list otherwise. Errors about the files as a whole name them as [`name_inputs`] does.
+pub fn read_files(paths: &[PathBuf], series: Option<&str>) -> Result<Volume, VolumeError> {
+    let origin = name_inputs(paths);
+    let (files, passed_over) = gather(paths)?;
+    let found = group(&origin, files, passed_over)?;
     let chosen = match (series, found.len()) {
         (Some(uid), _) => found.iter().find(|s| s.uid == uid).ok_or_else(|| {
             VolumeError::invalid(
-                path,
+                &origin,
                 format!("holds no series {uid}; it holds:\n{}", list(&found)),
             )
         })?,
         (None, 1) => &found[0],
         (None, n) => {
             return Err(VolumeError::invalid(
-                path,
+                &origin,
                 format!(
                     "holds {n} series; choose one with --series UID:\n{}",
                     list(&found)
@@ -92,7 +107,7 @@ pub fn read(path: &Path, series: Option<&str>) -> Result<Volume, VolumeError> {
             ));
         }
     };
-    read_series(path, chosen)
+    read_series(&origin, chosen)
 }
 
 /// The series a `list` of them prints, one a line.
@@ -111,23 +126,62 @@ fn list(found: &[Series]) -> String {
         .join("\n")
 }
 
-/// The DICOM files under `path` (every file with the DICM magic, recursively; DICOMDIR
-/// indexes and other files are passed over), grouped by SeriesInstanceUID.
-pub fn find_series(path: &Path) -> Result<Vec<Series>, VolumeError> {
+/// The files `paths` name, sorted, and how many of a directory's were passed over (no DICM
+/// magic): a directory's, recursively; one file as it is (its reading says what it is not);
+/// several files, each of which must be DICOM.
+fn gather(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, usize), VolumeError> {
     let mut files = Vec::new();
-    if path.is_dir() {
-        collect_files(path, &mut files)?;
-        files.sort();
-    } else {
-        files.push(path.to_path_buf());
-    }
-    let mut by_uid: BTreeMap<String, Series> = BTreeMap::new();
     let mut passed_over = 0;
-    for file in files {
-        if path.is_dir() && !has_magic(&file) {
-            passed_over += 1;
-            continue;
+    match paths {
+        [] => return Err(VolumeError::invalid(&name_inputs(paths), "no file given")),
+        [dir] if dir.is_dir() => {
+            let mut found = Vec::new();
+            collect_files(dir, &mut found)?;
+            found.sort();
+            let other;
+            (files, other) = found.into_iter().partition(|file| has_magic(file));
+            passed_over = other.len();
         }
+        [file] => files.push(file.clone()),
+        several => {
+            for file in several {
+                check_listed(file)?;
+            }
+            files = several.to_vec();
+            files.sort();
+            files.dedup();
+        }
+    }
+    Ok((files, passed_over))
+}
+
+/// Refuses, of several files given, one that is not a DICOM file.
+fn check_listed(file: &Path) -> Result<(), VolumeError> {
+    let metadata = std::fs::metadata(file).map_err(|cause| VolumeError::Io {
+        path: file.to_path_buf(),
+        action: "read",
+        cause,
+    })?;
+    let wrong = if metadata.is_dir() {
+        "is a directory; give a series' directory alone, or its files"
+    } else if !has_magic(file) {
+        "is not a DICOM file (no DICM after the 128-byte preamble); several inputs must all be \
+         files of one DICOM series"
+    } else {
+        return Ok(());
+    };
+    Err(VolumeError::invalid(file, wrong))
+}
+
+/// `files` grouped by SeriesInstanceUID; those without one, or without an image (Rows),
+/// passed over, as DICOMDIR indexes and structured reports are.
+fn group(
+    origin: &Path,
+    files: Vec<PathBuf>,
+    mut passed_over: usize,
+) -> Result<Vec<Series>, VolumeError> {
+    let mut by_uid: BTreeMap<String, Series> = BTreeMap::new();
+    for file in files {
         let header = open_header(&file)?;
         let Ok(uid) = text(&header, tags::SERIES_INSTANCE_UID) else {
             passed_over += 1;
@@ -150,7 +204,7 @@ pub fn find_series(path: &Path) -> Result<Vec<Series>, VolumeError> {
     }
     if by_uid.is_empty() {
         return Err(VolumeError::invalid(
-            path,
+            origin,
             format!("holds no DICOM image ({passed_over} other files)"),
         ));
     }
@@ -183,17 +237,20 @@ fn collect_files(dir: &Path, files: &mut Vec<PathBuf>) -> Result<(), VolumeError
     Ok(())
 }
 
-/// Whether the file has DICOM's "DICM" after its 128-byte preamble.
+/// Whether the file is a regular file (a FIFO is not opened: that would wait for a writer)
+/// with DICOM's "DICM" after its 128-byte preamble.
 fn has_magic(file: &Path) -> bool {
     use std::io::Read;
     let mut head = [0u8; 132];
-    std::fs::File::open(file)
-        .and_then(|mut f| f.read_exact(&mut head))
-        .is_ok_and(|()| &head[128..] == b"DICM")
+    std::fs::metadata(file).is_ok_and(|m| m.is_file())
+        && std::fs::File::open(file)
+            .and_then(|mut f| f.read_exact(&mut head))
+            .is_ok_and(|()| &head[128..] == b"DICM")
 }
 
-/// The file's data set up to its pixel data, once [`check_lengths`] has passed it.
-fn open_header(file: &Path) -> Result<InMemDicomObject, VolumeError> {
+/// The file (its meta group and data set) up to its pixel data, once [`check_lengths`] has
+/// passed it.
+fn open_header(file: &Path) -> Result<DefaultDicomObject, VolumeError> {
     let bytes = crate::files::read_input(file, 1).map_err(|cause| VolumeError::Io {
         path: file.to_path_buf(),
         action: "read",
@@ -203,137 +260,14 @@ fn open_header(file: &Path) -> Result<InMemDicomObject, VolumeError> {
     OpenFileOptions::new()
         .read_until(tags::PIXEL_DATA)
         .open_file(file)
-        .map(|o| o.into_inner())
-        .map_err(|e| VolumeError::invalid(file, format!("not a readable DICOM file: {e}")))
-}
-
-/// Checks that every element's declared length fits in the file, before dicom-rs reads it:
-/// dicom-rs allocates (and zeroes) a value's declared length, up to 4 GiB, before it finds the
-/// file too short, so one corrupted length would cost gigabytes. Walks the elements of the file
-/// meta group and of a little-endian data set (explicit or implicit VR) in order, sequences and
-/// items inline and encapsulated pixel data's fragments by their lengths; a deflated or
-/// big-endian data set is left to dicom-rs. Written here because no crate checks a file's
-/// lengths without reading their values.
-pub fn check_lengths(bytes: &[u8]) -> Result<(), String> {
-    if bytes.len() < 132 || &bytes[128..132] != b"DICM" {
-        return Err("not a DICOM file (no DICM after the 128-byte preamble)".into());
-    }
-    let u16_at = |at: usize| {
-        bytes
-            .get(at..at + 2)
-            .map(|b| u16::from_le_bytes([b[0], b[1]]))
-    };
-    let u32_at = |at: usize| {
-        bytes
-            .get(at..at + 4)
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-    };
-    let long_vr = |vr: &[u8]| {
-        matches!(
-            vr,
-            b"OB"
-                | b"OD"
-                | b"OF"
-                | b"OL"
-                | b"OV"
-                | b"OW"
-                | b"SQ"
-                | b"SV"
-                | b"UC"
-                | b"UN"
-                | b"UR"
-                | b"UT"
-                | b"UV"
-        )
-    };
-    let known_vr = |vr: &[u8]| {
-        long_vr(vr)
-            || matches!(
-                vr,
-                b"AE"
-                    | b"AS"
-                    | b"AT"
-                    | b"CS"
-                    | b"DA"
-                    | b"DS"
-                    | b"DT"
-                    | b"FD"
-                    | b"FL"
-                    | b"IS"
-                    | b"LO"
-                    | b"LT"
-                    | b"PN"
-                    | b"SH"
-                    | b"SL"
-                    | b"SS"
-                    | b"ST"
-                    | b"TM"
-                    | b"UI"
-                    | b"UL"
-                    | b"US"
-            )
-    };
-    let mut at = 132;
-    let mut explicit = true;
-    let mut in_fragments = false;
-    while at < bytes.len() {
-        let short = || format!("the file ends inside the element at byte {at}");
-        let group = u16_at(at).ok_or_else(short)?;
-        let element = u16_at(at + 2).ok_or_else(short)?;
-        let (length, header) = if group == 0xFFFE {
-            (u32_at(at + 4).ok_or_else(short)?, 8)
-        } else if explicit || group == 0x0002 {
-            let vr = bytes.get(at + 4..at + 6).ok_or_else(short)?;
-            if !known_vr(vr) {
-                return Err(format!(
-                    "the element ({group:04X},{element:04X}) at byte {at} has no value \
-                     representation DICOM knows ({:?})",
-                    String::from_utf8_lossy(vr)
-                ));
-            }
-            if long_vr(vr) {
-                (u32_at(at + 8).ok_or_else(short)?, 12)
-            } else {
-                (u32::from(u16_at(at + 6).ok_or_else(short)?), 8)
-            }
-        } else {
-            (u32_at(at + 4).ok_or_else(short)?, 8)
-        };
-        let body = at + header;
-        let remaining = bytes.len().saturating_sub(body);
-        let undefined = length == u32::MAX;
-        if !undefined && length as usize > remaining {
-            return Err(format!(
-                "the element ({group:04X},{element:04X}) at byte {at} declares {length} bytes, \
-                 but {remaining} remain in the file"
-            ));
-        }
-        if group == 0x0002 && element == 0x0010 {
-            let syntax = String::from_utf8_lossy(&bytes[body..body + length as usize]);
-            let syntax = syntax.trim_end_matches(['\0', ' ']);
-            match syntax {
-                "1.2.840.10008.1.2" => explicit = false,
-                "1.2.840.10008.1.2.1.99" | "1.2.840.10008.1.2.2" => return Ok(()),
-                _ => {}
-            }
-        }
-        at = match (group, element) {
-            (0x7FE0, 0x0010) if undefined => {
-                in_fragments = true;
-                body
-            }
-            (0xFFFE, 0xE0DD) => {
-                in_fragments = false;
-                body
-            }
-            (0xFFFE, 0xE000) if in_fragments => body + length as usize,
-            (0xFFFE, _) => body,
-            _ if undefined => body,
-            _ if explicit && bytes.get(at + 4..at + 6) == Some(b"SQ") => body,
-            _ => body + length as usize,
-        };
-    }
-    Ok(())
+        .map_err(|e| {
+            // A transfer syntax dicom-rs does not know fails the whole file: say which.
+            let unknown = FileMetaTable::from_reader(&bytes[128..])
+                .ok()
+                .and_then(|meta| check_decodable(meta.transfer_syntax()).err());
+            let message = unknown.unwrap_or_else(|| format!("not a readable DICOM file: {e}"));
+            VolumeError::invalid(file, message)
+        })
 }
 
 /// The attribute `tag` of `object`, or what a message says of its absence.
@@ -482,6 +416,26 @@ fn slices_of(file: &Path, object: &InMemDicomObject) -> Result<(Plane, Vec<Slice
     Ok((plane, slices))
 }
 
+/// Checks the file's encapsulated pixel data, if any, for its decoder
+/// ([`encapsulated::check_fragments`]).
+fn check_pixel_data(object: &DefaultDicomObject) -> Result<(), String> {
+    let Some(fragments) = object
+        .element_opt(tags::PIXEL_DATA)
+        .ok()
+        .flatten()
+        .and_then(|e| e.fragments())
+    else {
+        return Ok(());
+    };
+    let layout = encapsulated::Layout {
+        rows: integer(object, tags::ROWS)?,
+        columns: integer(object, tags::COLUMNS)?,
+        samples: integer(object, tags::SAMPLES_PER_PIXEL).unwrap_or(1),
+        bits: integer(object, tags::BITS_ALLOCATED)?,
+    };
+    encapsulated::check_fragments(object.meta().transfer_syntax(), fragments, layout)
+}
+
 fn same_plane(a: Plane, b: Plane) -> bool {
     a.rows == b.rows
         && a.columns == b.columns
@@ -497,6 +451,8 @@ fn read_series(path: &Path, series: &Series) -> Result<Volume, VolumeError> {
     let mut slices = Vec::new();
     for file in &series.files {
         let header = open_header(file)?;
+        check_decodable(header.meta().transfer_syntax())
+            .map_err(|m| VolumeError::invalid(file, m))?;
         let (this, mut more) =
             slices_of(file, &header).map_err(|m| VolumeError::invalid(file, m))?;
         match &plane {
@@ -537,6 +493,7 @@ fn read_series(path: &Path, series: &Series) -> Result<Volume, VolumeError> {
             let object = OpenFileOptions::new()
                 .open_file(&slice.file)
                 .map_err(|e| VolumeError::invalid(&slice.file, format!("cannot read it: {e}")))?;
+            check_pixel_data(&object).map_err(|m| VolumeError::invalid(&slice.file, m))?;
             let pixels = object
                 .decode_pixel_data()
                 .map_err(|e| VolumeError::invalid(&slice.file, format!("its pixel data: {e}")))?
