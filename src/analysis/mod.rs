@@ -8,6 +8,7 @@ pub mod coordinates;
 pub mod curvature_map;
 pub mod lesions;
 pub mod mesh;
+pub mod paths;
 pub mod plot;
 pub mod profile;
 pub mod skeleton_export;
@@ -19,6 +20,6 @@ pub use area::{
     branch_centerline, cross_section, sample_positions, section_in_plane,
 };
 pub use lesions::{Lesion, LesionConfig, LesionKind, Trend, find_lesions, healthy_trend, median};
-pub use plot::{PlotPath, PlotSegment, plot_area};
+pub use plot::{BranchCurves, PlotPath, PlotSegment, plot_area};
 pub use profile::{BranchProfile, MAX_PROFILE_SAMPLES, PROFILE_STEP};
 pub use wall::nearest_wall;

@@ -15,6 +15,7 @@ use plotters::style::{FontStyle, register_font};
 
 use super::area::{AreaCurve, AreaSample};
 use super::lesions::{Lesion, LesionKind, Trend};
+use super::paths::PathSpan;
 
 /// Width of the plot, and the height of one path's pair of panels, in pixels (PNG) or user
 /// units (SVG); the title band is [`TITLE_HEIGHT`] on top.
@@ -31,9 +32,18 @@ const LABEL_ROW: f64 = 22.0;
 /// Horizontal gap kept between labels in one row.
 const LABEL_GAP: f64 = 8.0;
 const LABEL_FONT: u32 = 16;
-const JUNCTION_COLOUR: RGBColor = RGBColor(170, 170, 170);
-const STENOSIS_COLOUR: RGBColor = RGBColor(210, 30, 30);
-const DILATION_COLOUR: RGBColor = RGBColor(30, 90, 210);
+/// The colours of junction samples, stenoses and dilations (or aneurysms), sRGB: the PNG's
+/// and the explorer's panel's.
+pub const JUNCTION_RGB: [u8; 3] = [170, 170, 170];
+pub const STENOSIS_RGB: [u8; 3] = [210, 30, 30];
+pub const DILATION_RGB: [u8; 3] = [30, 90, 210];
+const JUNCTION_COLOUR: RGBColor = rgb(JUNCTION_RGB);
+const STENOSIS_COLOUR: RGBColor = rgb(STENOSIS_RGB);
+const DILATION_COLOUR: RGBColor = rgb(DILATION_RGB);
+
+const fn rgb([r, g, b]: [u8; 3]) -> RGBColor {
+    RGBColor(r, g, b)
+}
 /// Branch colours along a path: neither red nor blue, which mark lesions.
 const BRANCH_COLOURS: [RGBColor; 6] = [
     RGBColor(20, 20, 20),
@@ -52,34 +62,56 @@ pub struct PlotSegment<'a> {
     pub lesions: &'a [Lesion],
     /// The healthy diameter trend of the branch, drawn dashed; none is drawn without one.
     pub trend: Option<Trend>,
-    /// The path's s at which the segment begins, mm.
-    pub offset: f64,
-    /// The branch's s drawn, `from <= to`: the curve there, and the lesions whose extreme lies
-    /// there (a parent stops where the path's next branch leaves it).
-    pub from: f64,
-    pub to: f64,
-    /// Whether the path runs against the branch's s (a root whose children leave at its
-    /// start): then `to` is at `offset` and `from` at `offset + to - from`, else the reverse.
-    pub reversed: bool,
+    /// Where the path runs on the branch: the curve is drawn over the span's `from..=to`, and
+    /// the lesions whose extreme lies there.
+    pub span: PathSpan,
 }
 
-impl PlotSegment<'_> {
-    /// The path's s of the branch's `s`.
-    pub fn path_s(&self, s: f64) -> f64 {
-        if self.reversed {
-            self.offset + (self.to - s)
-        } else {
-            self.offset + (s - self.from)
+impl<'a> PlotSegment<'a> {
+    /// The whole of one branch's curve, a path of its own.
+    pub fn whole(curve: &'a AreaCurve, lesions: &'a [Lesion], trend: Option<Trend>) -> Self {
+        PlotSegment {
+            name: &curve.name,
+            curve,
+            lesions,
+            trend,
+            span: PathSpan {
+                branch: curve.branch,
+                offset: 0.0,
+                from: 0.0,
+                to: curve.length,
+                reversed: false,
+            },
         }
     }
 
+    /// The path's s of the branch's `s`.
+    pub fn path_s(&self, s: f64) -> f64 {
+        self.span.path_s(s)
+    }
+
     /// The branch's s of the path's `s`.
-    fn branch_s(&self, s: f64) -> f64 {
-        if self.reversed {
-            self.to - (s - self.offset)
-        } else {
-            self.from + (s - self.offset)
-        }
+    pub fn branch_s(&self, s: f64) -> f64 {
+        self.span.branch_s(s)
+    }
+
+    /// The samples that are drawn, on the path's axis.
+    pub fn placed(&self) -> Vec<AreaSample> {
+        self.curve
+            .samples
+            .iter()
+            .filter(|p| (self.span.from..=self.span.to).contains(&p.s))
+            .map(|&p| AreaSample {
+                s: self.path_s(p.s),
+                ..p
+            })
+            .collect()
+    }
+
+    /// The lesions that are drawn: those whose extreme lies on the drawn part.
+    pub fn drawn_lesions(&self) -> impl Iterator<Item = &'a Lesion> + use<'a> {
+        let range = self.span.from..=self.span.to;
+        self.lesions.iter().filter(move |l| range.contains(&l.s))
     }
 }
 
@@ -89,9 +121,46 @@ pub struct PlotPath<'a> {
     pub segments: Vec<PlotSegment<'a>>,
 }
 
-impl PlotPath<'_> {
+/// What a plot draws of one branch: its area curve, its lesions and its healthy trend.
+pub type BranchCurves<'a> = (&'a AreaCurve, &'a [Lesion], Option<Trend>);
+
+impl<'a> PlotPath<'a> {
+    /// The path along `spans` ([`super::paths::path_spans`]), each branch's curves from `of`;
+    /// `None` where `of` has none for a branch.
+    pub fn along(
+        spans: &[PathSpan],
+        of: impl Fn(usize) -> Option<BranchCurves<'a>>,
+    ) -> Option<PlotPath<'a>> {
+        let segments = spans
+            .iter()
+            .map(|&span| {
+                let (curve, lesions, trend) = of(span.branch)?;
+                Some(PlotSegment {
+                    name: &curve.name,
+                    curve,
+                    lesions,
+                    trend,
+                    span,
+                })
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some(PlotPath { segments })
+    }
+
+    /// The segment whose drawn part holds the path's `s`, the first at a boundary.
+    pub fn segment_at(&self, s: f64) -> Option<&PlotSegment<'a>> {
+        self.segments
+            .iter()
+            .find(|g| (g.span.offset..=g.span.end()).contains(&s))
+    }
+
+    /// The path's s where it ends.
+    pub fn length(&self) -> f64 {
+        self.segments.last().map_or(0.0, |g| g.span.end())
+    }
+
     /// "CCA > ICA".
-    fn heading(&self) -> String {
+    pub fn heading(&self) -> String {
         self.segments
             .iter()
             .map(|g| g.name)
@@ -288,31 +357,16 @@ pub fn layout_labels(anchors: &[(f64, f64)], band_width: f64) -> Vec<LabelBox> {
     boxes
 }
 
-fn kind_colour(kind: LesionKind) -> RGBColor {
+/// The colour of a lesion of `kind`: stenoses red, dilations and aneurysms blue (sRGB).
+pub fn lesion_rgb(kind: LesionKind) -> [u8; 3] {
     match kind {
-        LesionKind::Stenosis => STENOSIS_COLOUR,
-        LesionKind::Dilation | LesionKind::Aneurysm => DILATION_COLOUR,
+        LesionKind::Stenosis => STENOSIS_RGB,
+        LesionKind::Dilation | LesionKind::Aneurysm => DILATION_RGB,
     }
 }
 
-/// The samples of `segment` that are drawn, on the path's axis.
-fn placed(segment: &PlotSegment<'_>) -> Vec<AreaSample> {
-    segment
-        .curve
-        .samples
-        .iter()
-        .filter(|p| (segment.from..=segment.to).contains(&p.s))
-        .map(|&p| AreaSample {
-            s: segment.path_s(p.s),
-            ..p
-        })
-        .collect()
-}
-
-/// The lesions of `segment` that are drawn: those whose extreme lies on its drawn part.
-fn drawn_lesions<'a>(segment: &PlotSegment<'a>) -> impl Iterator<Item = &'a Lesion> + use<'a> {
-    let range = segment.from..=segment.to;
-    segment.lesions.iter().filter(move |l| range.contains(&l.s))
+fn kind_colour(kind: LesionKind) -> RGBColor {
+    rgb(lesion_rgb(kind))
 }
 
 fn panel<DB: DrawingBackend>(
@@ -323,7 +377,7 @@ fn panel<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let samples: Vec<Vec<AreaSample>> = path.segments.iter().map(placed).collect();
+    let samples: Vec<Vec<AreaSample>> = path.segments.iter().map(PlotSegment::placed).collect();
     let valid = || samples.iter().flatten().filter(|p| p.valid);
     let s_max = finite_max(valid().map(|p| p.s)).max(1e-3);
     let trend_max = path
@@ -353,7 +407,7 @@ where
     let font = ("sans-serif", LABEL_FONT).into_font();
     let mut labels = Vec::new();
     for g in &path.segments {
-        for l in drawn_lesions(g) {
+        for l in g.drawn_lesions() {
             let text = lesion_label(l);
             let (w, _) = area.estimate_text_size(&text, &font.clone().into())?;
             labels.push((l, g.path_s(l.s), text, f64::from(w)));
@@ -384,9 +438,9 @@ where
         .y_desc(quantity.axis())
         .draw()?;
     for g in &path.segments {
-        for l in drawn_lesions(g) {
+        for l in g.drawn_lesions() {
             let shade = kind_colour(l.kind).mix(0.15).filled();
-            let ends = [l.start.max(g.from), l.end.min(g.to)].map(|s| g.path_s(s));
+            let ends = [l.start.max(g.span.from), l.end.min(g.span.to)].map(|s| g.path_s(s));
             chart.draw_series(std::iter::once(Rectangle::new(
                 [(ends[0], 0.0), (ends[1], y_max)],
                 shade,
@@ -502,8 +556,9 @@ where
     Ok(())
 }
 
-/// "62% area / 38% diameter" for a stenosis, "aneurysm +100% diameter" for a dilation.
-fn lesion_label(lesion: &Lesion) -> String {
+/// "62% area / 38% diameter" for a stenosis, "aneurysm +100% diameter" for a dilation: the
+/// label of a lesion in the PNG and in the explorer's panel.
+pub fn lesion_label(lesion: &Lesion) -> String {
     let percent = |x: f64| (100.0 * x).round();
     match lesion.kind {
         LesionKind::Stenosis => format!(
@@ -518,7 +573,7 @@ fn lesion_label(lesion: &Lesion) -> String {
 
 /// Maximal polylines of consecutive valid samples, split where the junction flag changes;
 /// each run shares its first sample with the run before, so the line is unbroken.
-fn runs(samples: &[AreaSample]) -> Vec<(bool, Vec<AreaSample>)> {
+pub fn runs(samples: &[AreaSample]) -> Vec<(bool, Vec<AreaSample>)> {
     let mut runs: Vec<(bool, Vec<AreaSample>)> = Vec::new();
     let mut previous: Option<AreaSample> = None;
     for &p in samples {

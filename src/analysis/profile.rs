@@ -35,6 +35,18 @@ impl BranchProfile {
         })
     }
 
+    /// The mean area of the valid samples, mm^2 (0 without any): how large a vessel the
+    /// branch is, for choosing the main one at a division.
+    pub fn mean_area(&self) -> f64 {
+        let (sum, count) = self
+            .curve
+            .samples
+            .iter()
+            .filter(|p| p.valid && p.area.is_finite())
+            .fold((0.0, 0usize), |(sum, n), p| (sum + p.area, n + 1));
+        if count == 0 { 0.0 } else { sum / count as f64 }
+    }
+
     /// A(s), mm^2, interpolated linearly between the valid samples around s; `None` off the
     /// curve or next to an invalid sample.
     pub fn area_at(&self, s: f64) -> Option<f64> {

@@ -1,11 +1,14 @@
 //! The explorer's state, free of windows and GPUs: the scene and its field, the navigator, the
-//! area plot of the current branch, the cross-section at the camera, the readouts and the
-//! render scale. The window feeds it a frame's intents and draws what it holds; tests drive
+//! area plot along the path through the current branch, the cross-section at the camera, the
+//! readouts and the render scale. The window feeds it a frame's intents and draws what it holds; tests drive
 //! it directly.
 
 use std::path::Path;
 
-use crate::analysis::{BranchProfile, CrossSection, SectionPlane, nearest_wall, section_in_plane};
+use crate::analysis::paths::{PathSpan, path_spans, path_through};
+use crate::analysis::{
+    BranchProfile, CrossSection, PlotPath, SectionPlane, nearest_wall, section_in_plane,
+};
 use crate::field::VesselField;
 use crate::navigation::{Intents, Mode, Navigator, Place, Pose, Skeleton};
 use crate::render::Camera;
@@ -101,9 +104,13 @@ pub struct Explorer {
     pub navigator: Navigator,
     /// Per branch (`None` where its curve could not be made).
     pub profiles: Vec<Option<BranchProfile>>,
-    /// The branch the plot shows: the camera's, unless the user chose one.
+    /// The branch the plot's path runs through: the camera's, unless the user chose one.
     pub plot_branch: usize,
     pub follow_camera_branch: bool,
+    /// The leaf the plot's path runs to (see [`Explorer::replot`]).
+    pub plot_leaf: Option<usize>,
+    /// Where the plot's path runs on each of its branches, root first.
+    pub plot_spans: Vec<PathSpan>,
     /// F at the camera, and the distance to the nearest wall (mm).
     pub camera_value: f64,
     pub wall_distance: Option<f64>,
@@ -139,6 +146,8 @@ impl Explorer {
             profiles,
             plot_branch: 0,
             follow_camera_branch: true,
+            plot_leaf: None,
+            plot_spans: Vec::new(),
             camera_value: 0.0,
             wall_distance: None,
             section: None,
@@ -184,6 +193,7 @@ impl Explorer {
         {
             self.plot_branch = place.branch;
         }
+        self.replot();
         self.section = place.and_then(|place| {
             let origin = self.skeleton.point(place)?;
             let normal = self.skeleton.tangent(place)?;
@@ -200,27 +210,82 @@ impl Explorer {
         self.navigator.place(&self.skeleton)
     }
 
-    /// The profile of the branch the plot shows.
-    pub fn plot(&self) -> Option<&BranchProfile> {
-        self.profiles.get(self.plot_branch)?.as_ref()
-    }
-
-    /// The plot's marker: the camera's s when it is on the plotted branch.
-    pub fn marker(&self) -> Option<f64> {
-        self.place()
-            .filter(|p| p.branch == self.plot_branch)
-            .map(|p| p.s)
-    }
-
-    /// A click on the plot at `s`: the autopilot flies to that point of the plotted branch
-    /// (guided mode stays guided).
-    pub fn seek_plot(&mut self, s: f64) {
-        if !s.is_finite() {
+    /// The path the plot shows: the root-to-leaf path through [`Explorer::plot_branch`]
+    /// ([`path_through`]) toward [`Explorer::plot_leaf`] (the leaf the user picked, else the
+    /// one the path ran to before, so that flying back up a path keeps it; a leaf not below
+    /// the branch gives way to the child of the largest mean area at each division). Its
+    /// spans are recomputed only when its branches change; the leaf it runs to becomes
+    /// `plot_leaf`.
+    pub fn replot(&mut self) {
+        if self.plot_branch >= self.scene.branches.len() {
+            self.plot_spans.clear();
             return;
         }
+        let profiles = &self.profiles;
+        let size = |b: usize| profiles[b].as_ref().map_or(0.0, BranchProfile::mean_area);
+        let path = path_through(&self.scene, self.plot_branch, self.plot_leaf, size);
+        self.plot_leaf = path.last().copied();
+        if self
+            .plot_spans
+            .iter()
+            .map(|s| s.branch)
+            .eq(path.iter().copied())
+        {
+            return;
+        }
+        let length = |b: usize| profiles[b].as_ref().map_or(0.0, |p| p.curve.length);
+        self.plot_spans = path_spans(&self.scene, &path, length).unwrap_or_default();
+    }
+
+    /// Shows the path through `branch` in the plot, no longer following the camera.
+    pub fn show_branch(&mut self, branch: usize) {
+        self.plot_branch = branch;
+        self.follow_camera_branch = false;
+        self.replot();
+    }
+
+    /// Shows the path to `leaf` in the plot (through the plotted branch, if `leaf` lies below
+    /// it).
+    pub fn show_leaf(&mut self, leaf: usize) {
+        self.plot_leaf = Some(leaf);
+        self.replot();
+    }
+
+    /// The plot: the area curves along the plotted path (`None` where a branch of it has no
+    /// area curve).
+    pub fn plot(&self) -> Option<PlotPath<'_>> {
+        if self.plot_spans.is_empty() {
+            return None;
+        }
+        PlotPath::along(&self.plot_spans, |b| {
+            let p = self.profiles.get(b)?.as_ref()?;
+            Some((&p.curve, &p.lesions[..], p.trend))
+        })
+    }
+
+    /// The plot's marker: the camera's s on the plotted path, where the path runs over the
+    /// camera's place.
+    pub fn marker(&self) -> Option<f64> {
+        let place = self.place()?;
+        self.plot_spans
+            .iter()
+            .find(|span| span.branch == place.branch && (span.from..=span.to).contains(&place.s))
+            .map(|span| span.path_s(place.s))
+    }
+
+    /// A click on the plot at the path's `s`: the autopilot flies to that point of the
+    /// plotted path (guided mode stays guided).
+    pub fn seek_plot(&mut self, s: f64) {
+        let Some(span) = self
+            .plot_spans
+            .iter()
+            .find(|span| (span.offset..=span.end()).contains(&s))
+        else {
+            return;
+        };
         let place = Place {
-            branch: self.plot_branch,
-            s,
+            branch: span.branch,
+            s: span.branch_s(s),
         };
         self.navigator.seek(&self.field, &self.skeleton, place);
     }

@@ -8,6 +8,7 @@ use super::explorer::Explorer;
 use super::input::CONTROLS;
 use super::profile_plot::{LESION, MARKER, Quantity, profile_plot};
 use super::recorder::Recorder;
+use crate::analysis::paths::leaves_below;
 use crate::navigation::{Mode, SPEED_RANGE};
 use crate::record::OutputKind;
 use crate::render::{TINT_STOPS, WallColour, tint_colour};
@@ -519,40 +520,56 @@ fn section_view(ui: &mut egui::Ui, explorer: &Explorer) {
         });
 }
 
-/// The area (or circle-equivalent diameter) of the plotted branch against s, lesions marked,
-/// the camera's s as a vertical line; a click flies there.
+/// The area (or circle-equivalent diameter) along the plotted path against s, lesions
+/// marked, the camera's s as a vertical line; a click flies there. The path runs through the
+/// camera's branch (or the one chosen) to the leaf chosen, else as [`Explorer::replot`] says.
 fn area_plot(ui: &mut egui::Ui, explorer: &mut Explorer, state: &mut UiState) {
-    ui.horizontal(|ui| {
-        ui.label("branch");
-        let current = explorer
+    let name = |explorer: &Explorer, b: usize| {
+        explorer
             .skeleton
-            .branch(explorer.plot_branch)
-            .map_or("?".into(), |b| b.name.clone());
+            .branch(b)
+            .map_or("?".into(), |b| b.name.clone())
+    };
+    ui.horizontal(|ui| {
+        ui.label("through");
         egui::ComboBox::from_id_salt("plot_branch")
-            .selected_text(current)
+            .selected_text(name(explorer, explorer.plot_branch))
             .show_ui(ui, |ui| {
-                for (i, b) in explorer.skeleton.branches.iter().enumerate() {
-                    if let Some(b) = b
+                for i in 0..explorer.skeleton.branches.len() {
+                    if explorer.skeleton.branch(i).is_some()
                         && ui
-                            .selectable_label(explorer.plot_branch == i, &b.name)
+                            .selectable_label(explorer.plot_branch == i, name(explorer, i))
                             .clicked()
                     {
-                        explorer.plot_branch = i;
-                        explorer.follow_camera_branch = false;
+                        explorer.show_branch(i);
                     }
                 }
             });
         ui.checkbox(&mut explorer.follow_camera_branch, "follow the camera");
+        ui.label("to");
+        let leaves = leaves_below(&explorer.scene, explorer.plot_branch);
+        egui::ComboBox::from_id_salt("plot_leaf")
+            .selected_text(explorer.plot_leaf.map_or("?".into(), |b| name(explorer, b)))
+            .show_ui(ui, |ui| {
+                for leaf in leaves {
+                    if ui
+                        .selectable_label(explorer.plot_leaf == Some(leaf), name(explorer, leaf))
+                        .clicked()
+                    {
+                        explorer.show_leaf(leaf);
+                    }
+                }
+            });
         ui.radio_value(&mut state.quantity, Quantity::Area, "area (mm²)");
         ui.radio_value(&mut state.quantity, Quantity::Diameter, "diameter (mm)");
         ui.label(egui::RichText::new("click the plot to fly there").small());
     });
-    let Some(profile) = explorer.plot() else {
-        ui.label("no area curve for this branch");
+    let marker = explorer.marker();
+    let Some(path) = explorer.plot() else {
+        ui.label("no area curve along this path");
         return;
     };
-    let marker = explorer.marker();
-    let response = profile_plot(ui, "area_plot", profile, state.quantity, marker, false);
+    let response = profile_plot(ui, "area_plot", &path, state.quantity, marker, false);
     if response.response.clicked()
         && let Some(pos) = response.response.interact_pointer_pos()
     {

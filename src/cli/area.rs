@@ -5,9 +5,10 @@ use std::path::{Path, PathBuf};
 
 use angioscope::analysis::area::DEFAULT_STEP;
 use angioscope::analysis::lesions::{Trend, healthy_trend};
+use angioscope::analysis::paths::{path_spans, root_to_leaf_paths};
 use angioscope::analysis::{
-    AreaCurve, Lesion, LesionConfig, LesionKind, PlotPath, PlotSegment, area_curve,
-    branch_centerline, find_lesions, plot_area,
+    AreaCurve, Lesion, LesionConfig, LesionKind, PlotPath, area_curve, branch_centerline,
+    find_lesions, plot_area,
 };
 use angioscope::field::VesselField;
 use angioscope::files::{Output, check_outputs, write_atomically};
@@ -198,40 +199,21 @@ pub fn run(args: Args) -> Result<()> {
             .iter()
             .map(|a| a.lesions.iter().map(|l| l.lesion).collect())
             .collect();
+        let length = |b: usize| {
+            areas
+                .iter()
+                .find(|a| a.curve.branch == b)
+                .map_or(0.0, |a| a.curve.length)
+        };
         let mut plotted = Vec::new();
         for branches in &paths {
-            let mut segments = Vec::new();
-            let mut offset = 0.0;
-            for (k, &b) in branches.iter().enumerate() {
-                let i = areas
-                    .iter()
-                    .position(|a| a.curve.branch == b)
-                    .context("a path's branch was not measured")?;
-                let length = areas[i].curve.length;
-                let cut = match branches.get(k + 1) {
-                    Some(&child) => Some(leaves_at(&scene, b, child)?),
-                    None => None,
-                };
-                // The path enters a branch at its start, except a first branch whose child
-                // leaves nearer its start than its end: that one is run from its end.
-                let (from, to, reversed) = match cut {
-                    Some(cut) if k == 0 && cut < length / 2.0 => (cut, length, true),
-                    Some(cut) => (0.0, cut, false),
-                    None => (0.0, length, false),
-                };
-                segments.push(PlotSegment {
-                    name: &areas[i].curve.name,
-                    curve: &areas[i].curve,
-                    lesions: &lesions[i],
-                    trend: areas[i].trend,
-                    offset,
-                    from,
-                    to,
-                    reversed,
-                });
-                offset += to - from;
-            }
-            plotted.push(PlotPath { segments });
+            let spans = path_spans(&scene, branches, length)?;
+            let path = PlotPath::along(&spans, |b| {
+                let i = areas.iter().position(|a| a.curve.branch == b)?;
+                Some((&areas[i].curve, &lesions[i][..], areas[i].trend))
+            })
+            .context("a path's branch was not measured")?;
+            plotted.push(path);
         }
         plot_area(&scene.name, &plotted, path)?;
         eprintln!("wrote {}", path.display());
@@ -274,56 +256,6 @@ fn path_by_names(scene: &Scene, names: &[String]) -> Result<Vec<usize>> {
     }
     Ok(path)
 }
-
-/// Every path from a root (a branch without a parent) to a leaf (a branch without children),
-/// roots and children in index order.
-fn root_to_leaf_paths(scene: &Scene) -> Vec<Vec<usize>> {
-    let children = |b: usize| -> Vec<usize> {
-        (0..scene.branches.len())
-            .filter(|&c| scene.branches[c].parent == Some(b))
-            .collect()
-    };
-    let mut paths = Vec::new();
-    let mut stack: Vec<Vec<usize>> = (0..scene.branches.len())
-        .rev()
-        .filter(|&b| scene.branches[b].parent.is_none())
-        .map(|b| vec![b])
-        .collect();
-    while let Some(path) = stack.pop() {
-        let last = path[path.len() - 1];
-        let next = children(last);
-        for &c in next.iter().rev() {
-            let mut longer = path.clone();
-            longer.push(c);
-            stack.push(longer);
-        }
-        if next.is_empty() {
-            paths.push(path);
-        }
-    }
-    paths
-}
-
-/// Where `child` leaves `parent`: the parent's s (sampled every [`LEAVE_STEP`] mm) whose
-/// centreline point is nearest the child's first centreline point.
-fn leaves_at(scene: &Scene, parent: usize, child: usize) -> Result<f64> {
-    let parent_line = branch_centerline(scene, parent)?;
-    let start = branch_centerline(scene, child)?.point(0.0);
-    let length = parent_line.length();
-    let n = (length / LEAVE_STEP).ceil().max(1.0) as usize;
-    let nearest = (0..=n)
-        .map(|k| length * k as f64 / n as f64)
-        .min_by(|&a, &b| {
-            let da = parent_line.point(a).distance_squared(start);
-            let db = parent_line.point(b).distance_squared(start);
-            da.total_cmp(&db)
-        })
-        .unwrap_or(length);
-    Ok(nearest)
-}
-
-/// The spacing at which [`leaves_at`] samples the parent's centreline, mm.
-const LEAVE_STEP: f64 = 0.05;
 
 /// The CSV's columns: those of 3D Slicer's Cross-Section Analysis table (distance, CE
 /// diameter, area, stenosis by area and by CE diameter, junction), with the branch, its name
@@ -462,6 +394,7 @@ pub fn describe(l: &Lesion) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use angioscope::analysis::paths::leaves_at;
 
     fn scene(name: &str) -> Scene {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}.ron"));

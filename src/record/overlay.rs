@@ -5,6 +5,7 @@
 //! the same at any resolution.
 
 use crate::analysis::BranchProfile;
+use crate::analysis::{PlotPath, PlotSegment};
 use crate::app::profile_plot::{Quantity, profile_plot};
 use crate::render::{Gpu, GpuError, colour_pass};
 
@@ -122,11 +123,15 @@ fn panel(ui: &mut egui::Ui, size: egui::Vec2, facts: &OverlayFacts<'_>) {
                 });
                 ui.label(egui::RichText::new(area + &stenosis).color(egui::Color32::LIGHT_GRAY));
                 if let Some(profile) = facts.profile {
+                    let whole = PlotSegment::whole(&profile.curve, &profile.lesions, profile.trend);
+                    let path = PlotPath {
+                        segments: vec![whole],
+                    };
                     ui.allocate_ui(egui::vec2(ui.available_width(), plot_height), |ui| {
                         profile_plot(
                             ui,
                             "overlay_plot",
-                            profile,
+                            &path,
                             Quantity::Area,
                             Some(facts.s),
                             true,

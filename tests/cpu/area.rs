@@ -375,16 +375,7 @@ fn plots_write_png_and_svg() {
     let trend = healthy_trend(&curve, &LesionConfig::default());
     assert!(trend.is_some());
     let paths = [PlotPath {
-        segments: vec![PlotSegment {
-            name: "tube",
-            curve: &curve,
-            lesions: &lesions,
-            trend,
-            offset: 0.0,
-            from: 0.0,
-            to: curve.length,
-            reversed: false,
-        }],
+        segments: vec![PlotSegment::whole(&curve, &lesions, trend)],
     }];
     plot_area("tube", &paths, &png).unwrap();
     plot_area("tube", &paths, &svg).unwrap();

@@ -1,10 +1,11 @@
-//! The explorer's logic without a window: the area plot's marker follows the camera and a
-//! click flies there; the render scale follows the frame time; input maps to intents with
+//! The explorer's logic without a window: the area plot's path runs through the camera's
+//! branch, its marker follows the camera and a click flies there; the render scale follows the frame time; input maps to intents with
 //! dead zones; scripts parse, and bad ones say where.
 
 use crate::common;
 
 use angioscope::analysis::LesionKind;
+use angioscope::analysis::paths::{leaves_below, path_through};
 use angioscope::app::input::{GamepadAxis, STICK_DEAD_ZONE};
 use angioscope::app::{Explorer, InputEvent, InputState, Key, RenderScale, Script};
 use angioscope::field::VesselField;
@@ -22,6 +23,7 @@ fn plot_marker_follows_the_camera_and_a_click_seeks_there() {
     let mut e = carotid();
     let idle = Intents::default();
     e.set_mode(Mode::Autopilot);
+    let mut marked = 0;
     for _ in 0..45 {
         e.update(&idle, 1.0 / 30.0);
         let place = e.place().unwrap();
@@ -29,7 +31,15 @@ fn plot_marker_follows_the_camera_and_a_click_seeks_there() {
             e.plot_branch, place.branch,
             "the plot follows the camera's branch"
         );
-        assert_eq!(e.marker(), Some(place.s));
+        let span = *e
+            .plot_spans
+            .iter()
+            .find(|span| span.branch == place.branch)
+            .unwrap();
+        if (span.from..=span.to).contains(&place.s) {
+            assert_eq!(e.marker(), Some(span.path_s(place.s)));
+            marked += 1;
+        }
         let (nearest, _) = e.skeleton.nearest(e.navigator.pose.position).unwrap();
         assert_eq!(nearest.branch, place.branch);
         assert!(
@@ -39,21 +49,23 @@ fn plot_marker_follows_the_camera_and_a_click_seeks_there() {
             nearest.s
         );
     }
-    // The lesion on the ICA: pick its plot and click at the lesion's s.
+    assert!(marked > 40, "the marker shown {marked} times of 45");
+    // The lesion on the ICA: plot the path through it and click at the lesion's s.
     let ica = (0..e.scene.branches.len())
         .find(|&i| e.scene.branches[i].name == "ICA")
         .unwrap();
-    e.plot_branch = ica;
-    e.follow_camera_branch = false;
-    let lesion = *e
-        .plot()
-        .unwrap()
+    e.show_branch(ica);
+    let plot = e.plot().unwrap();
+    assert_eq!(plot.heading(), "CCA > ICA");
+    let segment = plot.segments[1];
+    let lesion = *segment
         .lesions
         .iter()
         .find(|l| l.kind == LesionKind::Stenosis)
         .unwrap();
     assert!(lesion.area_stenosis > 0.5);
-    e.seek_plot(lesion.s);
+    let lesion_on_path = segment.path_s(lesion.s);
+    e.seek_plot(lesion_on_path);
     let mut frames = 0;
     while !e.navigator.arrived() {
         e.update(&idle, 1.0 / 30.0);
@@ -69,12 +81,16 @@ fn plot_marker_follows_the_camera_and_a_click_seeks_there() {
         place.s,
         lesion.s
     );
-    assert_eq!(e.marker(), Some(place.s));
+    let marker = e.marker().unwrap();
+    assert!(
+        (marker - lesion_on_path).abs() < 1e-6,
+        "{marker} {lesion_on_path}"
+    );
     // The cross-section at the lesion is the narrow one the plot shows.
     let section = &e.section.as_ref().unwrap().section;
     assert!(section.is_valid());
-    let plotted = e
-        .plot()
+    let plotted = e.profiles[ica]
+        .as_ref()
         .unwrap()
         .curve
         .samples
@@ -88,6 +104,36 @@ fn plot_marker_follows_the_camera_and_a_click_seeks_there() {
         section.feret_min,
         section.feret_max
     );
+}
+
+/// The plot's path through a branch of the tree (0 > 1 > 2|3, 0 > 4 > 5|6): its ancestors,
+/// then toward the leaf shown before where it lies below, else the larger child; a leaf
+/// keeps its own path whatever was shown before.
+#[test]
+fn the_plotted_path_runs_through_the_branch_toward_the_last_leaf() {
+    let tree = common::scene("tree");
+    let size = |b: usize| if b == 3 || b == 5 { 2.0 } else { 1.0 };
+    assert_eq!(path_through(&tree, 0, None, size), [0, 1, 3]);
+    assert_eq!(path_through(&tree, 0, Some(6), size), [0, 4, 6]);
+    assert_eq!(path_through(&tree, 4, Some(2), size), [0, 4, 5]);
+    assert_eq!(path_through(&tree, 1, Some(2), size), [0, 1, 2]);
+    assert_eq!(path_through(&tree, 6, Some(2), size), [0, 4, 6]);
+    assert_eq!(leaves_below(&tree, 4), [5, 6]);
+    assert_eq!(leaves_below(&tree, 2), [2]);
+    // Through the explorer: a leaf picked, then the camera's branch moving back up keeps it.
+    let field = VesselField::new(&tree).unwrap();
+    let mut e = Explorer::new("tree", tree, field).unwrap();
+    e.show_branch(0);
+    e.show_leaf(6);
+    let branches: Vec<usize> = e.plot_spans.iter().map(|s| s.branch).collect();
+    assert_eq!(branches, [0, 4, 6]);
+    e.show_branch(4);
+    assert_eq!(e.plot_leaf, Some(6));
+    let path = e.plot().unwrap();
+    assert_eq!(path.segments.len(), 3);
+    for pair in path.segments.windows(2) {
+        assert!((pair[0].span.end() - pair[1].span.offset).abs() < 1e-12);
+    }
 }
 
 #[test]
