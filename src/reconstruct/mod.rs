@@ -27,7 +27,7 @@ pub mod volume;
 
 pub use distance::{DistanceError, Segmentation, signed_distance, signed_distance_f64};
 pub use fit::{FitError, FittedPolygon, SectionFit, fit_polygon, fit_polygon_over, level_offset};
-pub use volume::{Volume, VolumeError, read_volume, read_volume_series};
+pub use volume::{Volume, VolumeError, read_volume, read_volume_files, read_volume_series};
 
 /// D, the signed distance to the lumen's wall (mm, positive inside), at a world point;
 /// `None` outside the image ([`Volume::sample`] trilinear, [`Volume::sample_cubic`] by cubic
