@@ -1,23 +1,27 @@
-//! `angioscope export-mesh FILE -o OUT.stl|.ply|.obj|.vtp [--frame lps|ras] [--voxel MM]
-//! [--cpu]`: the surface F = 0 as a closed triangle mesh, for CFD and for comparison with
-//! other tools' surfaces.
+//! `angioscope export-mesh FILE -o OUT.stl|.ply|.obj|.vtp [--frame lps|ras]
+//! [--max-distance MM | --voxel MM] [--cpu]`: the surface F = 0 as a closed triangle mesh, for
+//! CFD and for comparison with other tools' surfaces.
 //!
-//! The mesh is [`angioscope::analysis::mesh::surface`]'s: a grid of `--voxel` mm (by default
-//! a fifth of the smallest section's radius, at most 0.2 mm; a grid of more than
-//! [`MAX_GRID_SAMPLES`] samples is coarsened to fit, with a message, for the default, refused
-//! for an explicit `--voxel`), F evaluated on the GPU when an adapter exists, else (or with
-//! `--cpu`) on the CPU, marching tetrahedra and refinement onto F = 0. It is written
-//! atomically as binary STL (facet normals), binary PLY (float64 vertices and normals), OBJ
-//! (with `vn`) or VTK PolyData (float64 points, a `Normals` point array), by the output's
-//! extension, in LPS (the scene's frame) or, with `--frame ras`, RAS (x and y of vertices and
-//! normals negated, the triangles' orientation kept), the frame written into the file
-//! (`SPACE=...`, [`angioscope::analysis::coordinates`]). The time split as Hull's table 5.1
-//! splits it is printed with the mesh's counts, closedness, area and volume.
+//! The mesh is [`angioscope::analysis::mesh::surface`]'s on a grid, F evaluated on the GPU
+//! when an adapter exists, else (or with `--cpu`) on the CPU, marching tetrahedra and
+//! refinement onto F = 0: by default on the coarse grid of
+//! [`angioscope::analysis::mesh::adapt`], its triangles then split until each is within
+//! `--max-distance` of F = 0; with `--voxel`, on a uniform grid of that spacing (a grid of more
+//! than [`MAX_GRID_SAMPLES`] samples is refused; the coarse grid is coarsened to fit, with a
+//! message). It is written atomically as binary STL (facet normals), binary PLY (float64
+//! vertices and normals), OBJ (with `vn`) or VTK PolyData (float64 points, a `Normals` point
+//! array), by the output's extension, in LPS (the scene's frame) or, with `--frame ras`, RAS (x
+//! and y of vertices and normals negated, the triangles' orientation kept), the frame written
+//! into the file (`SPACE=...`, [`angioscope::analysis::coordinates`]). The time split as Hull's
+//! table 5.1 splits it is printed with the mesh's counts, closedness, area and volume.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::Instant;
 
+use angioscope::analysis::mesh::adapt::{
+    Adapted, MAX_DISTANCE, TARGET_FRACTION, adapt, coarse_voxel, folded_triangles,
+};
 use angioscope::analysis::mesh::surface::{
     ChosenGrid, Coarsened, Evaluation, MAX_GRID_SAMPLES, RECHECK, Surface, SurfaceError,
     SurfaceOptions, Voxel, choose_grid, evaluate_cpu, evaluate_gpu, refined_surface,
@@ -42,9 +46,14 @@ pub struct Args {
     /// The frame of the written coordinates (RAS: x and y negated, as VTK-based tools use).
     #[arg(long, value_enum, default_value = "lps")]
     frame: super::validate::FrameArg,
-    /// Grid spacing, mm. Default: a fifth of the smallest section's radius, at most 0.2 mm.
+    /// A uniform mesh on a grid of this spacing, mm (a fifth of the smallest section's
+    /// radius, at most 0.2 mm, is fine for validation). Without it: the adaptive mesh, coarse
+    /// where the wall is flat and within --max-distance of F = 0 everywhere.
     #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     voxel: Option<f64>,
+    /// The adaptive mesh's largest distance from F = 0 over its triangles, mm.
+    #[arg(long, value_name = "MM", default_value_t = MAX_DISTANCE, conflicts_with = "voxel", allow_hyphen_values = true)]
+    max_distance: f64,
     /// Evaluate F on the CPU in float64 even when a GPU adapter exists.
     #[arg(long)]
     cpu: bool,
@@ -90,6 +99,12 @@ pub fn run(args: Args) -> Result<()> {
     {
         bail!("--voxel {v} must be a positive number of mm");
     }
+    if !(args.max_distance > 0.0 && args.max_distance.is_finite()) {
+        bail!(
+            "--max-distance {} must be a positive number of mm",
+            args.max_distance
+        );
+    }
     let started = Instant::now();
     let (_, field) = super::open(Some(&args.file))?;
     let name = super::scene_name(Some(&args.file));
@@ -103,10 +118,20 @@ pub fn run(args: Args) -> Result<()> {
 
     let evaluation = evaluate(&field, &grid, args.cpu);
     let bar = Bar::new("refinement");
-    let surface = refined_surface(&field, &grid, evaluation, &|done, total| {
+    let mut surface = refined_surface(&field, &grid, evaluation, &|done, total| {
         bar.report(done, total)
     })?;
     bar.finish();
+    let adapted = args.voxel.is_none().then(|| {
+        let t = Instant::now();
+        let bar = Bar::new("splitting to the bound");
+        let target = TARGET_FRACTION * args.max_distance;
+        let adapted = adapt(&field, &mut surface.mesh, target, &|done, total| {
+            bar.report(done, total)
+        });
+        bar.finish();
+        (adapted, t.elapsed().as_secs_f64())
+    });
 
     let t = Instant::now();
     let space = super::coordinate_system(args.frame);
@@ -120,17 +145,17 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("{}: cannot write", args.output.display()))?;
     let writing = t.elapsed().as_secs_f64();
 
-    report_times(&surface, &grid, writing, started);
-    report_mesh(&surface);
+    report_times(&surface, &grid, adapted.map(|a| a.1), writing, started);
+    report_mesh(&surface, adapted.map(|a| a.0), args.max_distance);
     eprintln!("wrote {} ({})", args.output.display(), space.name());
     Ok(())
 }
 
-/// The grid of `--voxel` (refused when too fine) or of the default voxel (coarsened, with a
-/// message), at most [`MAX_GRID_SAMPLES`] samples.
+/// The grid of `--voxel` (refused when too fine) or the adaptive mesh's coarse grid
+/// (coarsened, with a message), at most [`MAX_GRID_SAMPLES`] samples.
 fn grid(field: &VesselField, name: &str, voxel: Option<f64>) -> Result<SampleGrid> {
     let options = SurfaceOptions {
-        voxel: voxel.map_or(Voxel::Default, Voxel::Exactly),
+        voxel: voxel.map_or(Voxel::OrCoarser(coarse_voxel(field)), Voxel::Exactly),
         max_samples: MAX_GRID_SAMPLES,
     };
     match choose_grid(field, &options) {
@@ -210,7 +235,13 @@ impl Bar {
 }
 
 /// The time split of Hull's table 5.1, to stderr.
-fn report_times(surface: &Surface, grid: &SampleGrid, writing: f64, started: Instant) {
+fn report_times(
+    surface: &Surface,
+    grid: &SampleGrid,
+    splitting: Option<f64>,
+    writing: f64,
+    started: Instant,
+) {
     let times = &surface.report;
     let evaluation = &times.evaluation;
     let rate = grid.len() as f64 / evaluation.seconds / 1e6;
@@ -242,6 +273,9 @@ fn report_times(surface: &Surface, grid: &SampleGrid, writing: f64, started: Ins
         "  refinement, normals   {:8.3} s  (Newton onto F = 0; {} by regula falsi on the edge)",
         times.refinement, times.fallbacks
     );
+    if let Some(seconds) = splitting {
+        eprintln!("  splitting to the bound {seconds:7.3} s  (triangles over the target bisected)");
+    }
     eprintln!("  writing               {writing:8.3} s");
     eprintln!(
         "  total                 {:8.3} s  (with loading the scene)",
@@ -250,8 +284,26 @@ fn report_times(surface: &Surface, grid: &SampleGrid, writing: f64, started: Ins
 }
 
 /// Counts, closedness, area and volume, to stderr.
-fn report_mesh(surface: &Surface) {
+fn report_mesh(surface: &Surface, adapted: Option<Adapted>, bound: f64) {
     let mesh = &surface.mesh;
+    if let Some(a) = adapted {
+        eprintln!(
+            "{} triangles on the coarse grid, {} after {} rounds of splitting; largest distance \
+             from F = 0 at the triangles' samples {:.4} mm (bound {bound} mm, target {:.4})",
+            a.triangles_before,
+            mesh.triangles.len(),
+            a.rounds,
+            a.largest_distance,
+            TARGET_FRACTION * bound
+        );
+        if a.largest_distance > TARGET_FRACTION * bound {
+            eprintln!(
+                "warning: {} rounds left triangles over the target; --voxel gives a uniform \
+                 mesh instead",
+                a.rounds
+            );
+        }
+    }
     let edges = edge_report(mesh);
     let closed = if edges.is_watertight() {
         "watertight and consistently oriented".to_string()
@@ -272,6 +324,13 @@ fn report_mesh(surface: &Surface) {
         "area {:.2} mm^2, volume {:.2} mm^3, largest |F| at a vertex {:.1e}",
         angioscope::analysis::mesh::area(mesh),
         signed_volume(mesh),
-        surface.report.residual
+        adapted.map_or(surface.report.residual, |a| a.residual)
     );
+    let folded = folded_triangles(mesh);
+    if folded > 0 {
+        eprintln!(
+            "{folded} triangles face against the wall's normal at their corners (slivers whose \
+             corners refinement moved past each other)"
+        );
+    }
 }

@@ -7,6 +7,7 @@
 mod common;
 
 mod accel;
+mod adaptive_mesh;
 mod area;
 mod collision;
 mod curvature_map;

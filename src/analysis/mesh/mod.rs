@@ -13,6 +13,7 @@
 //! any mesh, even one whose indices point past its vertices: such triangles are skipped by
 //! the measures, and the readers refuse them.
 
+pub mod adapt;
 pub mod obj;
 pub mod ply;
 pub mod polygonise;

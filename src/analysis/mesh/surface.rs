@@ -492,7 +492,7 @@ fn refine(
 /// Newton's method along grad F from `p`: steps of at most `h`, each kept only when |F|
 /// falls. The point with F and grad F there, or `None` unless |F| reaches
 /// [`REFINE_TOLERANCE`] within [`NEWTON_STEPS`] steps and `h` of `p`.
-fn newton(field: &VesselField, p: DVec3, h: f64) -> Option<(DVec3, f64, DVec3)> {
+pub(super) fn newton(field: &VesselField, p: DVec3, h: f64) -> Option<(DVec3, f64, DVec3)> {
     let mut q = p;
     let (mut f, mut g) = field.value_grad(q);
     for _ in 0..NEWTON_STEPS {
@@ -515,7 +515,7 @@ fn newton(field: &VesselField, p: DVec3, h: f64) -> Option<(DVec3, f64, DVec3)> 
 }
 
 /// The root of F on the segment from `a` (F > 0) to `b` (F <= 0), by regula falsi (Illinois).
-fn on_edge(field: &VesselField, a: DVec3, b: DVec3) -> DVec3 {
+pub(super) fn on_edge(field: &VesselField, a: DVec3, b: DVec3) -> DVec3 {
     let (mut lo, mut hi) = (0.0f64, 1.0f64);
     let (mut f_lo, mut f_hi) = (field.value(a), field.value(b));
     let mut side = 0;
