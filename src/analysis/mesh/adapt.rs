@@ -130,6 +130,20 @@ fn edge_key(a: u32, b: u32) -> (u32, u32) {
     (a.min(b), a.max(b))
 }
 
+/// The triangles of `mesh` on each edge (two on a closed mesh).
+fn edge_owners(mesh: &TriangleMesh) -> HashMap<(u32, u32), Vec<usize>> {
+    let mut owners: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
+    for (i, t) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            owners
+                .entry(edge_key(t[k], t[(k + 1) % 3]))
+                .or_default()
+                .push(i);
+        }
+    }
+    owners
+}
+
 /// Splits the triangles of `mesh` (closed, oriented, its vertices on F = 0) until every one
 /// is within `target` mm of F = 0 at its samples (module documentation). Vertices added lie
 /// on F = 0 with the normal -grad F / |grad F|. `progress(round, MAX_ROUNDS)`.
@@ -170,15 +184,7 @@ pub fn adapt(
                 })
                 .map_or((0, 0), |i| edge_key(t[i], t[(i + 1) % 3]))
         };
-        let mut owners: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
-        for (i, t) in mesh.triangles.iter().enumerate() {
-            for k in 0..3 {
-                owners
-                    .entry(edge_key(t[k], t[(k + 1) % 3]))
-                    .or_default()
-                    .push(i);
-            }
-        }
+        let owners = edge_owners(mesh);
         let mut wanted: Vec<(u32, u32)> = mesh
             .triangles
             .iter()
@@ -281,15 +287,7 @@ fn unfold(field: &VesselField, mesh: &mut TriangleMesh, target: f64) -> usize {
         if folds.is_empty() {
             break;
         }
-        let mut owners: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
-        for (i, t) in mesh.triangles.iter().enumerate() {
-            for k in 0..3 {
-                owners
-                    .entry(edge_key(t[k], t[(k + 1) % 3]))
-                    .or_default()
-                    .push(i);
-            }
-        }
+        let mut owners = edge_owners(mesh);
         let mut changed = false;
         for i in folds {
             let t = mesh.triangles[i];

@@ -5,11 +5,9 @@
 //! ([`crate::analysis::coordinates`]).
 
 use std::fmt::Write as _;
-use std::path::Path;
 
-use super::{MeshError, TriangleMesh};
+use super::TriangleMesh;
 use crate::analysis::coordinates::CoordinateSystem;
-use crate::files::write_atomically;
 
 /// The mesh, given in LPS, as OBJ text in the frame `space`. Triangles with an index past the
 /// vertices are left out.
@@ -42,14 +40,4 @@ pub fn obj_text(mesh: &TriangleMesh, space: CoordinateSystem) -> String {
         };
     }
     text
-}
-
-/// Writes the mesh, given in LPS, to `path` as OBJ in the frame `space` ([`obj_text`]),
-/// atomically.
-pub fn write_obj(
-    mesh: &TriangleMesh,
-    space: CoordinateSystem,
-    path: &Path,
-) -> Result<(), MeshError> {
-    write_atomically(path, obj_text(mesh, space).as_bytes()).map_err(|e| MeshError::io(path, e))
 }

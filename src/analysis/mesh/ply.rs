@@ -5,11 +5,8 @@
 //! frame is a header comment, `comment SPACE=LPS` or `comment SPACE=RAS`
 //! ([`crate::analysis::coordinates`]).
 
-use std::path::Path;
-
-use super::{MeshError, TriangleMesh};
+use super::TriangleMesh;
 use crate::analysis::coordinates::CoordinateSystem;
-use crate::files::write_atomically;
 
 /// The mesh, given in LPS, as binary little-endian PLY in the frame `space`. Triangles with an
 /// index past the vertices are left out; normals are written when there is one per vertex.
@@ -56,14 +53,4 @@ pub fn ply_bytes(mesh: &TriangleMesh, space: CoordinateSystem) -> Vec<u8> {
         }
     }
     bytes
-}
-
-/// Writes the mesh, given in LPS, to `path` as binary PLY in the frame `space`
-/// ([`ply_bytes`]), atomically.
-pub fn write_ply(
-    mesh: &TriangleMesh,
-    space: CoordinateSystem,
-    path: &Path,
-) -> Result<(), MeshError> {
-    write_atomically(path, &ply_bytes(mesh, space)).map_err(|e| MeshError::io(path, e))
 }

@@ -14,15 +14,13 @@
 //! ParaView show as field data.
 
 use std::fmt::Write as _;
-use std::path::Path;
 
 use base64::Engine;
 use base64::engine::general_purpose::STANDARD;
 use glam::DVec3;
 
-use super::{MeshError, TriangleMesh};
+use super::TriangleMesh;
 use crate::analysis::coordinates::CoordinateSystem;
-use crate::files::write_atomically;
 
 /// The values of a written array, in the VTK type they are written as.
 #[derive(Clone, Debug, PartialEq)]
@@ -199,14 +197,4 @@ pub fn mesh_vtp_bytes(mesh: &TriangleMesh, space: CoordinateSystem) -> Vec<u8> {
         normals: with_normals.then_some("Normals"),
         space,
     })
-}
-
-/// Writes the mesh, given in LPS, to `path` as `.vtp` in the frame `space`
-/// ([`mesh_vtp_bytes`]), atomically.
-pub fn write_mesh_vtp(
-    mesh: &TriangleMesh,
-    space: CoordinateSystem,
-    path: &Path,
-) -> Result<(), MeshError> {
-    write_atomically(path, &mesh_vtp_bytes(mesh, space)).map_err(|e| MeshError::io(path, e))
 }
