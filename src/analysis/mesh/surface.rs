@@ -48,8 +48,8 @@ pub const MAX_DEFAULT_VOXEL: f64 = 0.2;
 /// Voxels of outside margin around the field's bounds.
 pub const MARGIN_VOXELS: usize = 2;
 /// GPU values with |F| below this are evaluated again in float64. The float32 field differs
-/// from the float64 one by at most 1.4e-5 on `carotid` and 1.1e-5 on `tree` (README, "The
-/// field on the GPU": 100,000 points each, a third of them within 0.5 mm of the wall), so a
+/// from the float64 one by at most 1.4e-5 on `carotid` and 1.1e-5 on `tree`
+/// (docs/rendering.md, "The field on the GPU": 100,000 points each, a third of them within 0.5 mm of the wall), so a
 /// float32 value of magnitude 1e-4 or more, seven times that, has the float64 sign. F jumps at
 /// support-box faces only where F < -h + delta_b, far below this.
 pub const RECHECK: f64 = 1e-4;
