@@ -23,6 +23,11 @@ use glam::DVec3;
 /// The radius arrays read, in order of preference.
 const RADIUS_ARRAYS: [&str; 2] = ["MaximumInscribedSphereRadius", "Radius"];
 
+/// The most centreline points taken: laying lines onto the tree compares every point with the
+/// tree's, so the time grows with the square of the count (vmtk's aorta has 409; a whole
+/// body's arterial tree every 0.5 mm a few thousand).
+const MAX_POINTS: usize = 20_000;
+
 /// The skeleton of the centrelines in `path`, in `frame`, against the signed distance
 /// `distance`, and a sentence for the scene's notes.
 pub fn given_skeleton(
@@ -38,6 +43,14 @@ pub fn given_skeleton(
             path.display(),
             poly.points.len(),
             poly.triangles.len()
+        );
+    }
+    let used: usize = poly.lines.iter().map(Vec::len).sum();
+    if used > MAX_POINTS {
+        bail!(
+            "{}: the lines have {used} points, more than the {MAX_POINTS} taken: resample them \
+             (vmtkcenterlineresampling -length 0.5, or Slicer's Resample Curve)",
+            path.display()
         );
     }
     let radius_array = RADIUS_ARRAYS

@@ -1457,6 +1457,30 @@ fn vmtk_centerlines_become_the_skeleton_of_the_reconstruction() {
         "{}",
         common::stderr(&o)
     );
+    // A line of 20,001 points (ASCII VTK PolyData) is refused before it is laid out.
+    let n = 20_001;
+    let points: String = (0..n).map(|i| format!("0 0 {i} ")).collect();
+    let ids: String = (0..n).map(|i| format!("{i} ")).collect();
+    let long = dir.join("long.vtp");
+    std::fs::write(
+        &long,
+        format!(
+            "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\"><PolyData>\
+             <Piece NumberOfPoints=\"{n}\" NumberOfLines=\"1\"><Points><DataArray \
+             type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">{points}</DataArray>\
+             </Points><Lines><DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\
+             {ids}</DataArray><DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">{n}\
+             </DataArray></Lines></Piece></PolyData></VTKFile>"
+        ),
+    )
+    .unwrap();
+    let o = reconstruct(&["--centerlines", long.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        common::stderr(&o).contains("long.vtp: the lines have 20001 points, more than the 20000"),
+        "{}",
+        common::stderr(&o)
+    );
     let o = reconstruct(&["--centerlines", centerlines, "--seed=-221.5,-162.4,22.5"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(
