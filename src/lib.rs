@@ -10,16 +10,16 @@
 //! - [`record`]: fly-through recordings, headless, to video or PNG frames.
 //! - [`reconstruct`]: models from segmented images; [`import`]: models from other programs'
 //!   vessel models (SimVascular's paths and contours).
-//! - [`files`]: inputs read and outputs written without loss; [`budget`]: the memory an input
-//!   may take.
+//! - [`io`]: file formats, inputs read and outputs written without loss; [`budget`]: the memory
+//!   an input may take.
 
 pub mod analysis;
 pub mod app;
 pub mod budget;
 pub mod field;
-pub mod files;
 pub mod geometry;
 pub mod import;
+pub mod io;
 pub mod navigation;
 pub mod phantom;
 pub mod reconstruct;

@@ -178,7 +178,7 @@ impl<'a> PlotPath<'a> {
 /// diameter stenosis (or % dilation) in a band above the panel, on a leader to its extreme
 /// ([`layout_labels`]: labels never overlap the curves or each other); junction samples grey,
 /// invalid samples left out. The plot is drawn in memory and written by
-/// [`crate::files::write_atomically`], so `path` is never left half written.
+/// [`crate::io::files::write_atomically`], so `path` is never left half written.
 pub fn plot_area(title: &str, paths: &[PlotPath<'_>], path: &Path) -> Result<()> {
     register_fonts()?;
     let extension = path
@@ -215,7 +215,7 @@ pub fn plot_area(title: &str, paths: &[PlotPath<'_>], path: &Path) -> Result<()>
         }
         _ => bail!("{}: a plot must end in .png or .svg", path.display()),
     };
-    crate::files::write_atomically(path, &bytes)
+    crate::io::files::write_atomically(path, &bytes)
         .with_context(|| format!("{}: cannot write the plot", path.display()))
 }
 

@@ -36,7 +36,7 @@ pub struct Script {
 
 impl Script {
     pub fn load(path: &Path) -> Result<Script, ScriptError> {
-        let text = crate::files::read_text(path, 8).map_err(|e| ScriptError {
+        let text = crate::io::files::read_text(path, 8).map_err(|e| ScriptError {
             file: path.display().to_string(),
             line: 0,
             column: 0,

@@ -11,7 +11,7 @@ use angioscope::analysis::{
     find_lesions, plot_area,
 };
 use angioscope::field::VesselField;
-use angioscope::files::{Output, check_outputs, write_atomically};
+use angioscope::io::files::{Output, check_outputs, write_atomically};
 use angioscope::scene::Scene;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};

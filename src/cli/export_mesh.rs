@@ -31,7 +31,7 @@ use angioscope::analysis::mesh::{
     signed_volume, stl::stl_bytes, vtp_write::mesh_vtp_bytes,
 };
 use angioscope::field::VesselField;
-use angioscope::files::{Output, check_outputs, write_atomically};
+use angioscope::io::files::{Output, check_outputs, write_atomically};
 use anyhow::{Context, Result, bail};
 use indicatif::ProgressBar;
 

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use angioscope::analysis::skeleton_export::{
     DEFAULT_STEP, markups::skeleton_markups_text, skeleton_samples, vtp::skeleton_vtp_bytes,
 };
-use angioscope::files::{Output, check_outputs, write_atomically};
+use angioscope::io::files::{Output, check_outputs, write_atomically};
 use anyhow::{Context, Result, bail};
 
 use super::validate::FrameArg;

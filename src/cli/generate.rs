@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use angioscope::field::VesselField;
-use angioscope::files::{Output, check_outputs, write_atomically};
+use angioscope::io::files::{Output, check_outputs, write_atomically};
 use angioscope::phantom::{
     Imaging, PHANTOMS, Sampling, Scan, ScanImage, build, design, scan, voxel_to_fit, voxelise,
 };

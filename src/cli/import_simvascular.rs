@@ -3,11 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
-use angioscope::files::{Output, check_outputs, write_atomically};
 use angioscope::import::project::{
     GroupFile, ImportOptions, Pairing, PathFile, Units, describe_path, import,
 };
 use angioscope::import::simvascular::{read_contour_group, read_path};
+use angioscope::io::files::{Output, check_outputs, write_atomically};
 use angioscope::scene::{parse_scene, write_scene};
 use anyhow::{Context, Result, bail};
 

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use angioscope::analysis::validate::polyline_distance;
 use angioscope::field::VesselField;
-use angioscope::files::{Output, check_outputs};
+use angioscope::io::files::{Output, check_outputs};
 use angioscope::reconstruct::distance::plausible;
 use angioscope::reconstruct::labels::{segments_mask, select};
 use angioscope::reconstruct::model::{ModelOptions, model, model_on_centerlines};

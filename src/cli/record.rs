@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use angioscope::files::{Output, check_outputs};
+use angioscope::io::files::{Output, check_outputs};
 use angioscope::navigation::Skeleton;
 use angioscope::record::{
     FlightOptions, OutputKind, PathSample, RecordOptions, RecordScene, RouteSpec, flight,

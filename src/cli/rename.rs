@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use angioscope::files::{Output, check_outputs, write_atomically};
+use angioscope::io::files::{Output, check_outputs, write_atomically};
 use angioscope::scene::rename_branches;
 use anyhow::{Context, Result, bail};
 
@@ -41,7 +41,7 @@ pub fn run(args: Args) -> Result<()> {
         renames.push((key.to_string(), name.to_string()));
     }
     let file = args.file.display().to_string();
-    let text = angioscope::files::read_text(&args.file, 1)
+    let text = angioscope::io::files::read_text(&args.file, 1)
         .with_context(|| format!("{file}: cannot read"))?;
     let renamed = rename_branches(&text, &file, &renames)?;
     write_atomically(&target, renamed.as_bytes())

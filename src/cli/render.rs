@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use angioscope::analysis::BranchProfile;
 use angioscope::field::VesselField;
-use angioscope::files::{Output, check_outputs};
+use angioscope::io::files::{Output, check_outputs};
 use angioscope::render::{
     Camera, Gpu, Marching, Renderer, Shot, ViewKind, WallColour, area_tint, save_png,
 };

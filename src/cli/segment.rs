@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use angioscope::files::{Output, check_outputs};
+use angioscope::io::files::{Output, check_outputs};
 use angioscope::reconstruct::volume::name_inputs;
 use angioscope::reconstruct::volume::{WRITTEN, write_volume};
 use angioscope::reconstruct::{Volume, read_volume_files};

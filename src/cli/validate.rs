@@ -35,7 +35,7 @@ use angioscope::analysis::validate::{
     surface_distances, surface_mesh,
 };
 use angioscope::field::VesselField;
-use angioscope::files::{Output, check_outputs};
+use angioscope::io::files::{Output, check_outputs};
 use angioscope::reconstruct::volume::name_inputs;
 use anyhow::{Context, Result, anyhow, bail};
 use glam::DVec3;

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use angioscope::app::{Explorer, RecordSettings, RenderScale, Script, ViewOptions, run};
-use angioscope::files::{Output, check_outputs};
+use angioscope::io::files::{Output, check_outputs};
 use angioscope::record::OutputKind;
 use anyhow::{Result, anyhow, bail};
 

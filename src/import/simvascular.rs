@@ -27,7 +27,7 @@ use quick_xml::XmlVersion;
 use quick_xml::events::{BytesStart, Event};
 
 /// Bytes of memory a file's text and what is read from it take per byte of the file, for
-/// [`crate::files::read_input`]'s budget check: the text, and the points (24 bytes of
+/// [`crate::io::files::read_input`]'s budget check: the text, and the points (24 bytes of
 /// coordinates for at least 30 bytes of XML each).
 const PER_BYTE: u64 = 3;
 
@@ -90,7 +90,7 @@ pub fn read_contour_group(path: &FilePath) -> Result<ContourGroup, SimVascularEr
 }
 
 fn read(path: &FilePath) -> Result<String, SimVascularError> {
-    crate::files::read_text(path, PER_BYTE).map_err(|e| SimVascularError {
+    crate::io::files::read_text(path, PER_BYTE).map_err(|e| SimVascularError {
         file: path.display().to_string(),
         line: None,
         message: e.to_string(),

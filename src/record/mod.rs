@@ -136,7 +136,7 @@ pub fn record(
         }
     }
     let frames = out.finish()?;
-    crate::files::write_atomically(&csv_location, path_csv(samples, scene.skeleton).as_bytes())
+    crate::io::files::write_atomically(&csv_location, path_csv(samples, scene.skeleton).as_bytes())
         .with_context(|| format!("cannot write {}", csv_location.display()))?;
     Ok(Recorded {
         frames,

@@ -84,7 +84,7 @@ impl Output {
     pub fn open(target: &Path, width: u32, height: u32, fps: f64) -> Result<Output> {
         let kind = OutputKind::of(target)?;
         let staging = if kind.is_video() {
-            crate::files::temporary_path(target)
+            crate::io::files::temporary_path(target)
         } else {
             target.join(format!(".recording-{}", std::process::id()))
         };
@@ -164,7 +164,7 @@ impl Output {
                     said.trim()
                 );
             }
-            crate::files::commit(&self.staging, &self.target)
+            crate::io::files::commit(&self.staging, &self.target)
                 .with_context(|| format!("cannot move the video to {}", self.target.display()))?;
         } else {
             move_frames(&self.staging, &self.target, self.frames)?;

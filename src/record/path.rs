@@ -218,7 +218,7 @@ fn as_written(position: DVec3, forward: DVec3, up: DVec3) -> Option<Pose> {
 /// Reads and parses the path file at `path`.
 pub fn read_path(path: &Path, skeleton: &Skeleton) -> Result<Vec<PathSample>, PathError> {
     let file = path.display().to_string();
-    let text = crate::files::read_text(path, 8).map_err(|e| PathError {
+    let text = crate::io::files::read_text(path, 8).map_err(|e| PathError {
         file: file.clone(),
         line: 0,
         column: 0,

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::files::write_atomically;
+use crate::io::files::write_atomically;
 
 /// Encodes `rgba` (8-bit RGBA, rows top to bottom) as PNG.
 pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, png::EncodingError> {

@@ -73,11 +73,11 @@ const SCENE_BYTES_PER_BYTE: u64 = 16;
 
 /// Reads and checks the scene file at `path`, as [`parse_scene`]; errors name the path as given.
 /// A file that is not regular, not UTF-8 or too large for the memory budget is refused before
-/// it is parsed ([`crate::files::read_text`]).
+/// it is parsed ([`crate::io::files::read_text`]).
 pub fn load_scene(path: &Path) -> Result<Loaded, SceneError> {
     let file = path.display().to_string();
     // Parsing and checking a scene takes about ten times its text's size.
-    match crate::files::read_text(path, SCENE_BYTES_PER_BYTE) {
+    match crate::io::files::read_text(path, SCENE_BYTES_PER_BYTE) {
         Ok(text) => parse_scene(&text, &file),
         Err(cause) => Err(SceneError::Io {
             file,

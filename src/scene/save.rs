@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::files::write_atomically;
+use crate::io::files::write_atomically;
 
 use super::error::SceneError;
 use super::types::Scene;
@@ -17,7 +17,7 @@ pub fn write_scene(scene: &Scene) -> String {
     ron::ser::to_string_pretty(scene, config).expect("a Scene always serialises to RON")
 }
 
-/// Writes [`write_scene`] of `scene` to `path` atomically ([`crate::files::write_atomically`]):
+/// Writes [`write_scene`] of `scene` to `path` atomically ([`crate::io::files::write_atomically`]):
 /// `path` holds either its old content or the whole new one. The scene is written as given,
 /// unchecked.
 pub fn save_scene(scene: &Scene, path: &Path) -> Result<(), SceneError> {

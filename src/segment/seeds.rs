@@ -32,7 +32,7 @@ pub fn read_seeds(path: &Path) -> Result<Vec<DVec3>, SeedsError> {
 /// (`x,y,z,label`, the label optional), with their labels ("" where none is given).
 pub fn read_labelled_points(path: &Path) -> Result<Vec<(DVec3, String)>, SeedsError> {
     let file = path.display().to_string();
-    let text = crate::files::read_text(path, 1).map_err(|source| SeedsError::Read {
+    let text = crate::io::files::read_text(path, 1).map_err(|source| SeedsError::Read {
         file: file.clone(),
         source,
     })?;

@@ -6,7 +6,7 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use angioscope::files::{Output, OutputError, check_outputs, write_atomically};
+use angioscope::io::files::{Output, OutputError, check_outputs, write_atomically};
 use common::{angioscope, stderr};
 
 fn scratch(name: &str) -> PathBuf {

@@ -16,7 +16,7 @@ use std::path::Path;
 
 use super::{MeshError, TriangleMesh, face_normal, first_invalid_triangle};
 use crate::analysis::coordinates::CoordinateSystem;
-use crate::files::write_atomically;
+use crate::io::files::write_atomically;
 
 /// Bytes before the first facet of a binary STL: the header and the facet count.
 const BINARY_HEADER: usize = 84;
@@ -25,7 +25,7 @@ const BINARY_FACET: usize = 50;
 
 /// Reads a binary or ASCII STL file.
 pub fn read_stl(path: &Path) -> Result<TriangleMesh, MeshError> {
-    let bytes = crate::files::read_input(path, 4).map_err(|e| MeshError::io(path, e))?;
+    let bytes = crate::io::files::read_input(path, 4).map_err(|e| MeshError::io(path, e))?;
     parse_stl(&bytes, path)
 }
 

@@ -80,7 +80,7 @@ impl PolyData {
 
 /// Reads a `.vtp` file.
 pub fn read_vtp(path: &Path) -> Result<PolyData, MeshError> {
-    let bytes = crate::files::read_input(path, 4).map_err(|e| MeshError::io(path, e))?;
+    let bytes = crate::io::files::read_input(path, 4).map_err(|e| MeshError::io(path, e))?;
     parse_vtp(&bytes, path)
 }
 

@@ -70,7 +70,7 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
             path: data_path,
             line,
         } => {
-            let data_bytes = crate::files::read_input(data_path, 1).map_err(|e| {
+            let data_bytes = crate::io::files::read_input(data_path, 1).map_err(|e| {
                 VolumeError::header(
                     path,
                     *line,
@@ -485,7 +485,7 @@ fn voxels(path: &Path, bytes: &[u8], h: &Header, separate: bool) -> Result<Vec<f
 /// direction's columns in turn, `Offset` the origin, `ElementSpacing` and `DimSize`; numbers
 /// in Rust's shortest round-trip form, so that [`read`] gives the volume back bit for bit
 /// (the direction too wherever normalising its columns again is exact, as for any signed
-/// permutation). Written atomically ([`crate::files::write_atomically`]). Refused, before
+/// permutation). Written atomically ([`crate::io::files::write_atomically`]). Refused, before
 /// anything is written, when the volume is not one a reader would accept: an empty axis,
 /// data of the wrong length, spacing not positive, or geometry not finite.
 pub fn write_metaimage(volume: &Volume, path: &Path) -> Result<(), VolumeError> {
@@ -532,5 +532,5 @@ pub fn write_metaimage(volume: &Volume, path: &Path) -> Result<(), VolumeError> 
     );
     let mut bytes = header.into_bytes();
     bytes.extend_from_slice(&compressed);
-    crate::files::write_atomically(path, &bytes).map_err(io)
+    crate::io::files::write_atomically(path, &bytes).map_err(io)
 }

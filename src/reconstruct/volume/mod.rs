@@ -444,7 +444,7 @@ fn decode_voxels(
 
 /// The whole file at `path`; an empty file is an error.
 fn read_file(path: &Path) -> Result<Vec<u8>, VolumeError> {
-    let bytes = crate::files::read_input(path, 1).map_err(|cause| VolumeError::Io {
+    let bytes = crate::io::files::read_input(path, 1).map_err(|cause| VolumeError::Io {
         path: path.to_path_buf(),
         action: "read",
         cause,

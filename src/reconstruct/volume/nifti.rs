@@ -286,5 +286,5 @@ pub fn write_nifti(volume: &Volume, path: &Path) -> Result<(), VolumeError> {
     } else {
         header
     };
-    crate::files::write_atomically(path, &bytes).map_err(io)
+    crate::io::files::write_atomically(path, &bytes).map_err(io)
 }

@@ -148,7 +148,7 @@ fn read_layers(path: &Path) -> Result<(Vec<Volume>, Entries), VolumeError> {
     let header = header(path, &fields)?;
     let data = match &header.data_file {
         Some((data_path, line)) => {
-            let data_bytes = crate::files::read_input(data_path, 1).map_err(|e| {
+            let data_bytes = crate::io::files::read_input(data_path, 1).map_err(|e| {
                 VolumeError::header(
                     path,
                     *line,
@@ -593,5 +593,5 @@ pub fn write_nrrd(volume: &Volume, path: &Path) -> Result<(), VolumeError> {
     );
     let mut bytes = header.into_bytes();
     bytes.extend(gzip(&little_endian(volume)).map_err(io)?);
-    crate::files::write_atomically(path, &bytes).map_err(io)
+    crate::io::files::write_atomically(path, &bytes).map_err(io)
 }

@@ -251,7 +251,7 @@ fn has_magic(file: &Path) -> bool {
 /// The file (its meta group and data set) up to its pixel data, once [`check_lengths`] has
 /// passed it.
 fn open_header(file: &Path) -> Result<DefaultDicomObject, VolumeError> {
-    let bytes = crate::files::read_input(file, 1).map_err(|cause| VolumeError::Io {
+    let bytes = crate::io::files::read_input(file, 1).map_err(|cause| VolumeError::Io {
         path: file.to_path_buf(),
         action: "read",
         cause,
