@@ -27,3 +27,4 @@ pub mod record;
 pub mod render;
 pub mod scene;
 pub mod segment;
+pub mod volume;

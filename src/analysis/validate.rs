@@ -40,8 +40,9 @@ use super::area::{AreaError, branch_centerline};
 use super::mesh::TriangleMesh;
 use super::mesh::surface::{self, SurfaceError, SurfaceOptions, Voxel};
 use crate::field::VesselField;
-use crate::reconstruct::{Segmentation, Volume};
+use crate::reconstruct::Segmentation;
 use crate::scene::Scene;
+use crate::volume::Volume;
 
 /// Newton stops when |F| / |grad F| (the first-order distance to F = 0) is below this, mm.
 pub const TOLERANCE: f64 = 1e-6;

@@ -14,9 +14,9 @@ use std::path::Path;
 
 use angioscope::analysis::coordinates::CoordinateSystem;
 use angioscope::analysis::mesh::vtp::read_vtp;
-use angioscope::reconstruct::Volume;
 use angioscope::reconstruct::centerlines::{GivenLine, SHARED, skeleton_tree};
 use angioscope::reconstruct::probe::ProbedBranch;
+use angioscope::volume::Volume;
 use anyhow::{Result, anyhow, bail};
 use glam::DVec3;
 

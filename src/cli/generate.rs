@@ -7,12 +7,12 @@ use std::time::{Duration, Instant};
 
 use angioscope::field::VesselField;
 use angioscope::io::files::{Output, check_outputs, write_atomically};
+use angioscope::io::volume::write_metaimage;
 use angioscope::phantom::{
     Imaging, PHANTOMS, Sampling, Scan, ScanImage, build, design, scan, voxel_to_fit, voxelise,
 };
-use angioscope::reconstruct::Volume;
-use angioscope::reconstruct::volume::write_metaimage;
 use angioscope::scene::{Scene, parse_scene, save_scene, write_scene};
+use angioscope::volume::Volume;
 use anyhow::{Context, Result, anyhow};
 
 #[derive(clap::Args)]

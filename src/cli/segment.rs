@@ -5,13 +5,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use angioscope::io::files::{Output, check_outputs};
-use angioscope::reconstruct::volume::name_inputs;
-use angioscope::reconstruct::volume::{WRITTEN, write_volume};
-use angioscope::reconstruct::{Volume, read_volume_files};
+use angioscope::io::volume::name_inputs;
+use angioscope::io::volume::read_volume_files;
+use angioscope::io::volume::{WRITTEN, write_volume};
 use angioscope::render::save_png;
 use angioscope::segment::preview::preview;
 use angioscope::segment::seeds::read_seeds;
 use angioscope::segment::{Method, Normalisation, Parameters, Roi, Segmented, segment};
+use angioscope::volume::Volume;
 use anyhow::{Result, anyhow, bail};
 use glam::DVec3;
 

@@ -36,7 +36,7 @@ use angioscope::analysis::validate::{
 };
 use angioscope::field::VesselField;
 use angioscope::io::files::{Output, check_outputs};
-use angioscope::reconstruct::volume::name_inputs;
+use angioscope::io::volume::name_inputs;
 use anyhow::{Context, Result, anyhow, bail};
 use glam::DVec3;
 use indicatif::ProgressBar;
@@ -281,7 +281,7 @@ fn read_reference(path: &Path, frame: CoordinateSystem) -> Result<Reference> {
         .file_name()
         .map(|n| n.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    if angioscope::reconstruct::volume::is_volume(path) {
+    if angioscope::io::volume::is_volume(path) {
         return Ok(Reference::Volume(vec![path.to_path_buf()]));
     }
     let to_lps = |points: &mut Vec<DVec3>| {

@@ -3,3 +3,4 @@
 //! outputs written whole or not at all).
 
 pub mod files;
+pub mod volume;

@@ -26,8 +26,8 @@ use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
 use crate::field::{Aabb, VesselField, region_bound};
-use crate::reconstruct::Volume;
-use crate::reconstruct::volume::smooth::gaussian;
+use crate::volume::Volume;
+use crate::volume::smooth::gaussian;
 
 /// How a phantom is imaged.
 #[derive(Clone, Copy, Debug, PartialEq)]

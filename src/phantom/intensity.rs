@@ -38,8 +38,8 @@ use super::image::{
 use crate::analysis::area::{AreaError, branch_centerline};
 use crate::field::VesselField;
 use crate::geometry::Centerline;
-use crate::reconstruct::Volume;
 use crate::scene::Scene;
+use crate::volume::Volume;
 
 /// How a phantom is made to look like a scan: the levels of what it shows, the bias field's
 /// range and the distractors.

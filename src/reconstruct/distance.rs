@@ -79,7 +79,7 @@
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-use super::volume::Volume;
+use crate::volume::Volume;
 
 /// Which voxels of a volume are in the lumen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -337,12 +337,12 @@ pub const MOST_INSIDE: f64 = 0.75;
 /// inputs by it; the signed distance itself needs only a boundary.
 pub fn plausible(volume: &Volume, segmentation: &Segmentation) -> Result<(), DistanceError> {
     if *segmentation == Segmentation::Mask
-        && let Some(counts) = super::labels::label_counts(volume)
+        && let Some(counts) = crate::volume::labels::label_counts(volume)
         && counts.len() > 1
     {
         return Err(DistanceError::SeveralLabels {
             count: counts.len(),
-            labels: super::labels::describe(&counts),
+            labels: crate::volume::labels::describe(&counts),
         });
     }
     refuse(

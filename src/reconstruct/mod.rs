@@ -1,8 +1,8 @@
 //! Reconstruction: from segmented images to SIS scenes (thesis chapter 4), in stages that
 //! each take the last one's result:
 //!
-//! 1. [`volume`] reads images into the world (LPS), [`labels`] picks a label map's labels,
-//!    [`distance`] makes the signed distance D of a segmentation;
+//! 1. [`distance`] makes the signed distance D of a segmentation, a [`Volume`](crate::volume::Volume) read by
+//!    [`crate::io::volume`] (its labels picked by [`crate::volume::labels`]);
 //! 2. [`skeleton`]: the vessel tree, by the probing sphere of [`probe`] (or, given, by
 //!    [`centerlines`] from another tool's centrelines);
 //! 3. [`centerline`]: each branch's centreline points, smoothed, the free ends mended;
@@ -17,19 +17,17 @@ pub mod centerlines;
 pub mod contour;
 pub mod distance;
 pub mod fit;
-pub mod labels;
 pub mod model;
 pub mod partial_volume;
 pub mod probe;
 pub mod sections;
 pub mod skeleton;
-pub mod volume;
 
 pub use distance::{DistanceError, Segmentation, signed_distance, signed_distance_f64};
 pub use fit::{FitError, FittedPolygon, SectionFit, fit_polygon, fit_polygon_over, level_offset};
-pub use volume::{Volume, VolumeError, read_volume, read_volume_files, read_volume_series};
 
 /// D, the signed distance to the lumen's wall (mm, positive inside), at a world point;
-/// `None` outside the image ([`Volume::sample`] trilinear, [`Volume::sample_cubic`] by cubic
+/// `None` outside the image ([`Volume::sample`](crate::volume::Volume::sample) trilinear,
+/// [`Volume::sample_cubic`](crate::volume::Volume::sample_cubic) by cubic
 /// convolution).
 pub type DistanceAt<'a> = dyn Fn(glam::DVec3) -> Option<f64> + 'a;

@@ -18,11 +18,11 @@ use super::partial_volume::{
 use super::probe::{ProbeOptions, ProbedBranch};
 use super::sections::{Knot, Layout, fit_sections};
 use super::skeleton::{SkeletonError, probed_tree};
-use super::volume::Volume;
 use crate::field::Kernel;
 use crate::geometry::polygon::signed_area;
 use crate::geometry::{Centerline, any_normal, rotation_minimising_frames};
 use crate::scene::{Branch, CameraStart, Field, Place, Scene, SceneError};
+use crate::volume::Volume;
 
 /// How a distance map becomes a scene.
 #[derive(Clone, Copy, Debug)]

@@ -31,9 +31,9 @@
 use glam::{DMat4, DVec2, DVec3, DVec4};
 use rayon::prelude::*;
 
-use super::volume::Volume;
 use crate::geometry::Frame;
 use crate::geometry::polygon::{perimeter, signed_area, winding_number};
+use crate::volume::Volume;
 
 /// The voxels near one knot's contour: their signed distances to it in the knot's plane
 /// (positive inside), their fractions, and the wall's mean curvature k1 + k2 there, 1/mm.

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use super::probe::{
     Missed, ProbeError, ProbeOptions, ProbedBranch, add_missed, probe_skeleton, prune_spurs,
 };
-use super::volume::Volume;
+use crate::volume::Volume;
 
 /// Why no skeleton was found.
 #[derive(Debug, thiserror::Error)]

@@ -16,7 +16,7 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use super::{Parameters, Roi, SegmentError};
-use crate::reconstruct::Volume;
+use crate::volume::Volume;
 
 /// The image's grid: voxel counts and spacing (mm), index `i + nx (j + ny k)`.
 #[derive(Clone, Copy, Debug, PartialEq)]

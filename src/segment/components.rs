@@ -12,7 +12,7 @@ use glam::DVec3;
 
 use super::band::{Frozen, Grid, LevelSet};
 use super::normalise::{BACKGROUND, Normalisation, SEED_RADIUS, voxels_near};
-use crate::reconstruct::Volume;
+use crate::volume::Volume;
 
 /// The start region's threshold, as a fraction of the way from the background to the
 /// reference level.

@@ -8,7 +8,7 @@ use super::band::{Grid, LevelSet};
 use super::local::{Coarse, LocalFit, heaviside};
 use super::normalise::{BACKGROUND, Normalisation, VESSEL};
 use super::{Method, Parameters};
-use crate::reconstruct::volume::smooth::gaussian;
+use crate::volume::smooth::gaussian;
 
 /// g = 1 / (1 + |grad (G * I)|^2 / edge^2) at every voxel, G a Gaussian of `edge_smoothing`
 /// voxels of the smallest spacing and the gradient by central differences (one-sided at the

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use super::KERNEL_TRUNCATION;
 use super::band::{Grid, LevelSet};
 use super::normalise::{BACKGROUND, VESSEL};
-use crate::reconstruct::volume::smooth::gaussian;
+use crate::volume::smooth::gaussian;
 
 /// The least width of K in coarse voxels.
 pub const COARSE_SIGMA: f64 = 1.0;

@@ -26,7 +26,7 @@ pub mod seeds;
 
 use glam::DVec3;
 
-use crate::reconstruct::Volume;
+use crate::volume::Volume;
 
 pub use components::{Components, seed_voxel};
 

@@ -12,7 +12,7 @@
 
 use glam::DVec3;
 
-use crate::reconstruct::Volume;
+use crate::volume::Volume;
 
 /// Where a seed's level is measured, mm (or the largest spacing, if larger).
 pub const SEED_RADIUS: f64 = 1.0;

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use crate::reconstruct::Volume;
+use crate::volume::Volume;
 
 /// The long side of the picture, pixels.
 pub const PREVIEW_SIZE: usize = 768;

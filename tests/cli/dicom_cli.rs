@@ -2,8 +2,8 @@
 //! the same values, a directory of two series refused with their list, nothing written, and
 //! a series given as its files (any other file among them refused).
 
-use angioscope::reconstruct::read_volume;
-use angioscope::reconstruct::volume::write_metaimage;
+use angioscope::io::volume::read_volume;
+use angioscope::io::volume::write_metaimage;
 
 use crate::common::dicom::{SeriesOptions, write_series};
 use crate::common::{angioscope, scratch, stderr};

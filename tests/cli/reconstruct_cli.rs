@@ -14,9 +14,9 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use angioscope::field::VesselField;
+use angioscope::io::volume::write_metaimage;
 use angioscope::phantom::{Imaging, voxelise};
-use angioscope::reconstruct::Volume;
-use angioscope::reconstruct::volume::write_metaimage;
+use angioscope::volume::Volume;
 use flate2::Compression;
 use flate2::write::{GzEncoder, ZlibEncoder};
 use glam::DVec3;
@@ -1171,8 +1171,8 @@ fn a_fast_marching_level_set_of_a_tree_reconstructs_to_a_scene_check_accepts() {
 /// labels listed, reconstructed whole from their union.
 #[test]
 fn a_label_map_of_two_labels_is_refused_until_they_are_chosen() {
-    use angioscope::reconstruct::read_volume;
-    use angioscope::reconstruct::volume::write_metaimage;
+    use angioscope::io::volume::read_volume;
+    use angioscope::io::volume::write_metaimage;
     let dir = common::scratch("labels", "two");
     let level_set = read_volume("tests/data/vmtk-aorta/aorta-final-levelset.mha".as_ref()).unwrap();
     let [nx, ny, _] = level_set.dims;
@@ -1211,7 +1211,7 @@ fn a_label_map_of_two_labels_is_refused_until_they_are_chosen() {
 /// chosen by name and united; without a choice they are listed.
 #[test]
 fn a_slicer_segmentation_is_read_by_its_segments_names() {
-    use angioscope::reconstruct::read_volume;
+    use angioscope::io::volume::read_volume;
     let dir = common::scratch("labels", "slicer");
     let level_set = read_volume("tests/data/vmtk-aorta/aorta-final-levelset.mha".as_ref()).unwrap();
     let [nx, ny, nz] = level_set.dims;

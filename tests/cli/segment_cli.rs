@@ -56,14 +56,14 @@ fn segment_writes_the_level_set_its_summary_and_a_preview() {
         "{}",
         stderr(&o)
     );
-    let level = angioscope::reconstruct::read_volume(&out).unwrap();
+    let level = angioscope::io::volume::read_volume(&out).unwrap();
     assert_eq!(level.dims, [157, 393, 34]);
     assert!(level.data.iter().any(|&v| v > 0.0) && level.data.iter().any(|&v| v < 0.0));
     assert!(std::fs::metadata(&preview).unwrap().len() > 1000);
     let mask = dir.join("mask.mha");
     let o = run(&["-o", mask.to_str().unwrap(), "--mask"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let mask = angioscope::reconstruct::read_volume(&mask).unwrap();
+    let mask = angioscope::io::volume::read_volume(&mask).unwrap();
     assert!(mask.data.iter().all(|&v| v == 0.0 || v == 1.0));
     let inside = mask.data.iter().filter(|&&v| v == 1.0).count();
     assert_eq!(inside, level.data.iter().filter(|&&v| v > 0.0).count());

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use angioscope::reconstruct::Volume;
+use angioscope::volume::Volume;
 use dicom_core::value::{PixelFragmentSequence, Value};
 use dicom_core::{DataElement, PrimitiveValue, VR, dicom_value};
 use dicom_dictionary_std::{tags, uids};

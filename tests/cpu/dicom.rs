@@ -6,9 +6,8 @@
 
 use std::path::PathBuf;
 
-use angioscope::reconstruct::{
-    Volume, VolumeError, read_volume, read_volume_files, read_volume_series,
-};
+use angioscope::io::volume::{VolumeError, read_volume, read_volume_files, read_volume_series};
+use angioscope::volume::Volume;
 use dicom_dictionary_std::uids;
 use dicom_object::{FileMetaTableBuilder, OpenFileOptions};
 

@@ -4,10 +4,11 @@
 
 use std::path::Path;
 
+use angioscope::io::volume::read_volume;
 use angioscope::reconstruct::distance::{
     DistanceError, Segmentation, inside, signed_distance, signed_distance_f64,
 };
-use angioscope::reconstruct::volume::{Volume, read_volume};
+use angioscope::volume::Volume;
 use glam::{DMat3, DVec3};
 
 const SPACING: DVec3 = DVec3::new(0.88, 0.88, 1.5);
@@ -290,7 +291,7 @@ fn a_label_map_measures_its_label_only() {
 #[test]
 fn several_labels_are_refused_as_a_mask_and_united_when_chosen() {
     use angioscope::reconstruct::distance::plausible;
-    use angioscope::reconstruct::labels::{label_counts, select};
+    use angioscope::volume::labels::{label_counts, select};
     let v = labels();
     let counts = label_counts(&v).unwrap();
     assert_eq!(counts[0], (1, 4 * 5 * 6));

@@ -5,11 +5,11 @@
 
 use angioscope::geometry::Frame;
 use angioscope::phantom::cube_fraction;
-use angioscope::reconstruct::Volume;
 use angioscope::reconstruct::partial_volume::{
     AxialShape, EdgeSamples, axial_shapes, edge_offset, edge_spread, equivalent_radius,
     loft_distance, moved, quadratic_at,
 };
+use angioscope::volume::Volume;
 use glam::{DMat3, DVec2, DVec3};
 
 const VOXEL: f64 = 0.5;

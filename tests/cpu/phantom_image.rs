@@ -7,13 +7,14 @@
 use std::path::{Path, PathBuf};
 
 use angioscope::field::VesselField;
+use angioscope::io::volume::read_volume;
+use angioscope::io::volume::write_metaimage;
 use angioscope::phantom::{
     Imaging, ImagingError, MAX_DISTRACTORS, Scan, ScanError, ScanImage, cube_fraction, scan,
     voxelise,
 };
-use angioscope::reconstruct::volume::write_metaimage;
-use angioscope::reconstruct::{Volume, read_volume};
 use angioscope::scene::{Scene, load_scene};
+use angioscope::volume::Volume;
 use glam::{DMat3, DQuat, DVec3, EulerRot, Vec3Swizzles};
 
 fn scene(name: &str) -> Scene {

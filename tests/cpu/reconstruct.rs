@@ -323,8 +323,8 @@ fn phantom_scene(name: &str) -> angioscope::scene::Scene {
 fn compare_reconstruction(
     name: &str,
     truth: &angioscope::scene::Scene,
-    distance: &angioscope::reconstruct::Volume,
-    fractions: Option<&angioscope::reconstruct::Volume>,
+    distance: &angioscope::volume::Volume,
+    fractions: Option<&angioscope::volume::Volume>,
     voxel: f64,
 ) -> PhantomFit {
     use angioscope::analysis::validate::surface_distance;
@@ -562,7 +562,8 @@ fn a_vessel_of_its_own_does_not_stop_the_search_for_passed_by_ones() {
     // search goes on past it (it stopped there, and the external carotid was lost).
     use angioscope::field::VesselField;
     use angioscope::reconstruct::model::{ModelOptions, model};
-    use angioscope::reconstruct::{Segmentation, Volume, signed_distance};
+    use angioscope::reconstruct::{Segmentation, signed_distance};
+    use angioscope::volume::Volume;
     let path = format!("{}/scenes/carotid.ron", env!("CARGO_MANIFEST_DIR"));
     let truth = angioscope::scene::load_scene(std::path::Path::new(&path))
         .unwrap()

@@ -1,8 +1,9 @@
 //! Segmentation from the raw scan (docs/segmentation.md): the localized hybrid level set on
 //! the real MR angiogram of the abdominal aorta against vmtk's own level set of it.
 
-use angioscope::reconstruct::{Volume, read_volume};
+use angioscope::io::volume::read_volume;
 use angioscope::segment::{Method, Parameters, Segmented, segment};
+use angioscope::volume::Volume;
 use glam::DVec3;
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/vmtk-aorta");

@@ -12,8 +12,9 @@ use angioscope::analysis::validate::{
     summarise, surface_distances, surface_mesh,
 };
 use angioscope::field::VesselField;
-use angioscope::reconstruct::{Segmentation, Volume};
+use angioscope::reconstruct::Segmentation;
 use angioscope::scene::{Scene, load_scene, save_scene};
+use angioscope::volume::Volume;
 use glam::{DMat3, DVec3};
 
 const R: f64 = 3.0;

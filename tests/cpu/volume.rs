@@ -6,7 +6,8 @@ use crate::common;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use angioscope::reconstruct::{Volume, read_volume};
+use angioscope::io::volume::read_volume;
+use angioscope::volume::Volume;
 use flate2::Compression;
 use flate2::write::{GzEncoder, ZlibEncoder};
 use glam::{DMat3, DQuat, DVec3, EulerRot};
@@ -906,7 +907,7 @@ fn bad_bytes_never_panic() {
 
 #[test]
 fn every_written_format_reads_back_as_it_was() {
-    use angioscope::reconstruct::volume::write_volume;
+    use angioscope::io::volume::write_volume;
     let dir = scratch("written");
     for direction in [
         DMat3::IDENTITY,

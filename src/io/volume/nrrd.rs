@@ -25,6 +25,7 @@ use super::{
     RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, check_writable,
     decode_voxels, decompress, gzip, little_endian, parse_number, read_file, voxel_count,
 };
+use crate::volume::labels::{Segment, SlicerSegmentation};
 
 /// One `field: value` line of the header, its field name in lower case.
 struct Field {
@@ -63,22 +64,6 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
         ));
     }
     Ok(layers.remove(0))
-}
-
-/// One segment of a 3D Slicer segmentation: its name, and the value its voxels have in its
-/// layer.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Segment {
-    pub name: String,
-    pub label: i64,
-    pub layer: usize,
-}
-
-/// A 3D Slicer segmentation (`.seg.nrrd`): its layers (one for a 3-D file) and segments.
-#[derive(Clone, Debug)]
-pub struct SlicerSegmentation {
-    pub layers: Vec<Volume>,
-    pub segments: Vec<Segment>,
 }
 
 /// Reads a 3D Slicer segmentation: the layers, and each `SegmentN_` entry's `Name`,
@@ -128,7 +113,7 @@ pub fn read_segmentation(path: &Path) -> Result<SlicerSegmentation, VolumeError>
         });
     }
     if segments.is_empty() && layers.len() == 1 {
-        let counts = crate::reconstruct::labels::label_counts(&layers[0]).unwrap_or_default();
+        let counts = crate::volume::labels::label_counts(&layers[0]).unwrap_or_default();
         segments = counts
             .iter()
             .map(|&(label, _)| Segment {
@@ -374,13 +359,13 @@ fn header(path: &Path, fields: &[Field]) -> Result<Header, VolumeError> {
     let layers = if four_d {
         let word = words.remove(0);
         match word.parse::<usize>() {
-            Ok(n) if (1..=crate::reconstruct::labels::MAX_LABELS).contains(&n) => n,
+            Ok(n) if (1..=crate::volume::labels::MAX_LABELS).contains(&n) => n,
             _ => {
                 return Err(at(
                     sizes,
                     format!(
                         "'{word}' layers: a 4-D segmentation has 1 to {}",
-                        crate::reconstruct::labels::MAX_LABELS
+                        crate::volume::labels::MAX_LABELS
                     ),
                 ));
             }

@@ -1,10 +1,12 @@
 //! Label maps and 3D Slicer segmentations: the labels a volume holds with their voxel counts,
-//! and a mask of the labels or segments a user chose, so that several labels are united only when asked and never merged without a word.
+//! a segmentation's layers and segments ([`SlicerSegmentation`], as
+//! [`crate::io::volume::nrrd::read_segmentation`] reads it), and a mask of the labels or
+//! segments a user chose, so that several labels are united only when asked and never merged
+//! without a word.
 
 use rayon::prelude::*;
 
-use super::volume::Volume;
-use super::volume::nrrd::{Segment, SlicerSegmentation};
+use super::Volume;
 
 /// The most distinct labels [`label_counts`] tells apart: past this a volume of whole numbers
 /// is an image (a CT in Hounsfield units), not a label map.
@@ -74,6 +76,22 @@ pub fn select(volume: &Volume, labels: &[i64]) -> Volume {
         data,
         ..volume.clone()
     }
+}
+
+/// One segment of a 3D Slicer segmentation: its name, and the value its voxels have in its
+/// layer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    pub name: String,
+    pub label: i64,
+    pub layer: usize,
+}
+
+/// A 3D Slicer segmentation (`.seg.nrrd`): its layers (one for a 3-D file) and segments.
+#[derive(Clone, Debug)]
+pub struct SlicerSegmentation {
+    pub layers: Vec<Volume>,
+    pub segments: Vec<Segment>,
 }
 
 /// The mask of the segments of a 3D Slicer segmentation that `chosen` names (each a segment's
