@@ -17,8 +17,8 @@ use anyhow::{Context, Result, bail};
 use glam::{DVec2, DVec3};
 use plotters::prelude::*;
 
-use super::mesh::TriangleMesh;
 use super::plot::register_fonts;
+use crate::geometry::TriangleMesh;
 
 /// One panel: a title, a surface and |H| (or a signed H) per vertex, 1/mm (NaN where
 /// unknown: such vertices are drawn grey).

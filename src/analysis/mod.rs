@@ -1,10 +1,10 @@
 //! Measurements on the field: cross-section area along branch skeletons
 //! (`docs/field-math.md` section 8), automatic lesion detection on the area curves, plots
 //! (area curves; curvature maps of surfaces), and what goes out to other programs: meshes
-//! ([`mesh`]) and sampled centrelines ([`skeleton_export`]), in LPS or RAS ([`coordinates`]).
+//! of F = 0 ([`mesh`]) and sampled centrelines ([`skeleton_export`]), which [`crate::io`]
+//! writes in LPS or RAS ([`crate::io::coordinates`]).
 
 pub mod area;
-pub mod coordinates;
 pub mod curvature_map;
 pub mod lesions;
 pub mod mesh;

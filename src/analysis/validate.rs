@@ -37,9 +37,9 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::area::{AreaError, branch_centerline};
-use super::mesh::TriangleMesh;
 use super::mesh::surface::{self, SurfaceError, SurfaceOptions, Voxel};
 use crate::field::VesselField;
+use crate::geometry::TriangleMesh;
 use crate::reconstruct::Segmentation;
 use crate::scene::Scene;
 use crate::volume::Volume;

@@ -12,8 +12,8 @@
 
 use std::path::Path;
 
-use angioscope::analysis::coordinates::CoordinateSystem;
-use angioscope::analysis::mesh::vtp::read_vtp;
+use angioscope::io::coordinates::CoordinateSystem;
+use angioscope::io::mesh::vtp::read_vtp;
 use angioscope::reconstruct::centerlines::{GivenLine, SHARED, skeleton_tree};
 use angioscope::reconstruct::probe::ProbedBranch;
 use angioscope::volume::Volume;

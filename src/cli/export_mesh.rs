@@ -12,7 +12,7 @@
 //! vertices and normals), OBJ (with `vn`) or VTK PolyData (float64 points, a `Normals` point
 //! array), by the output's extension, in LPS (the scene's frame) or, with `--frame ras`, RAS (x
 //! and y of vertices and normals negated, the triangles' orientation kept), the frame written
-//! into the file (`SPACE=...`, [`angioscope::analysis::coordinates`]). The time split as Hull's
+//! into the file (`SPACE=...`, [`angioscope::io::coordinates`]). The time split as Hull's
 //! table 5.1 splits it is printed with the mesh's counts, closedness, area and volume.
 
 use std::path::{Path, PathBuf};
@@ -27,11 +27,13 @@ use angioscope::analysis::mesh::surface::{
     SurfaceOptions, Voxel, choose_grid, evaluate_cpu, evaluate_gpu, refined_surface,
 };
 use angioscope::analysis::mesh::{
-    SampleGrid, components, edge_report, euler_characteristic, obj::obj_text, ply::ply_bytes,
-    signed_volume, stl::stl_bytes, vtp_write::mesh_vtp_bytes,
+    SampleGrid, components, edge_report, euler_characteristic, signed_volume,
 };
 use angioscope::field::VesselField;
 use angioscope::io::files::{Output, check_outputs, write_atomically};
+use angioscope::io::mesh::{
+    obj::obj_text, ply::ply_bytes, stl::stl_bytes, vtp_write::mesh_vtp_bytes,
+};
 use anyhow::{Context, Result, bail};
 use indicatif::ProgressBar;
 

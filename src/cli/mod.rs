@@ -21,8 +21,8 @@ mod view;
 
 use std::path::Path;
 
-use angioscope::analysis::coordinates::CoordinateSystem;
 use angioscope::field::VesselField;
+use angioscope::io::coordinates::CoordinateSystem;
 use angioscope::scene::{Scene, load_scene, parse_scene};
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};

@@ -26,16 +26,17 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use angioscope::analysis::coordinates::CoordinateSystem;
 use angioscope::analysis::curvature_map::{CurvaturePanel, plot_curvature_map};
-use angioscope::analysis::mesh::{TriangleMesh, read_vtp, stl::read_stl};
 use angioscope::analysis::validate::{
     SKELETON_STEP, VALIDATION_VOXEL, dice, discrete_aumc_of, discrete_mean_curvature,
     implicit_aumc_of, implicit_curvatures, scene_skeleton, skeleton_distance, summarise,
     surface_distances, surface_mesh,
 };
 use angioscope::field::VesselField;
+use angioscope::geometry::TriangleMesh;
+use angioscope::io::coordinates::CoordinateSystem;
 use angioscope::io::files::{Output, check_outputs};
+use angioscope::io::mesh::{read_vtp, stl::read_stl};
 use angioscope::io::volume::name_inputs;
 use anyhow::{Context, Result, anyhow, bail};
 use glam::DVec3;

@@ -2,5 +2,7 @@
 //! place, and the way every file is read and written ([`files`]: inputs read without loss,
 //! outputs written whole or not at all).
 
+pub mod coordinates;
 pub mod files;
+pub mod mesh;
 pub mod volume;

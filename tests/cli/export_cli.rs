@@ -7,10 +7,10 @@ use crate::common;
 use std::path::{Path, PathBuf};
 
 use angioscope::analysis::area::{area_curve, branch_centerline};
-use angioscope::analysis::mesh::{
-    PolyData, TriangleMesh, edge_report, read_vtp, signed_volume, stl::read_stl,
-};
+use angioscope::analysis::mesh::{edge_report, signed_volume};
 use angioscope::field::VesselField;
+use angioscope::geometry::TriangleMesh;
+use angioscope::io::mesh::{PolyData, read_vtp, stl::read_stl};
 use angioscope::scene::{Scene, load_scene};
 use angioscope::segment::seeds::markups;
 use base64::Engine as _;

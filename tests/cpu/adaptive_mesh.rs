@@ -11,10 +11,9 @@ use angioscope::analysis::mesh::adapt::{
 use angioscope::analysis::mesh::surface::{
     MAX_GRID_SAMPLES, SurfaceOptions, Voxel, choose_grid, evaluate_cpu, refined_surface,
 };
-use angioscope::analysis::mesh::{
-    TriangleMesh, components, edge_report, euler_characteristic, face_normal, signed_volume,
-};
+use angioscope::analysis::mesh::{components, edge_report, euler_characteristic, signed_volume};
 use angioscope::field::VesselField;
+use angioscope::geometry::mesh::{TriangleMesh, face_normal};
 use angioscope::scene::load_scene;
 use glam::DVec3;
 use rayon::prelude::*;

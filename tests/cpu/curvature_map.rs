@@ -2,7 +2,7 @@
 //! view, and the rasteriser's depth order and colours.
 
 use angioscope::analysis::curvature_map::{CurvaturePanel, colour, rasterise, view_of};
-use angioscope::analysis::mesh::TriangleMesh;
+use angioscope::geometry::TriangleMesh;
 use glam::DVec3;
 
 /// A square of side 2 `half` in the plane z = `z`, facing +z, as two triangles.

@@ -7,17 +7,15 @@ use std::path::Path;
 
 use angioscope::analysis::SectionStatus;
 use angioscope::analysis::area::area_curve;
-use angioscope::analysis::coordinates::CoordinateSystem;
-use angioscope::analysis::mesh::vtp_write::{
-    OutArray, PolyDataOut, Values, mesh_vtp_bytes, vtp_bytes,
-};
-use angioscope::analysis::mesh::{
-    SampleGrid, TriangleMesh, edge_report, polygonise, signed_volume, vtp::parse_vtp,
-};
+use angioscope::analysis::mesh::{SampleGrid, edge_report, polygonise, signed_volume};
 use angioscope::analysis::skeleton_export::markups::{MARKUPS_SCHEMA, skeleton_markups};
 use angioscope::analysis::skeleton_export::vtp::skeleton_vtp_bytes;
 use angioscope::analysis::skeleton_export::{BranchSkeleton, SkeletonPoint, skeleton_samples};
 use angioscope::field::VesselField;
+use angioscope::geometry::TriangleMesh;
+use angioscope::io::coordinates::CoordinateSystem;
+use angioscope::io::mesh::vtp::parse_vtp;
+use angioscope::io::mesh::vtp_write::{OutArray, PolyDataOut, Values, mesh_vtp_bytes, vtp_bytes};
 use angioscope::scene::load_scene;
 use glam::DVec3;
 

@@ -7,18 +7,20 @@ use crate::common;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use angioscope::analysis::coordinates::CoordinateSystem::Lps;
 use angioscope::analysis::mesh::{
-    GridError, SampleGrid, TriangleMesh, bounding_box, components, edge_report,
-    euler_characteristic, face_normal,
-    obj::obj_text,
-    ply::ply_bytes,
-    polygonise, signed_volume,
-    stl::{parse_stl, read_stl, stl_bytes},
-    vtp::{parse_vtp, read_vtp},
+    GridError, SampleGrid, bounding_box, components, edge_report, euler_characteristic, polygonise,
+    signed_volume,
 };
 use angioscope::analysis::{SectionPlane, section_in_plane};
 use angioscope::field::VesselField;
+use angioscope::geometry::mesh::{TriangleMesh, face_normal};
+use angioscope::io::coordinates::CoordinateSystem::Lps;
+use angioscope::io::mesh::{
+    obj::obj_text,
+    ply::ply_bytes,
+    stl::{parse_stl, read_stl, stl_bytes},
+    vtp::{parse_vtp, read_vtp},
+};
 use angioscope::scene::load_scene;
 use base64::Engine as _;
 use common::{angioscope, stderr};
@@ -262,7 +264,7 @@ fn binary_stl_round_trips_and_a_solid_header_stays_binary() {
     assert_eq!(again.triangles, mesh.triangles);
 
     let path = scratch("stl").join("sphere.stl");
-    angioscope::analysis::mesh::stl::write_stl(&mesh, Lps, &path).unwrap();
+    angioscope::io::mesh::stl::write_stl(&mesh, Lps, &path).unwrap();
     assert_eq!(read_stl(&path).unwrap().triangles, mesh.triangles);
 }
 

@@ -5,13 +5,14 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use angioscope::analysis::coordinates::CoordinateSystem::Lps;
-use angioscope::analysis::mesh::{TriangleMesh, stl::stl_bytes};
 use angioscope::analysis::validate::{
     dice, discrete_aumc, implicit_aumc, implicit_mean_curvature, scene_skeleton, skeleton_distance,
     summarise, surface_distances, surface_mesh,
 };
 use angioscope::field::VesselField;
+use angioscope::geometry::TriangleMesh;
+use angioscope::io::coordinates::CoordinateSystem::Lps;
+use angioscope::io::mesh::stl::stl_bytes;
 use angioscope::reconstruct::Segmentation;
 use angioscope::scene::{Scene, load_scene, save_scene};
 use angioscope::volume::Volume;
@@ -300,7 +301,7 @@ fn skeleton_distance_of_the_scene_itself_in_both_frames() {
         .iter()
         .map(|l| {
             l.iter()
-                .map(|&p| angioscope::analysis::coordinates::CoordinateSystem::Ras.point_to_lps(p))
+                .map(|&p| angioscope::io::coordinates::CoordinateSystem::Ras.point_to_lps(p))
                 .collect()
         })
         .collect();

@@ -27,9 +27,9 @@ use std::collections::HashMap;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::TriangleMesh;
 use super::surface::{REFINE_TOLERANCE, newton, on_edge};
 use crate::field::VesselField;
+use crate::geometry::TriangleMesh;
 
 /// The default bound on the distance from F = 0 over the triangles, mm.
 pub const MAX_DISTANCE: f64 = 0.02;
@@ -270,7 +270,7 @@ pub fn folded_triangles(mesh: &TriangleMesh) -> usize {
 fn folded(mesh: &TriangleMesh, t: [u32; 3]) -> bool {
     let p = t.map(|i| mesh.vertices[i as usize]);
     let corners: DVec3 = t.iter().map(|&i| mesh.normals[i as usize]).sum();
-    super::face_normal(p).dot(corners) <= 0.0
+    crate::geometry::mesh::face_normal(p).dot(corners) <= 0.0
 }
 
 /// Mends folded triangles by flipping an edge: a folded triangle (a, b, c) and its neighbour

@@ -1,76 +1,25 @@
-//! Triangle meshes: the surface F = 0 polygonised ([`mod@polygonise`]) and refined onto F = 0
-//! for export and validation ([`surface`]; Hull, *Accurate geometry reconstruction of vascular
-//! structures using implicit splines*, section 5, polygonises its implicit models too, and
-//! table 5.1 splits the time into field evaluation and polygonisation), the files such
-//! surfaces come in and go out as ([`stl`], [`vtp`] and [`vtp_write`], [`ply`], [`obj`]; every
-//! writer takes the mesh in LPS and writes it in the frame asked for, saying which, see
-//! [`crate::analysis::coordinates`]), and the measures that
-//! tell whether a mesh is a closed surface at all (its edges, Euler characteristic, volume).
+//! Triangle meshes of the field: the surface F = 0 polygonised ([`mod@polygonise`]) and refined
+//! onto F = 0 for export and validation ([`surface`], [`adapt`]; Hull, *Accurate geometry
+//! reconstruction of vascular structures using implicit splines*, section 5, polygonises its
+//! implicit models too, and table 5.1 splits the time into field evaluation and
+//! polygonisation), and the measures that tell whether a mesh is a closed surface at all (its
+//! edges, Euler characteristic, volume).
 //!
-//! A [`TriangleMesh`] is plain data: vertices, triangles as vertex indices, optional normals.
-//! Its triangles are counter-clockwise seen from outside, so their normals (right-hand rule)
-//! point outwards and the signed volume of a closed mesh is positive. Nothing here panics on
-//! any mesh, even one whose indices point past its vertices: such triangles are skipped by
-//! the measures, and the readers refuse them.
+//! A [`TriangleMesh`] is plain data ([`crate::geometry::mesh`]); the files such surfaces come
+//! in and go out as are [`crate::io::mesh`]'s. Nothing here panics on any mesh, even one whose
+//! indices point past its vertices: such triangles are skipped by the measures, and the
+//! readers refuse them.
 
 pub mod adapt;
-pub mod obj;
-pub mod ply;
 pub mod polygonise;
-pub mod stl;
 pub mod surface;
-pub mod vtp;
-pub mod vtp_write;
-
-use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
 use crate::field::Aabb;
+use crate::geometry::mesh::{TriangleMesh, face_normal};
 
 pub use polygonise::{GridError, Isosurface, MAX_SAMPLES, SampleGrid, edge_point, polygonise};
-pub use vtp::{PointArray, PolyData, read_vtp};
-
-/// An indexed triangle mesh, world mm.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct TriangleMesh {
-    pub vertices: Vec<DVec3>,
-    /// Vertex indices, counter-clockwise seen from outside.
-    pub triangles: Vec<[u32; 3]>,
-    /// Unit normal per vertex, pointing outwards; empty when the mesh has none.
-    pub normals: Vec<DVec3>,
-}
-
-/// A mesh file that could not be read or written: the file, and what is wrong.
-#[derive(Debug, thiserror::Error)]
-pub enum MeshError {
-    #[error("{}: {cause}", path.display())]
-    Io {
-        path: PathBuf,
-        /// Not a `source`: the message already includes it, and would say it twice.
-        cause: std::io::Error,
-    },
-    #[error("{}: {message}", path.display())]
-    Format { path: PathBuf, message: String },
-}
-
-impl MeshError {
-    /// A format error in `path`.
-    pub fn format(path: &Path, message: impl Into<String>) -> MeshError {
-        MeshError::Format {
-            path: path.to_path_buf(),
-            message: message.into(),
-        }
-    }
-
-    /// An I/O error on `path`.
-    pub fn io(path: &Path, cause: std::io::Error) -> MeshError {
-        MeshError::Io {
-            path: path.to_path_buf(),
-            cause,
-        }
-    }
-}
 
 /// How a mesh's undirected edges are used by its triangles.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -106,11 +55,6 @@ fn valid_triangles(mesh: &TriangleMesh) -> impl Iterator<Item = [u32; 3]> + '_ {
 /// The corner positions of every valid triangle.
 fn corners(mesh: &TriangleMesh) -> impl Iterator<Item = [DVec3; 3]> + '_ {
     valid_triangles(mesh).map(|t| t.map(|i| mesh.vertices[i as usize]))
-}
-
-/// The triangle's normal by the right-hand rule, with length twice its area.
-pub fn face_normal([a, b, c]: [DVec3; 3]) -> DVec3 {
-    (b - a).cross(c - a)
 }
 
 /// Total area, mm^2.
@@ -229,12 +173,4 @@ pub fn components(mesh: &TriangleMesh) -> Vec<TriangleMesh> {
         part.triangles.push(local);
     }
     out
-}
-
-/// The first triangle (by index) with an index past the vertices, for readers to refuse.
-pub fn first_invalid_triangle(mesh: &TriangleMesh) -> Option<usize> {
-    let n = mesh.vertices.len();
-    mesh.triangles
-        .iter()
-        .position(|t| t.iter().any(|&i| i as usize >= n))
 }

@@ -48,7 +48,7 @@
 
 use glam::DVec3;
 
-use super::TriangleMesh;
+use crate::geometry::TriangleMesh;
 
 /// A regular grid of samples: `dims` points along x, y, z, x fastest (sample (i, j, k) at
 /// index `i + dims[0] (j + dims[1] k)`), point (i, j, k) at `origin + spacing * (i, j, k)`.

@@ -37,8 +37,9 @@ use std::time::Instant;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::{GridError, Isosurface, SampleGrid, TriangleMesh, edge_point, polygonise};
+use super::{GridError, Isosurface, SampleGrid, edge_point, polygonise};
 use crate::field::{Aabb, VesselField};
+use crate::geometry::TriangleMesh;
 use crate::render::{FieldEvaluator, Gpu, GpuError, PackedField};
 
 /// The most grid samples `export-mesh` takes: 256^3 (128 MiB of float64 values).

@@ -11,7 +11,7 @@
 use serde_json::{Value, json};
 
 use super::{BranchSkeleton, SkeletonPoint};
-use crate::analysis::coordinates::CoordinateSystem;
+use crate::io::coordinates::CoordinateSystem;
 
 /// The schema Slicer's markups files name.
 pub const MARKUPS_SCHEMA: &str = "https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/Markups/Resources/Schema/markups-schema-v1.0.3.json#";

@@ -2,11 +2,11 @@
 //! point-data arrays `s` (mm along the branch), `BranchId` (Int32, the branch's index),
 //! `Area` (mm^2), `CEDiameter` (mm), `MaximumInscribedSphereRadius` (mm, the circle-equivalent
 //! radius, see [`super`]), `SectionValid` and `Junction` (UInt8, 0 or 1), written by
-//! [`crate::analysis::mesh::vtp_write`] with the frame in its field data.
+//! [`crate::io::mesh::vtp_write`] with the frame in its field data.
 
 use super::BranchSkeleton;
-use crate::analysis::coordinates::CoordinateSystem;
-use crate::analysis::mesh::vtp_write::{OutArray, PolyDataOut, Values, vtp_bytes};
+use crate::io::coordinates::CoordinateSystem;
+use crate::io::mesh::vtp_write::{OutArray, PolyDataOut, Values, vtp_bytes};
 
 /// The `.vtp` bytes of `branches` (points in the frame `space`).
 pub fn skeleton_vtp_bytes(branches: &[BranchSkeleton], space: CoordinateSystem) -> Vec<u8> {

@@ -19,8 +19,8 @@ use base64::Engine;
 use base64::engine::general_purpose::STANDARD;
 use glam::DVec3;
 
-use super::TriangleMesh;
-use crate::analysis::coordinates::CoordinateSystem;
+use crate::geometry::TriangleMesh;
+use crate::io::coordinates::CoordinateSystem;
 
 /// The values of a written array, in the VTK type they are written as.
 #[derive(Clone, Debug, PartialEq)]

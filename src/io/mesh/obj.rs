@@ -2,12 +2,12 @@
 //! lines where the mesh has a normal per vertex, and `f` lines with 1-based indices
 //! (`f a//a b//b c//c` with normals). Hand-written: the format is three kinds of text line.
 //! The frame is the second comment line, `# SPACE=LPS` or `# SPACE=RAS`
-//! ([`crate::analysis::coordinates`]).
+//! ([`crate::io::coordinates`]).
 
 use std::fmt::Write as _;
 
-use super::TriangleMesh;
-use crate::analysis::coordinates::CoordinateSystem;
+use crate::geometry::TriangleMesh;
+use crate::io::coordinates::CoordinateSystem;
 
 /// The mesh, given in LPS, as OBJ text in the frame `space`. Triangles with an index past the
 /// vertices are left out.

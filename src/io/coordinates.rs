@@ -10,7 +10,7 @@
 
 use glam::DVec3;
 
-use super::mesh::TriangleMesh;
+use crate::geometry::TriangleMesh;
 
 /// A patient frame for exported coordinates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

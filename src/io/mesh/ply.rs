@@ -3,10 +3,10 @@
 //! normals as float32 where the mesh has them, faces as `list uchar int`. Hand-written: the
 //! header is a dozen lines of text and the body a packed array, less than a crate's API. The
 //! frame is a header comment, `comment SPACE=LPS` or `comment SPACE=RAS`
-//! ([`crate::analysis::coordinates`]).
+//! ([`crate::io::coordinates`]).
 
-use super::TriangleMesh;
-use crate::analysis::coordinates::CoordinateSystem;
+use crate::geometry::TriangleMesh;
+use crate::io::coordinates::CoordinateSystem;
 
 /// The mesh, given in LPS, as binary little-endian PLY in the frame `space`. Triangles with an
 /// index past the vertices are left out; normals are written when there is one per vertex.

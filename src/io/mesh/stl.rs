@@ -9,13 +9,14 @@
 //! binary STL of the wrong size, refused with both sizes.
 //!
 //! Written files say their frame in the header, `SPACE=LPS` or `SPACE=RAS`, as Slicer reads
-//! it from an STL's header ([`crate::analysis::coordinates`]).
+//! it from an STL's header ([`crate::io::coordinates`]).
 
 use std::io::Cursor;
 use std::path::Path;
 
-use super::{MeshError, TriangleMesh, face_normal, first_invalid_triangle};
-use crate::analysis::coordinates::CoordinateSystem;
+use super::MeshError;
+use crate::geometry::mesh::{TriangleMesh, face_normal, first_invalid_triangle};
+use crate::io::coordinates::CoordinateSystem;
 use crate::io::files::write_atomically;
 
 /// Bytes before the first facet of a binary STL: the header and the facet count.

@@ -39,7 +39,8 @@ use glam::DVec3;
 use quick_xml::XmlVersion;
 use quick_xml::events::{BytesStart, Event};
 
-use super::{MeshError, TriangleMesh};
+use super::MeshError;
+use crate::geometry::TriangleMesh;
 
 /// A point-data array: `components` values per point, point-major.
 #[derive(Clone, Debug, PartialEq)]
