@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use angioscope::import::project::{
     GroupFile, ImportOptions, Pairing, PathFile, Units, describe_path, import,
 };
-use angioscope::import::simvascular::{read_contour_group, read_path};
 use angioscope::io::files::{Output, check_outputs, write_atomically};
+use angioscope::io::simvascular::{read_contour_group, read_path};
 use angioscope::scene::{parse_scene, write_scene};
 use anyhow::{Context, Result, bail};
 

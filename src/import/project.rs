@@ -29,11 +29,11 @@
 
 use glam::{DVec2, DVec3};
 
-use super::simvascular::{ContourGroup, Path, SimVascularError};
 use crate::field::{Kernel, VesselField};
 use crate::geometry::frames::orthonormalise;
 use crate::geometry::polygon::{SimplicityDefect, perimeter, signed_area, simplicity_defect};
 use crate::geometry::{Centerline, Frame};
+use crate::io::simvascular::{Contour, ContourGroup, Path, SimVascularError};
 use crate::reconstruct::sections::{Knot, Layout, fit_sections};
 use crate::scene::{Branch, Field, Scene};
 
@@ -284,7 +284,7 @@ fn import_group(
         rotation,
     };
     // (station index, contour) in order along the branch.
-    let mut placed: Vec<(usize, &super::simvascular::Contour)> = Vec::new();
+    let mut placed: Vec<(usize, &Contour)> = Vec::new();
     let (stations, curve_file): (Vec<Station>, &str) = match pairing.path() {
         Some(p) => {
             let pf = &paths[p];
@@ -328,7 +328,7 @@ fn import_group(
             (stations, pf.file.as_str())
         }
         None => {
-            let mut order: Vec<&super::simvascular::Contour> = group.contours.iter().collect();
+            let mut order: Vec<&Contour> = group.contours.iter().collect();
             order.sort_by_key(|c| c.path_point);
             let mut stations = Vec::with_capacity(order.len());
             for c in order {
@@ -517,7 +517,7 @@ fn import_group(
 /// F = 0 surface of `branch` alone.
 fn worst_fit(
     branch: &Branch,
-    placed: &[(usize, &super::simvascular::Contour)],
+    placed: &[(usize, &Contour)],
     knots: &[Knot],
     scale: f64,
     field: Field,

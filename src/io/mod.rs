@@ -5,4 +5,5 @@
 pub mod coordinates;
 pub mod files;
 pub mod mesh;
+pub mod simvascular;
 pub mod volume;

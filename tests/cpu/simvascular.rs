@@ -10,7 +10,7 @@ use crate::phantom_truth::{truth, worst_area_error};
 use angioscope::import::project::{
     GroupFile, ImportOptions, Imported, Pairing, PathFile, Units, import,
 };
-use angioscope::import::simvascular::{parse_contour_group, parse_path};
+use angioscope::io::simvascular::{parse_contour_group, parse_path};
 use angioscope::phantom::design;
 use angioscope::scene::{Scene, parse_scene, write_scene};
 use glam::DVec3;
