@@ -235,7 +235,7 @@ pub fn plot_curvature_map(panels: &[CurvaturePanel<'_>], path: &Path) -> Result<
         .chunks(3)
         .flat_map(|c| [c[0], c[1], c[2], 255])
         .collect();
-    crate::render::save_png(path, width, height, &rgba)
+    crate::io::png::save_png(path, width, height, &rgba)
         .with_context(|| format!("writing {}", path.display()))
 }
 

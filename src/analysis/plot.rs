@@ -202,7 +202,7 @@ pub fn plot_area(title: &str, paths: &[PlotPath<'_>], path: &Path) -> Result<()>
                 .chunks(3)
                 .flat_map(|c| [c[0], c[1], c[2], 255])
                 .collect();
-            crate::render::encode_png(width, height, &rgba)?
+            crate::io::png::encode_png(width, height, &rgba)?
         }
         Some("svg") => {
             let mut svg = String::new();

@@ -25,11 +25,12 @@ use super::recorder::{RecordSettings, Recorder};
 use super::refine::Refinement;
 use super::script::Script;
 use super::ui::{FrameStats, UiAction, UiState, panels};
+use crate::io::png::save_png;
 use crate::navigation::Mode;
 use crate::record::PathSample;
 use crate::render::{
     Camera, Gpu, GpuError, Marching, Renderer, Shot, Targets, ViewKind, WallColour, area_tint,
-    colour_pass, save_png,
+    colour_pass,
 };
 
 /// Simulated seconds per frame under a script.

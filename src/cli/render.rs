@@ -7,9 +7,8 @@ use std::time::Instant;
 use angioscope::analysis::BranchProfile;
 use angioscope::field::VesselField;
 use angioscope::io::files::{Output, check_outputs};
-use angioscope::render::{
-    Camera, Gpu, Marching, Renderer, Shot, ViewKind, WallColour, area_tint, save_png,
-};
+use angioscope::io::png::save_png;
+use angioscope::render::{Camera, Gpu, Marching, Renderer, Shot, ViewKind, WallColour, area_tint};
 use angioscope::scene::Scene;
 use anyhow::{Context, Result, bail, ensure};
 use glam::DVec3;

@@ -5,10 +5,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use angioscope::io::files::{Output, check_outputs};
-use angioscope::io::volume::name_inputs;
-use angioscope::io::volume::read_volume_files;
-use angioscope::io::volume::{WRITTEN, write_volume};
-use angioscope::render::save_png;
+use angioscope::io::png::save_png;
+use angioscope::io::volume::{WRITTEN, name_inputs, read_volume_files, write_volume};
 use angioscope::segment::preview::preview;
 use angioscope::segment::seeds::read_seeds;
 use angioscope::segment::{Method, Normalisation, Parameters, Roi, Segmented, segment};

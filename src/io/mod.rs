@@ -5,5 +5,6 @@
 pub mod coordinates;
 pub mod files;
 pub mod mesh;
+pub mod png;
 pub mod simvascular;
 pub mod volume;

@@ -15,7 +15,7 @@ use std::thread::JoinHandle;
 
 use anyhow::{Context, Result, anyhow, bail};
 
-use crate::render::encode_png;
+use crate::io::png::encode_png;
 
 /// What kind of output a path names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

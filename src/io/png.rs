@@ -1,8 +1,8 @@
-//! Frames to PNG files.
+//! Images to PNG files: rendered frames, plots, curvature maps and previews.
 
 use std::path::Path;
 
-use crate::io::files::write_atomically;
+use super::files::write_atomically;
 
 /// Encodes `rgba` (8-bit RGBA, rows top to bottom) as PNG.
 pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, png::EncodingError> {
