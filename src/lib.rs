@@ -17,6 +17,7 @@ pub mod analysis;
 pub mod app;
 pub mod budget;
 pub mod field;
+pub mod fit;
 pub mod geometry;
 pub mod import;
 pub mod io;

@@ -7,7 +7,7 @@
 //! against T) as its normal N. The contour's points are projected onto that plane (through
 //! the path point, normal to T) as (u, v) = (N, B) coordinates, and the section's polygon is
 //! fitted in place exactly as reconstruction fits the contours it finds in images
-//! ([`crate::reconstruct::sections::fit_sections`]): the branch's F = 0 curve in each
+//! ([`crate::fit::fit_sections`]): the branch's F = 0 curve in each
 //! contour's plane passes through the contour. Each section's weight reaches halfway to its
 //! neighbours along the path (as far again beyond an end one), so consecutive sections
 //! abut; its smoothing is a fraction of the contour's hydraulic radius 2A/P.
@@ -30,11 +30,11 @@
 use glam::{DVec2, DVec3};
 
 use crate::field::{Kernel, VesselField};
+use crate::fit::{Knot, Layout, fit_sections};
 use crate::geometry::frames::orthonormalise;
 use crate::geometry::polygon::{SimplicityDefect, perimeter, signed_area, simplicity_defect};
 use crate::geometry::{Centerline, Frame};
 use crate::io::simvascular::{Contour, ContourGroup, Path, SimVascularError};
-use crate::reconstruct::sections::{Knot, Layout, fit_sections};
 use crate::scene::{Branch, Field, Scene};
 
 /// The length unit of a project's coordinates; scenes are in millimetres.

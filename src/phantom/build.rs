@@ -5,9 +5,8 @@
 use glam::DVec3;
 
 use crate::field::Kernel;
+use crate::fit::{FitError, Knot, Layout, fit_sections};
 use crate::geometry::{Centerline, CenterlineError, any_normal, rotation_minimising_frames};
-use crate::reconstruct::FitError;
-use crate::reconstruct::sections::{Knot, Layout, fit_sections};
 use crate::scene::{Branch, CameraStart, Field, Scene};
 
 use super::Lumen;

@@ -8,23 +8,20 @@
 //! 3. [`centerline`]: each branch's centreline points, smoothed, the free ends mended;
 //! 4. [`model`]: knots along each centreline, the lumen's contour in each knot's plane
 //!    ([`contour`]), moved onto a fractional segmentation's edge ([`partial_volume`]);
-//! 5. [`sections`]: each branch's sections fitted in place through its contours ([`fit`]: the
-//!    polygon whose smoothed level curve passes through a contour; phantoms use it for their
-//!    designed lumens), and [`model`] puts them into a scene.
+//! 5. each branch's sections fitted in place through its contours ([`crate::fit`]: the polygon
+//!    whose smoothed level curve passes through a contour; phantoms and imports use it too),
+//!    and [`model`] puts them into a scene.
 
 pub mod centerline;
 pub mod centerlines;
 pub mod contour;
 pub mod distance;
-pub mod fit;
 pub mod model;
 pub mod partial_volume;
 pub mod probe;
-pub mod sections;
 pub mod skeleton;
 
 pub use distance::{DistanceError, Segmentation, signed_distance, signed_distance_f64};
-pub use fit::{FitError, FittedPolygon, SectionFit, fit_polygon, fit_polygon_over, level_offset};
 
 /// D, the signed distance to the lumen's wall (mm, positive inside), at a world point;
 /// `None` outside the image ([`Volume::sample`](crate::volume::Volume::sample) trilinear,

@@ -2,7 +2,7 @@
 //! ([`super::skeleton`]: the probing sphere's, or centrelines given, [`super::centerlines`]
 //! and [`model_on_centerlines`]), each branch's centreline ([`super::centerline`]), knots
 //! along it, the lumen's contour in each knot's normal plane ([`super::contour`]) and a
-//! polygon fitted in place through it ([`super::sections`]).
+//! polygon fitted in place through it ([`crate::fit::sections`]).
 
 use std::f64::consts::TAU;
 
@@ -16,9 +16,9 @@ use super::partial_volume::{
     EdgeSamples, axial_shapes, edge_offset, edge_spread, equivalent_radius, moved, quadratic_at,
 };
 use super::probe::{ProbeOptions, ProbedBranch};
-use super::sections::{Knot, Layout, fit_sections};
 use super::skeleton::{SkeletonError, probed_tree};
 use crate::field::Kernel;
+use crate::fit::{Knot, Layout, fit_sections};
 use crate::geometry::polygon::signed_area;
 use crate::geometry::{Centerline, any_normal, rotation_minimising_frames};
 use crate::scene::{Branch, CameraStart, Field, Place, Scene, SceneError};

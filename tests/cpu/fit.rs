@@ -3,7 +3,7 @@
 use std::f64::consts::TAU;
 
 use angioscope::field::Kernel;
-use angioscope::reconstruct::{SectionFit, fit_polygon, level_offset};
+use angioscope::fit::{SectionFit, fit_polygon, level_offset};
 use glam::DVec2;
 
 fn fit(m: u32, level: f64, smoothing: f64, vertices: usize) -> SectionFit {

@@ -7,7 +7,7 @@
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
-use super::fit::{FitError, FittedPolygon, SectionFit, fit_polygon_closest};
+use super::polygon::{FitError, FittedPolygon, SectionFit, fit_polygon_closest};
 use crate::field::{Kernel, VesselField, psp_weight, section_field};
 use crate::geometry::Frame;
 use crate::scene::{Branch, Field, Scene, Section};
