@@ -1,7 +1,7 @@
 //! The library on the CPU: the field against its golden values and properties, scenes and
 //! their checks, geometry, analysis (area, lesions, meshes, validation), navigation, the
-//! explorer's logic, phantoms and reconstruction. One test binary, so that one link serves
-//! them all and libtest runs them side by side.
+//! explorer's logic, phantoms and reconstruction, and the modules' layering. One test binary,
+//! so that one link serves them all and libtest runs them side by side.
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -19,6 +19,7 @@ mod field_properties;
 mod fit;
 mod geometry;
 mod golden;
+mod layering;
 mod mesh;
 mod navigation;
 mod partial_volume;
