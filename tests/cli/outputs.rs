@@ -1,6 +1,6 @@
 //! No command replaces its input, writes two outputs onto one file, writes a format into a
 //! file named for another, replaces a device node with a regular file, or hides a write error
-//! (src/files.rs).
+//! (src/io/files.rs).
 
 use crate::common;
 

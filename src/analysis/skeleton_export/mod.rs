@@ -1,7 +1,9 @@
 //! A scene's branch centrelines sampled for other programs, with the cross-section measures
 //! at every sample: what vmtk's centrelines carry (a polyline per branch with a radius per
 //! point) and Slicer's curves hold (control points with per-point measurements), written as
-//! VTK PolyData ([`vtp`]) or Slicer markups JSON ([`markups`]).
+//! VTK PolyData ([`vtp`]) or Slicer markups JSON ([`markups`]). The two writers live here,
+//! not in [`crate::io`], beside the samples they lay out (each sample's status is an
+//! [`area_curve`]'s); the bytes are [`crate::io::mesh::vtp_write`]'s and serde_json's.
 //!
 //! Each sample is [`area_curve`]'s at the same s, so the files agree with `angioscope area`:
 //! the area of the section, its circle-equivalent diameter 2 sqrt(A / pi), and as the radius
