@@ -1,6 +1,7 @@
 //! Measurements on the field: cross-section area along branch skeletons
 //! (`docs/field-math.md` section 8), automatic lesion detection on the area curves, plots
-//! (area curves; curvature maps of surfaces), and what goes out to other programs: meshes
+//! (area curves as PNG/SVG in [`plot`] and on screen in [`profile_plot`]; curvature maps of
+//! surfaces), and what goes out to other programs: meshes
 //! ([`mesh`]) and sampled centrelines ([`skeleton_export`]), in LPS or RAS ([`coordinates`]).
 
 pub mod area;
@@ -11,6 +12,7 @@ pub mod mesh;
 pub mod paths;
 pub mod plot;
 pub mod profile;
+pub mod profile_plot;
 pub mod skeleton_export;
 pub mod validate;
 pub mod wall;

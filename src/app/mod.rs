@@ -5,7 +5,6 @@
 pub mod blit;
 pub mod explorer;
 pub mod input;
-pub mod profile_plot;
 pub mod recorder;
 pub mod refine;
 pub mod script;

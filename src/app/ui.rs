@@ -6,9 +6,9 @@ use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 
 use super::explorer::Explorer;
 use super::input::CONTROLS;
-use super::profile_plot::{LESION, MARKER, Quantity, profile_plot};
 use super::recorder::Recorder;
 use crate::analysis::paths::leaves_below;
+use crate::analysis::profile_plot::{LESION, MARKER, Quantity, profile_plot};
 use crate::navigation::{Mode, SPEED_RANGE};
 use crate::record::OutputKind;
 use crate::render::{TINT_STOPS, WallColour, tint_colour};

@@ -5,8 +5,8 @@
 //! the same at any resolution.
 
 use crate::analysis::BranchProfile;
+use crate::analysis::profile_plot::{Quantity, profile_plot};
 use crate::analysis::{PlotPath, PlotSegment};
-use crate::app::profile_plot::{Quantity, profile_plot};
 use crate::render::{Gpu, GpuError, colour_pass};
 
 /// What the overlay shows for one frame.
