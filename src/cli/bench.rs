@@ -30,7 +30,7 @@ pub struct Args {
     /// Scene file (.ron).
     file: PathBuf,
     /// Image size in pixels.
-    #[arg(long, value_name = "WxH", value_parser = super::render::parse_size, default_value = "640x360")]
+    #[arg(long, value_name = "WxH", value_parser = super::parse::parse_size, default_value = "640x360")]
     size: (u32, u32),
     /// Accelerated frames to time (the poses repeat in turn).
     #[arg(long, default_value_t = 12)]

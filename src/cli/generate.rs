@@ -15,6 +15,8 @@ use angioscope::reconstruct::volume::write_metaimage;
 use angioscope::scene::{Scene, parse_scene, save_scene, write_scene};
 use anyhow::{Context, Result, anyhow};
 
+use super::parse::{parse_dims, parse_range};
+
 #[derive(clap::Args)]
 pub struct Args {
     /// Phantom: tube, bend, stenosis, aneurysm, ellipse, crescent, carotid, tree.
@@ -87,32 +89,6 @@ pub struct Args {
     /// --copies 7`: 2,191 sections), for measuring large scenes.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=1000))]
     copies: u16,
-}
-
-/// `NXxNYxNZ`, three positive voxel counts.
-fn parse_dims(text: &str) -> Result<[usize; 3], String> {
-    let counts = text
-        .split(['x', 'X'])
-        .map(|n| n.trim().parse::<usize>().ok().filter(|&n| n > 0))
-        .collect::<Option<Vec<usize>>>();
-    match counts.as_deref() {
-        Some(&[nx, ny, nz]) => Ok([nx, ny, nz]),
-        _ => Err(format!(
-            "'{text}' is not NXxNYxNZ (three positive counts, e.g. 512x512x200)"
-        )),
-    }
-}
-
-/// `LO,HI`, two numbers.
-fn parse_range(text: &str) -> Result<[f64; 2], String> {
-    let numbers = text
-        .split(',')
-        .map(|n| n.trim().parse::<f64>().ok())
-        .collect::<Option<Vec<f64>>>();
-    match numbers.as_deref() {
-        Some(&[lo, hi]) => Ok([lo, hi]),
-        _ => Err(format!("'{text}' is not LO,HI (two numbers, e.g. 0.5,1.5)")),
-    }
 }
 
 pub fn run(args: Args) -> Result<()> {

@@ -10,6 +10,7 @@ use angioscope::files::{Output, check_outputs};
 use angioscope::reconstruct::distance::plausible;
 use angioscope::reconstruct::labels::{segments_mask, select};
 use angioscope::reconstruct::model::{ModelOptions, model, model_on_centerlines};
+use angioscope::reconstruct::notes::{Provenance, SkeletonSource, scene_notes};
 use angioscope::reconstruct::volume::name_inputs;
 use angioscope::reconstruct::volume::nrrd::read_segmentation;
 use angioscope::reconstruct::{Segmentation, Volume, read_volume_files, signed_distance};
@@ -299,48 +300,6 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => None,
     };
-    let skeleton_note = match &given {
-        Some((_, note)) => note.clone(),
-        None => format!(
-            "Skeleton by a probing sphere ({} local radii, divisions seen at {}, a second \
-             vessel at least {} as deep), seed {}, smoothed over {} median radius (doubled up \
-             to {} times while no point comes {} voxel shallower)",
-            options.probe.sphere,
-            options.probe.divide_sphere,
-            options.probe.branch_ratio,
-            seed.map_or("the deepest voxel".into(), |p| format!(
-                "({:.2}, {:.2}, {:.2})",
-                p.x, p.y, p.z
-            )),
-            options.smoothing.fraction,
-            options.smoothing.straightening,
-            options.smoothing.depth_loss,
-        ),
-    };
-    let notes = format!(
-        "Reconstructed by `angioscope reconstruct` from {} ({}x{}x{} voxels of {:.3} x {:.3} x \
-         {:.3} mm, {}). {skeleton_note}; knots at most {} of the branch's radius \
-         apart and {} rad of bend, at least a voxel's largest side; contours by marching \
-         squares on the signed distance by cubic convolution, sampled every voxel/4 over a square of 3 r + 1 voxel, points beyond its \
-         inscribed circle dropped; polygons fitted in place, smoothing {} of the local radius, \
-         falloff {} of the spacing.",
-        input.display(),
-        volume.dims[0],
-        volume.dims[1],
-        volume.dims[2],
-        volume.spacing.x,
-        volume.spacing.y,
-        volume.spacing.z,
-        segmentation,
-        options.spacing,
-        options.bend,
-        options.section_smoothing,
-        options.falloff,
-    );
-    let notes = match segmented {
-        Some(segmented) => format!("{segmented} {notes}"),
-        None => notes,
-    };
     let bar = ProgressBar::new(1).with_message("skeleton and sections");
     // With --segment, the scan's intensities read as fractions near the wall, for the edge
     // fit (`segment::forces::RegionForce::edge_fractions`).
@@ -353,18 +312,25 @@ pub fn run(args: Args) -> Result<()> {
         bar.set_position(done as u64);
     };
     let built = match &given {
-        Some((tree, _)) => model_on_centerlines(
-            &distance,
-            fractions,
-            tree,
-            (&name, notes),
-            &options,
-            &mut progress,
-        ),
-        None => model(&distance, fractions, &name, notes, &options, &mut progress),
+        Some((tree, _)) => {
+            model_on_centerlines(&distance, fractions, tree, &name, &options, &mut progress)
+        }
+        None => model(&distance, fractions, &name, &options, &mut progress),
     }
     .map_err(|e| anyhow!("{}: {e}", input.display()))?;
+    let provenance = Provenance {
+        input: &input,
+        volume: &volume,
+        segmentation,
+        segmented: segmented.as_deref(),
+        skeleton: match &given {
+            Some((_, note)) => SkeletonSource::Given(note),
+            None => SkeletonSource::Probed,
+        },
+    };
+    let notes = scene_notes(&provenance, &options, &built);
     let (mut scene, reports, left_out) = (built.scene, built.branches, built.left_out);
+    scene.notes = Some(notes);
     bar.finish_and_clear();
     if let Some(file) = &args.names {
         let points = read_labelled_points(file)?;

@@ -15,7 +15,8 @@ use angioscope::record::{
 use angioscope::render::Gpu;
 use anyhow::{Result, anyhow};
 
-use super::render::{ColourArg, parse_size};
+use super::parse::parse_size;
+use super::render::ColourArg;
 
 #[derive(clap::Args)]
 pub struct Args {

@@ -12,7 +12,8 @@ use angioscope::render::{
 };
 use angioscope::scene::Scene;
 use anyhow::{Context, Result, bail, ensure};
-use glam::DVec3;
+
+use super::parse::{parse_camera, parse_orbit, parse_size};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ViewArg {
@@ -65,58 +66,6 @@ pub struct Args {
     /// Output PNG.
     #[arg(short, long)]
     output: PathBuf,
-}
-
-/// `X,Y,Z:LX,LY,LZ` into a camera.
-pub fn parse_camera(text: &str) -> Result<Camera, String> {
-    let (position, look_at) = text
-        .split_once(':')
-        .ok_or("expected X,Y,Z:LX,LY,LZ (position, then the point looked at)")?;
-    let point = |s: &str| -> Result<DVec3, String> {
-        let v: Vec<f64> = s
-            .split(',')
-            .map(|x| x.trim().parse::<f64>().map_err(|e| format!("'{x}': {e}")))
-            .collect::<Result<_, _>>()?;
-        match v[..] {
-            [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(DVec3::new(x, y, z)),
-            [_, _, _] => Err(format!("'{s}' is not a finite point")),
-            _ => Err(format!("'{s}' has {} coordinates, not 3", v.len())),
-        }
-    };
-    let camera = Camera::new(point(position)?, point(look_at)?);
-    if camera.basis().is_none() {
-        return Err("the position and the look-at point coincide".into());
-    }
-    Ok(camera)
-}
-
-/// `WxH` into (width, height), each 1..=8192.
-pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
-    let (w, h) = text
-        .split_once(['x', 'X'])
-        .ok_or("expected WxH, e.g. 640x360")?;
-    let parse = |s: &str| -> Result<u32, String> {
-        let v: u32 = s.trim().parse().map_err(|e| format!("'{s}': {e}"))?;
-        if (1..=8192).contains(&v) {
-            Ok(v)
-        } else {
-            Err(format!("{v} pixels is outside 1..=8192"))
-        }
-    };
-    Ok((parse(w)?, parse(h)?))
-}
-
-fn parse_orbit(text: &str) -> Result<(f64, f64), String> {
-    let (a, e) = text.split_once(',').ok_or("expected AZ,EL in degrees")?;
-    let parse = |s: &str| -> Result<f64, String> {
-        let v: f64 = s.trim().parse().map_err(|e| format!("'{s}': {e}"))?;
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(format!("'{s}' is not finite"))
-        }
-    };
-    Ok((parse(a)?, parse(e)?.clamp(-89.0, 89.0)))
 }
 
 /// The inside camera: `camera`, else the scene's start. Warns when it is not in the lumen.

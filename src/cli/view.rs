@@ -8,7 +8,8 @@ use angioscope::files::{Output, check_outputs};
 use angioscope::record::OutputKind;
 use anyhow::{Result, anyhow, bail};
 
-use super::render::{ColourArg, parse_size};
+use super::parse::parse_size;
+use super::render::ColourArg;
 
 #[derive(clap::Args, Default)]
 pub struct Args {

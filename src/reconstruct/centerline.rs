@@ -7,7 +7,7 @@ use glam::DVec3;
 
 use super::DistanceAt;
 use super::contour::whole_contour;
-use super::probe::{ProbedBranch, smooth};
+use super::probe::ProbedBranch;
 use crate::geometry::{Centerline, Frame, any_normal};
 
 /// How the probe's points are smoothed into a centreline.
@@ -294,4 +294,25 @@ fn unhook_free_ends(
         .chain(points[cut_front..n - cut_back].iter().copied())
         .chain(back)
         .collect();
+}
+
+/// A branch's raw points smoothed and resampled: `iterations` of Laplacian smoothing (each
+/// interior point moved halfway to its neighbours' mean; the ends fixed), then points every
+/// `spacing` mm along the interpolating C^2 spline through them. Noise of the probe's steps
+/// (a fraction of a voxel) averages out; the vessel's own bends, many steps long, stay.
+pub fn smooth(points: &[DVec3], iterations: usize, spacing: f64) -> Vec<DVec3> {
+    let mut p = points.to_vec();
+    for _ in 0..iterations {
+        let q = p.clone();
+        for i in 1..p.len().saturating_sub(1) {
+            p[i] = 0.5 * q[i] + 0.25 * (q[i - 1] + q[i + 1]);
+        }
+    }
+    let Ok(line) = crate::geometry::Centerline::new(&p) else {
+        return p;
+    };
+    let n = (line.length() / spacing).ceil().max(1.0) as usize;
+    (0..=n)
+        .map(|i| line.point(line.length() * i as f64 / n as f64))
+        .collect()
 }

@@ -19,6 +19,7 @@ pub mod distance;
 pub mod fit;
 pub mod labels;
 pub mod model;
+pub mod notes;
 pub mod partial_volume;
 pub mod probe;
 pub mod sections;

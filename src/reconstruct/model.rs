@@ -123,24 +123,24 @@ pub struct PartialVolume {
 
 /// Width of the band either side of a contour whose voxels its edge is fitted to, in voxels
 /// (the largest side): a blur of up to a voxel fades within it.
-const EDGE_BAND: f64 = 2.0;
+pub const EDGE_BAND: f64 = 2.0;
 
 /// Knots whose fits set a knot's move: those within this many voxels (the largest side)
 /// along the branch, through which the quadratic of their moved walls' radii is fitted
 /// (or, without two on each side, the median of their offsets taken); their noise and the
 /// grid's phase under their planes differ, the lumen's size changes more slowly.
-const EDGE_WINDOW: f64 = 3.0;
+pub const EDGE_WINDOW: f64 = 3.0;
 
 /// The scene of the vessel tree in `distance` (signed distance, mm, positive inside), named
-/// `name`, its notes `notes`, its skeleton found by the probing sphere. `fractions`, the
-/// fractional segmentation `distance` was made from (same grid), if it was: the contours are
-/// refined by fitting its edge ([`super::partial_volume`]) and the notes say by how much.
+/// `name`, its skeleton found by the probing sphere. `fractions`, the fractional
+/// segmentation `distance` was made from (same grid), if it was: the contours are refined by
+/// fitting its edge ([`super::partial_volume`]), and [`Model::partial_volume`] says by how
+/// much. The scene has no notes: [`super::notes::scene_notes`] writes them.
 /// `progress(done, total)` counts branches.
 pub fn model(
     distance: &Volume,
     fractions: Option<&Volume>,
     name: &str,
-    notes: String,
     options: &ModelOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Model, ModelError> {
@@ -160,9 +160,7 @@ pub fn model(
             )
         })
         .collect();
-    model_on(
-        distance, fractions, skeleton, name, notes, options, progress,
-    )
+    model_on(distance, fractions, skeleton, name, options, progress)
 }
 
 /// As [`model`], along the skeleton `given` (centrelines another tool computed, as
@@ -172,7 +170,7 @@ pub fn model_on_centerlines(
     distance: &Volume,
     fractions: Option<&Volume>,
     given: &[ProbedBranch],
-    (name, notes): (&str, String),
+    name: &str,
     options: &ModelOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Model, ModelError> {
@@ -190,9 +188,7 @@ pub fn model_on_centerlines(
             )
         })
         .collect();
-    model_on(
-        distance, fractions, skeleton, name, notes, options, progress,
-    )
+    model_on(distance, fractions, skeleton, name, options, progress)
 }
 
 /// The scene along `skeleton` ([`model`]'s contract).
@@ -201,7 +197,6 @@ fn model_on(
     fractions: Option<&Volume>,
     skeleton: Vec<SkeletonBranch>,
     name: &str,
-    notes: String,
     options: &ModelOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Model, ModelError> {
@@ -238,19 +233,7 @@ fn model_on(
             &neighbours,
         )?);
     }
-    let mut notes = notes;
     let partial_volume = fractions.and_then(|fractions| refine_edges(fractions, &mut planned));
-    if let Some(pv) = partial_volume {
-        notes = format!(
-            "{notes} Contours refined against the fractions: each moved out by the offset that \
-             fits the voxels within {EDGE_BAND} voxels of it to a blurred edge \
-             (Phi((d + offset - sigma^2 / 2r) / sigma)), the moved walls' equivalent radii \
-             smoothed by the least-squares quadratic over knots within {EDGE_WINDOW} voxels \
-             (the median offset where they do not surround it); sigma = {:.4} mm fitted over {} knots; median offset \
-             {:.4} mm, largest {:.4} mm.",
-            pv.spread, pv.knots, pv.median_offset, pv.largest_offset
-        );
-    }
     let branches = fit_branches(&planned, &skeleton)?;
     progress(skeleton.len(), skeleton.len());
     let reports: Vec<BranchReport> = planned.into_iter().map(|plan| plan.report).collect();
@@ -261,18 +244,9 @@ fn model_on(
         field: options.field,
         branches,
         camera,
-        notes: Some(notes),
+        notes: None,
     };
     let left_out = leave_out_invalid_sections(&mut scene)?;
-    if !left_out.is_empty()
-        && let Some(notes) = &mut scene.notes
-    {
-        let list: Vec<String> = left_out.iter().map(ToString::to_string).collect();
-        notes.push_str(&format!(
-            " Left out as the scene format does not allow them: {}.",
-            list.join("; ")
-        ));
-    }
     Ok(Model {
         scene,
         branches: reports,

@@ -10,8 +10,8 @@
 //! and each maximum starts a child branch. A branch ends at the boundary (no maximum with D
 //! above `min_radius`), where it leaves the volume, where it runs into a branch already
 //! traced (a loop), or where it turns back into itself (at the end of a lumen wider one way
-//! than the other, along a flat ridge of D). The raw points are then smoothed and resampled
-//! (see [`smooth`]).
+//! than the other, along a flat ridge of D). The raw points are smoothed and resampled
+//! next, by [`super::centerline`].
 
 use std::f64::consts::PI;
 
@@ -92,7 +92,27 @@ pub struct ProbedBranch {
     pub free_ends: [bool; 2],
 }
 
+/// An inscribed ball of the lumen: a point of a traced axis and D there, mm.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ball {
+    pub centre: DVec3,
+    pub radius: f64,
+}
+
+/// The inscribed balls along an axis: its points with their radii.
+fn balls<'a>(points: &'a [DVec3], radii: &'a [f64]) -> impl Iterator<Item = Ball> + 'a {
+    points
+        .iter()
+        .zip(radii)
+        .map(|(&centre, &radius)| Ball { centre, radius })
+}
+
 impl ProbedBranch {
+    /// The branch's inscribed balls, from its start to its end.
+    pub fn balls(&self) -> impl Iterator<Item = Ball> + '_ {
+        balls(&self.points, &self.radii)
+    }
+
     /// The median of the branch's radii, mm (`None` without points).
     pub fn median_radius(&self) -> Option<f64> {
         let mut radii = self.radii.clone();
@@ -418,7 +438,12 @@ pub fn add_missed(
     options: &ProbeOptions,
 ) -> Missed {
     let d0 = distance(seed).filter(|d| d.is_finite()).unwrap_or(0.0);
-    let alone = |p: DVec3, r: f64| Missed::Apart(vec![(p, r.max(options.min_radius))]);
+    let alone = |centre: DVec3, r: f64| {
+        Missed::Apart(vec![Ball {
+            centre,
+            radius: r.max(options.min_radius),
+        }])
+    };
     if d0 <= options.min_radius || branches.is_empty() {
         return alone(seed, d0);
     }
@@ -432,11 +457,7 @@ pub fn add_missed(
     let backward = back.map(|b| trace(distance, seed, r0, b, &directions, options, branches));
     let apart = || {
         let traced = std::iter::once(&forward).chain(&backward);
-        Missed::Apart(
-            traced
-                .flat_map(|t| t.points.iter().copied().zip(t.radii.iter().copied()))
-                .collect(),
-        )
+        Missed::Apart(traced.flat_map(|t| balls(&t.points, &t.radii)).collect())
     };
     // Points and radii from the end that met a branch to the other end.
     let (mut points, mut radii, far_free) = match &backward {
@@ -502,109 +523,15 @@ pub fn add_missed(
     Missed::Joined
 }
 
-/// `branches` without their spurs: a child that ends free before it reaches the sphere that
-/// saw it leave, `divide_sphere` times the radius where it starts, is a shallow remnant of
-/// its parent's lumen, not a vessel (noise on a crescent's flat ridge of D shows the probe's
-/// wide sphere two maxima, and the shorter ran out at 1.25 radii). Each spur is removed;
-/// where one child is left at its division, that child is joined to its parent (at the
-/// parent's end, or reversed before the root's start), and where none is, the parent ends
-/// free there. Parents are renumbered; every child still starts at its parent's end or at
-/// the root's start.
-pub fn prune_spurs(branches: &mut Vec<ProbedBranch>, divide_sphere: f64) {
-    let length = |b: &ProbedBranch| {
-        b.points
-            .windows(2)
-            .map(|w| w[0].distance(w[1]))
-            .sum::<f64>()
-    };
-    let leaf = |branches: &[ProbedBranch], i: usize| branches.iter().all(|c| c.parent != Some(i));
-    while let Some(spur) = (0..branches.len()).find(|&i| {
-        let b = &branches[i];
-        b.parent.is_some()
-            && b.free_ends[1]
-            && leaf(branches, i)
-            && b.radii
-                .first()
-                .is_some_and(|&r| length(b) < divide_sphere * r)
-    }) {
-        let Some(parent) = branches[spur].parent else {
-            return;
-        };
-        let at_end = hangs_at_end(&branches[parent], &branches[spur]);
-        remove_branch(branches, spur);
-        let parent = if parent > spur { parent - 1 } else { parent };
-        let siblings: Vec<usize> = (0..branches.len())
-            .filter(|&c| {
-                branches[c].parent == Some(parent)
-                    && hangs_at_end(&branches[parent], &branches[c]) == at_end
-            })
-            .collect();
-        let end = usize::from(at_end);
-        match siblings[..] {
-            [] => branches[parent].free_ends[end] = true,
-            [only] => join_child(branches, parent, only, at_end),
-            _ => {}
-        }
-    }
-}
-
-/// Whether `child` starts at `parent`'s end rather than at its start (the root's way back).
-fn hangs_at_end(parent: &ProbedBranch, child: &ProbedBranch) -> bool {
-    match (
-        child.points.first(),
-        parent.points.first(),
-        parent.points.last(),
-    ) {
-        (Some(&c), Some(&first), Some(&last)) => c.distance(last) <= c.distance(first),
-        _ => true,
-    }
-}
-
-/// Removes branch `index`, its children's parents and the later branches' indices moved.
-fn remove_branch(branches: &mut Vec<ProbedBranch>, index: usize) {
-    branches.remove(index);
-    for b in branches.iter_mut() {
-        b.parent = match b.parent {
-            Some(p) if p == index => None,
-            Some(p) if p > index => Some(p - 1),
-            other => other,
-        };
-    }
-}
-
-/// Joins `child`, the only one left at its division, to `parent`: its points after the
-/// junction follow the parent's end, or, at the root's start, precede it reversed; its
-/// children become the parent's.
-fn join_child(branches: &mut Vec<ProbedBranch>, parent: usize, child: usize, at_end: bool) {
-    let c = branches[child].clone();
-    let p = &mut branches[parent];
-    if at_end {
-        p.points.extend(c.points.iter().skip(1));
-        p.radii.extend(c.radii.iter().skip(1));
-        p.free_ends[1] = c.free_ends[1];
-    } else {
-        let mut points: Vec<DVec3> = c.points.iter().rev().copied().collect();
-        let mut radii: Vec<f64> = c.radii.iter().rev().copied().collect();
-        points.extend(p.points.iter().skip(1));
-        radii.extend(p.radii.iter().skip(1));
-        (p.points, p.radii) = (points, radii);
-        p.free_ends[0] = c.free_ends[1];
-    }
-    for b in branches.iter_mut().filter(|b| b.parent == Some(child)) {
-        b.parent = Some(parent);
-    }
-    remove_branch(branches, child);
-}
-
 /// What [`add_missed`] made of its seed.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Missed {
     /// The vessel through it joined a branch and was added.
     Joined,
     /// It is in a lumen that meets no branch (a vessel of its own), or in none that leads
-    /// anywhere: the inscribed balls (centre, radius) of what was traced from it, at least
-    /// its own, which the search for passed-by vessels then leaves out.
-    Apart(Vec<(DVec3, f64)>),
+    /// anywhere: the inscribed balls of what was traced from it, at least its own, which the
+    /// search for passed-by vessels then leaves out.
+    Apart(Vec<Ball>),
 }
 
 /// The branch and point index of `branches`' point nearest to `p`.
@@ -950,25 +877,4 @@ fn met(branches: &[ProbedBranch], p: DVec3, start: DVec3, clear: f64) -> bool {
             .zip(&b.radii)
             .any(|(q, r)| q.distance(start) > clear && q.distance(p) < *r)
     })
-}
-
-/// A branch's raw points smoothed and resampled: `iterations` of Laplacian smoothing (each
-/// interior point moved halfway to its neighbours' mean; the ends fixed), then points every
-/// `spacing` mm along the interpolating C^2 spline through them. Noise of the probe's steps
-/// (a fraction of a voxel) averages out; the vessel's own bends, many steps long, stay.
-pub fn smooth(points: &[DVec3], iterations: usize, spacing: f64) -> Vec<DVec3> {
-    let mut p = points.to_vec();
-    for _ in 0..iterations {
-        let q = p.clone();
-        for i in 1..p.len().saturating_sub(1) {
-            p[i] = 0.5 * q[i] + 0.25 * (q[i - 1] + q[i + 1]);
-        }
-    }
-    let Ok(line) = crate::geometry::Centerline::new(&p) else {
-        return p;
-    };
-    let n = (line.length() / spacing).ceil().max(1.0) as usize;
-    (0..=n)
-        .map(|i| line.point(line.length() * i as f64 / n as f64))
-        .collect()
 }

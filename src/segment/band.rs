@@ -94,9 +94,9 @@ impl Frozen {
     pub fn outside_roi(volume: &Volume, roi: Roi) -> Result<Frozen, SegmentError> {
         if !(roi.min.is_finite() && roi.max.is_finite() && roi.min.cmple(roi.max).all()) {
             return Err(SegmentError::Parameters(format!(
-                "the region of interest {:?}..{:?} is not a box (each minimum at most its maximum)",
-                roi.min.to_array(),
-                roi.max.to_array()
+                "the region of interest ({:.2}, {:.2}, {:.2}) to ({:.2}, {:.2}, {:.2}) mm is not a \
+                 box (each minimum at most its maximum)",
+                roi.min.x, roi.min.y, roi.min.z, roi.max.x, roi.max.y, roi.max.z
             )));
         }
         let grid = Grid::of(volume);

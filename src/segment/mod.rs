@@ -179,7 +179,11 @@ pub enum SegmentError {
     Intensity(#[from] normalise::IntensityError),
     #[error("the image has an empty axis ({}x{}x{})", .0[0], .0[1], .0[2])]
     Empty([usize; 3]),
-    #[error("the region of interest {min:?}..{max:?} holds no voxel of the image")]
+    #[error(
+        "the region of interest ({:.2}, {:.2}, {:.2}) to ({:.2}, {:.2}, {:.2}) mm holds no \
+         voxel of the image",
+        min[0], min[1], min[2], max[0], max[1], max[2]
+    )]
     EmptyRoi { min: [f64; 3], max: [f64; 3] },
     #[error("seed {n} at ({x:.2}, {y:.2}, {z:.2}) mm lies outside the region of interest")]
     SeedOutsideRoi { n: usize, x: f64, y: f64, z: f64 },

@@ -2,10 +2,10 @@
 //! distance fields of known axes.
 
 use angioscope::geometry::Frame;
+use angioscope::reconstruct::centerline::smooth;
 use angioscope::reconstruct::contour::section_contour;
-use angioscope::reconstruct::probe::{
-    ProbeOptions, ProbedBranch, probe_skeleton, prune_spurs, smooth,
-};
+use angioscope::reconstruct::probe::{ProbeOptions, ProbedBranch, probe_skeleton};
+use angioscope::reconstruct::skeleton::prune_spurs;
 use glam::{DVec2, DVec3};
 
 /// The distance from `p` to the segment a-b.
@@ -336,15 +336,7 @@ fn compare_reconstruction(
     use angioscope::reconstruct::model::{ModelOptions, model};
     let truth_field = VesselField::new(truth).unwrap();
     let options = ModelOptions::for_voxel(voxel);
-    let built = model(
-        distance,
-        fractions,
-        name,
-        String::new(),
-        &options,
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let built = model(distance, fractions, name, &options, &mut |_, _| {}).unwrap();
     let scene = built.scene;
     let field = VesselField::new(&scene).unwrap();
     let (mut worst_area, mut compared, mut distances) = (0.0f64, 0, Vec::new());
@@ -548,7 +540,7 @@ fn a_crescent_lumen_is_reconstructed_along_a_straight_centreline() {
     // and 1.0% with noise and blur (8.5% and 68% with the probe's zig-zag and turns), the
     // centreline at most 0.1 and 12 degrees off the axis (60 clean while its ends hooked).
     // With noise, the wide sphere sees two maxima on the flat ridge 30 mm along: the spur
-    // it starts ends within 1.25 radii and is pruned (probe::prune_spurs; 46.6% and three
+    // it starts ends within 1.25 radii and is pruned (skeleton::prune_spurs; 46.6% and three
     // branches without).
     assert_flat_ridge("crescent", &imaging(0.0, 0.0), 0.03);
     assert_flat_ridge("crescent", &imaging(0.05, 0.2), 0.03);
@@ -592,7 +584,6 @@ fn a_vessel_of_its_own_does_not_stop_the_search_for_passed_by_ones() {
         &distance,
         Some(&volume),
         "carotid",
-        String::new(),
         &options,
         &mut |_, _| {},
     )
