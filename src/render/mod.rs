@@ -10,7 +10,6 @@ mod gpu;
 mod image;
 mod lines;
 mod pack;
-mod reference;
 pub mod shaders;
 mod tint;
 mod view;
@@ -21,7 +20,6 @@ pub use gpu::{Gpu, GpuError};
 pub use image::{encode_png, save_png};
 pub use lines::{ARROW, ROUTE, SKELETON};
 pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField};
-pub use reference::{REFERENCE_STEP, reference_hit};
 pub use tint::{
     AreaTint, NO_STENOSIS, TINT_STOPS, TintSection, WallColour, area_tint, tint_colour,
 };

@@ -7,6 +7,7 @@ mod common;
 
 mod gpu_parity;
 mod record;
+mod reference;
 mod render;
 mod tint;
 mod window;

@@ -3,11 +3,11 @@
 //! lumens, and the images themselves (not blank, the overview's arrow where the camera is).
 
 use crate::common;
+use crate::reference::{REFERENCE_STEP, reference_hit};
 
 use angioscope::field::VesselField;
 use angioscope::render::{
-    ARROW, Camera, Frame, Gpu, MISS, Marching, REFERENCE_STEP, Renderer, Shot, Targets, UNFINISHED,
-    ViewKind, reference_hit,
+    ARROW, Camera, Frame, Gpu, MISS, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind,
 };
 use angioscope::scene::Scene;
 use glam::DVec3;

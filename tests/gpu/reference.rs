@@ -2,9 +2,8 @@
 //! steps along the ray, then bisection, with none of the bounds or the grid that the marching
 //! under test relies on (F through the support-box index, which is exactly F by brute force).
 
+use angioscope::field::VesselField;
 use glam::DVec3;
-
-use crate::field::VesselField;
 
 /// Step of [`reference_hit`], mm: finer than any wall the tests build (0.3 mm) by 15x.
 pub const REFERENCE_STEP: f64 = 0.02;
