@@ -4,10 +4,11 @@
 use glam::DVec2;
 
 use super::Kernel;
+use super::work::Tally;
 
 /// S(x, y) of `polygon` (CCW, section-local mm) with kernel width `delta`.
 pub fn section_field(kernel: &Kernel, polygon: &[DVec2], delta: f64, at: DVec2) -> f64 {
-    polygon_sum::<false>(kernel, polygon, delta, at).0
+    polygon_sum::<false>(kernel, polygon, delta, at, &mut ()).0
 }
 
 /// S(x, y) and its gradient (dS/dx, dS/dy), both exact: the derivatives are the same
@@ -19,7 +20,7 @@ pub fn section_field_grad(
     delta: f64,
     at: DVec2,
 ) -> (f64, DVec2) {
-    polygon_sum::<true>(kernel, polygon, delta, at)
+    polygon_sum::<true>(kernel, polygon, delta, at, &mut ())
 }
 
 /// The bound on |grad S| of field-math.md section 7: 2 sqrt(2) c_m / delta.
@@ -29,11 +30,13 @@ pub fn section_field_lipschitz(kernel: &Kernel, delta: f64) -> f64 {
 
 /// Sums the edge terms in coordinates centred on `at` and scaled by 1/delta, where the
 /// kernel has unit width: S = sum_e sigma_e integral K(X) H(L_e(X)) dX over X in [-1, 1].
-fn polygon_sum<const GRAD: bool>(
+/// `tally` counts the edges and pieces ([`Tally`]).
+pub(super) fn polygon_sum<const GRAD: bool>(
     kernel: &Kernel,
     polygon: &[DVec2],
     delta: f64,
     at: DVec2,
+    tally: &mut impl Tally,
 ) -> (f64, DVec2) {
     let inv = 1.0 / delta;
     let window = kernel_window(at.x, delta);
@@ -42,6 +45,7 @@ fn polygon_sum<const GRAD: bool>(
     let Some(&last) = polygon.last() else {
         return (0.0, DVec2::ZERO);
     };
+    tally.edges(polygon.len());
     // Edges from the closing one (last -> first) on, carrying the previous vertex: the
     // shader's order, which avoids an integer modulo per edge.
     let previous = std::iter::once(last).chain(polygon.iter().copied());
@@ -51,7 +55,7 @@ fn polygon_sum<const GRAD: bool>(
         }
         let a = (p - at) * inv;
         let b = (q - at) * inv;
-        let (s, g) = edge_term::<GRAD>(kernel, a, b);
+        let (s, g) = edge_term::<GRAD>(kernel, a, b, tally);
         value += s;
         grad += g;
     }
@@ -153,20 +157,28 @@ impl EdgePieces {
 /// One edge's signed term of S in unit-width coordinates, and (when `GRAD`) the integrals
 /// (sum of K' H, sum of K K) whose negatives over delta are dS/dx and dS/dy.
 #[inline]
-fn edge_term<const GRAD: bool>(kernel: &Kernel, a: DVec2, b: DVec2) -> (f64, DVec2) {
+fn edge_term<const GRAD: bool>(
+    kernel: &Kernel,
+    a: DVec2,
+    b: DVec2,
+    tally: &mut impl Tally,
+) -> (f64, DVec2) {
     let Some(edge) = EdgePieces::new(a, b) else {
         return (0.0, DVec2::ZERO);
     };
+    tally.edge_in_window();
     let mut value = 0.0;
     let mut grad = DVec2::ZERO;
     edge.for_each(|x1, x2, piece| match piece {
         Piece::Above => {
+            tally.piece(false);
             value += kernel.h(x2) - kernel.h(x1);
             if GRAD {
                 grad.x += kernel.k(x2) - kernel.k(x1);
             }
         }
         Piece::Band => {
+            tally.piece(true);
             let line = |x| edge.line(x);
             value += kernel.integrate(x1, x2, |x| kernel.k(x) * kernel.h(line(x)));
             if GRAD {
@@ -177,47 +189,4 @@ fn edge_term<const GRAD: bool>(kernel: &Kernel, a: DVec2, b: DVec2) -> (f64, DVe
         Piece::Below => {}
     });
     (edge.sigma * value, edge.sigma * grad)
-}
-
-/// The work of one evaluation of S: how many edges, how many of them overlap the kernel's
-/// window, and how many pieces were closed-form or quadrature. For benchmarks and the
-/// per-pixel cost of rendering.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct SectionWork {
-    pub edges: usize,
-    pub edges_in_window: usize,
-    pub closed_form_pieces: usize,
-    pub quadrature_pieces: usize,
-}
-
-impl std::ops::AddAssign for SectionWork {
-    fn add_assign(&mut self, o: SectionWork) {
-        self.edges += o.edges;
-        self.edges_in_window += o.edges_in_window;
-        self.closed_form_pieces += o.closed_form_pieces;
-        self.quadrature_pieces += o.quadrature_pieces;
-    }
-}
-
-/// What [`section_field`] at `at` does, counted.
-pub fn section_work(polygon: &[DVec2], delta: f64, at: DVec2) -> SectionWork {
-    let inv = 1.0 / delta;
-    let n = polygon.len();
-    let mut work = SectionWork {
-        edges: n,
-        ..SectionWork::default()
-    };
-    for k in 0..n {
-        let a = (polygon[k] - at) * inv;
-        let b = (polygon[(k + 1) % n] - at) * inv;
-        if let Some(edge) = EdgePieces::new(a, b) {
-            work.edges_in_window += 1;
-            edge.for_each(|_, _, piece| match piece {
-                Piece::Above => work.closed_form_pieces += 1,
-                Piece::Band => work.quadrature_pieces += 1,
-                Piece::Below => {}
-            });
-        }
-    }
-    work
 }

@@ -6,10 +6,11 @@ use std::ops::Range;
 
 use glam::{DVec2, DVec3};
 
+use super::section::polygon_sum;
+use super::work::{EvalWork, Tally};
 use super::{
-    Aabb, Kernel, Placement, SectionIndex, SectionWork, psp_weight, psp_weight_grad,
-    psp_weight_lipschitz, section_field, section_field_grad, section_field_lipschitz, section_work,
-    smooth_max, smooth_max_grad,
+    Aabb, Kernel, Placement, SectionIndex, psp_weight, psp_weight_grad, psp_weight_lipschitz,
+    section_field_lipschitz, smooth_max, smooth_max_grad,
 };
 use crate::scene::Scene;
 
@@ -48,37 +49,6 @@ impl PlacedSection {
     #[inline]
     pub fn supports(&self, local: DVec3) -> bool {
         local.cmpge(self.local_min).all() && local.cmple(self.local_max).all()
-    }
-}
-
-/// What one evaluation of F at a point does, counted (see [`VesselField::work`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct EvalWork {
-    /// Sections the index offered (their box test ran).
-    pub candidates: usize,
-    /// Sections whose box contains the point: their W and S were evaluated.
-    pub active_sections: usize,
-    pub active_branches: usize,
-    /// The section fields' edge work, summed.
-    pub section: SectionWork,
-}
-
-impl EvalWork {
-    /// Floating-point operations of the value path (`VesselField::value`), counted by hand
-    /// from the code for m = 2: 18 per candidate (world to local), 25 per active section
-    /// (the weight, two H_m, and the product), 1 per edge (its window test), 19 more per
-    /// edge in the kernel's window (two vertices to unit-width coordinates, slope, band cuts,
-    /// the sum), 5 per piece (its midpoint test) plus 20 for a closed-form piece (two H_m) or
-    /// 110 for a quadrature piece (5 nodes of K_m H_m), and 8 per smooth maximum.
-    pub fn flops(&self) -> usize {
-        let w = &self.section;
-        18 * self.candidates
-            + 25 * self.active_sections
-            + w.edges
-            + 19 * w.edges_in_window
-            + 25 * w.closed_form_pieces
-            + 115 * w.quadrature_pieces
-            + 8 * self.active_branches.saturating_sub(1)
     }
 }
 
@@ -203,8 +173,8 @@ impl VesselField {
     /// F(p) (field-math.md section 6), visiting only the indexed candidates of p.
     #[inline]
     pub fn value(&self, p: DVec3) -> f64 {
-        self.fold::<false>(self.index.candidates(p).iter().map(|&i| i as usize), p)
-            .0
+        let ids = self.index.candidates(p).iter().map(|&i| i as usize);
+        self.fold::<false>(ids, p, &mut ()).0
     }
 
     /// F(p) and grad F(p), exact up to rounding (every piece is differentiated
@@ -213,43 +183,22 @@ impl VesselField {
     /// there is that of the side p is on.
     #[inline]
     pub fn value_grad(&self, p: DVec3) -> (f64, DVec3) {
-        self.fold::<true>(self.index.candidates(p).iter().map(|&i| i as usize), p)
+        let ids = self.index.candidates(p).iter().map(|&i| i as usize);
+        self.fold::<true>(ids, p, &mut ())
     }
 
-    /// What [`VesselField::value`] at p does, counted: for benchmarks (flops per evaluation)
-    /// and for the per-pixel work of rendering.
+    /// What [`VesselField::value`] at p does, counted by the same evaluation ([`Tally`]):
+    /// for benchmarks (flops per evaluation) and for the per-pixel work of rendering.
     pub fn work(&self, p: DVec3) -> EvalWork {
-        let candidates = self.index.candidates(p);
-        let mut work = EvalWork {
-            candidates: candidates.len(),
-            ..EvalWork::default()
-        };
-        let mut last_branch = None;
-        for &id in candidates {
-            let s = &self.sections[id as usize];
-            let local = s.placement.local(p);
-            if !s.supports(local) {
-                continue;
-            }
-            work.active_sections += 1;
-            if last_branch != Some(s.branch) {
-                work.active_branches += 1;
-                last_branch = Some(s.branch);
-            }
-            if psp_weight(&self.kernel, s.extent, s.falloff, local.z) != 0.0 {
-                work.section += section_work(
-                    self.polygon(id as usize),
-                    s.smoothing,
-                    DVec2::new(local.x, local.y),
-                );
-            }
-        }
+        let mut work = EvalWork::default();
+        let ids = self.index.candidates(p).iter().map(|&i| i as usize);
+        self.fold::<false>(ids, p, &mut work);
         work
     }
 
     /// F(p) by testing every section's box: the definition, for checking the index.
     pub fn value_brute_force(&self, p: DVec3) -> f64 {
-        self.fold::<false>(0..self.sections.len(), p).0
+        self.fold::<false>(0..self.sections.len(), p, &mut ()).0
     }
 
     /// f_j(p), the field of branch `branch` alone (field-math.md section 5); -h where it is
@@ -284,7 +233,7 @@ impl VesselField {
                 continue;
             }
             active = true;
-            let (term, g) = self.section_term::<GRAD>(id, local);
+            let (term, g) = self.section_term::<GRAD>(id, local, &mut ());
             sum += term;
             grad += g;
         }
@@ -293,7 +242,12 @@ impl VesselField {
 
     /// W_i(t_i) S_i(u_i, v_i) and its world gradient, for a point inside the section's box.
     #[inline]
-    fn section_term<const GRAD: bool>(&self, id: usize, local: DVec3) -> (f64, DVec3) {
+    fn section_term<const GRAD: bool>(
+        &self,
+        id: usize,
+        local: DVec3,
+        tally: &mut impl Tally,
+    ) -> (f64, DVec3) {
         let s = &self.sections[id];
         let poly = &self.vertices[s.vertices.clone()];
         let uv = DVec2::new(local.x, local.y);
@@ -303,7 +257,7 @@ impl VesselField {
                 return (0.0, DVec3::ZERO);
             }
             return (
-                w * section_field(&self.kernel, poly, s.smoothing, uv),
+                w * polygon_sum::<false>(&self.kernel, poly, s.smoothing, uv, tally).0,
                 DVec3::ZERO,
             );
         }
@@ -311,7 +265,7 @@ impl VesselField {
         if w == 0.0 && dw == 0.0 {
             return (0.0, DVec3::ZERO);
         }
-        let (sv, sg) = section_field_grad(&self.kernel, poly, s.smoothing, uv);
+        let (sv, sg) = polygon_sum::<true>(&self.kernel, poly, s.smoothing, uv, tally);
         let pl = &s.placement;
         let grad = dw * sv * pl.tangent + w * (sg.x * pl.normal + sg.y * pl.binormal);
         (w * sv, grad)
@@ -319,7 +273,13 @@ impl VesselField {
 
     /// The union over active branches, in file order, of the sections `ids` (ascending,
     /// so each branch's sections come together).
-    fn fold<const GRAD: bool>(&self, ids: impl Iterator<Item = usize>, p: DVec3) -> (f64, DVec3) {
+    /// `tally` counts what the evaluation does ([`Tally`]).
+    fn fold<const GRAD: bool>(
+        &self,
+        ids: impl Iterator<Item = usize>,
+        p: DVec3,
+        tally: &mut impl Tally,
+    ) -> (f64, DVec3) {
         let mut union: Option<(f64, DVec3)> = None;
         let mut unite = |f: f64, g: DVec3| {
             union = Some(match union {
@@ -334,18 +294,21 @@ impl VesselField {
         // The branch being summed: (branch, sum of terms, gradient), once active.
         let mut open: Option<(usize, f64, DVec3)> = None;
         for id in ids {
+            tally.candidate();
             let s = &self.sections[id];
             let local = s.placement.local(p);
             if !s.supports(local) {
                 continue;
             }
-            let (term, g) = self.section_term::<GRAD>(id, local);
+            tally.active_section();
+            let (term, g) = self.section_term::<GRAD>(id, local, tally);
             match &mut open {
                 Some((b, sum, grad)) if *b == s.branch => {
                     *sum += term;
                     *grad += g;
                 }
                 _ => {
+                    tally.active_branch();
                     if let Some((_, sum, grad)) = open {
                         unite(sum - self.level, grad);
                     }
