@@ -40,8 +40,9 @@ pub struct Sampling {
     /// Section smoothing delta_i as a fraction of the local lumen feature.
     pub smoothing: f64,
     /// Falloff delta_t as a fraction of the knot spacing. 0.9 makes the blend of sections
-    /// reproduce a linearly varying lumen almost exactly (ripple 0.4% of the change per knot,
-    /// against 15% for 0.5, for m = 2); the in-place fit removes the blur it adds at knots.
+    /// reproduce a linearly varying lumen almost exactly, where a short falloff steps from
+    /// knot to knot; the in-place fit removes the blur it adds at knots (figures:
+    /// docs/reconstruction.md, "Section falloff").
     pub falloff: f64,
     /// Polygon edge length as a multiple of the smoothing.
     pub edge: f64,

@@ -7,11 +7,10 @@
 //! integrates it. The integral is taken over 3 x 3 x 3 subcells, each cut exactly by F's
 //! tangent plane at its centre ([`cube_fraction`]): within a subcell a sixth of a 0.5 mm
 //! voxel wide, a wall of 1 mm radius departs from its plane by a thousandth of a millimetre.
-//! On the carotid phantom's partial voxels the fractions are 0.0013 from a count on 24 x 24 x
-//! 24 points on average (tests/cpu/phantom_image.rs). A count of 27 samples, which this replaced,
-//! was 0.028 out on average and 0.15 at worst: steps of 1/27 that follow the grid, which
-//! the reconstruction's edge fit then read as wall (the carotid's throat came out 3.3% large
-//! in area; 2.3% from this integral with nothing else changed).
+//! The voxel is not imaged by counting sample points inside it: a count's fractions come in
+//! steps that follow the grid, which the reconstruction's edge fit reads as wall. (Figures,
+//! and the check against a fine count in tests/cpu/phantom_image.rs: docs/reconstruction.md,
+//! "Phantom images".)
 //!
 //! Only the voxels near the wall are integrated: the grid is visited in bricks of 8 x 8 x 8
 //! voxels, halved until [`region_bound`] proves that F keeps one sign over every point of a

@@ -14,24 +14,24 @@ use crate::geometry::{Centerline, Frame, any_normal};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Smoothing {
     /// Laplacian passes over the probe's points amounting to a Gaussian of this fraction of
-    /// the branch's median radius. A whole radius: a child
-    /// leaves its parent's axis at the division point, and a sharper turn there tilts its
-    /// knots' planes against each other by more than their spacing across the merged lumen
-    /// (the vmtk iliacs' first knots turned 9 to 11 degrees in 1.5 mm at 6 mm from the axis),
-    /// which breaks the PSP weights' partition of unity into ridges. Half a radius left the
-    /// vmtk aorta's AUMC at 0.124 per mm, above vmtk's 0.119; one and a half straightened the
-    /// stenosis phantom's eccentric lesion off its lumen.
+    /// the branch's median radius. A whole radius: a child leaves its parent's axis at the
+    /// division point, and a sharper turn there tilts its first knots' planes against each
+    /// other by more than their spacing across the merged lumen, which breaks the PSP
+    /// weights' partition of unity into ridges; much more smoothing straightens the line
+    /// through an eccentric lesion, off its lumen (figures: docs/reconstruction.md,
+    /// "Centreline smoothing").
     pub fraction: f64,
     /// ... and more where D's ridge is flat (`straightest`): the smoothing is doubled, at
     /// most `straightening` times, while every point of the smoother centreline is at most
     /// `depth_loss` voxels (the smallest side) shallower than the `fraction` one.
     /// A crescent's medial surface is a ridge of D as deep all along its arc (to the
     /// distance map's own error, about a fifth of a voxel), and the probe's maxima zig-zag
-    /// across it from step to step (the crescent phantom's centreline tilted its planes by
-    /// 25 degrees either way, and its area was 8.5% out); a bend or an eccentric lesion is
-    /// deeper on its axis than off it and keeps the lighter smoothing (a fifth of the median
-    /// radius instead of 0.3 voxel let the noisy stenosis phantom's lesion flanks go from
-    /// 2.8% to 3.8%, and the vmtk aorta's AUMC above vmtk's).
+    /// across it from step to step, tilting the sections' planes either way; a bend or an
+    /// eccentric lesion is deeper on its axis than off it and keeps the lighter smoothing.
+    /// The loss is counted in voxels, not radii: the flatness it tests for is the map's
+    /// error, whatever the vessel's size, and a loss in radii exceeds that error on any
+    /// vessel a few voxels wide, so that lesions and bends pass too and are straightened off
+    /// their axes (figures: docs/reconstruction.md, "Centreline smoothing").
     pub straightening: usize,
     pub depth_loss: f64,
 }
@@ -72,8 +72,8 @@ pub fn probed_centerline(
 /// the probe's own faults), and its free ends run on to the lumen's (`run_on`). vmtk's
 /// lines, traced through a Voronoi diagram, kink by a few degrees from point to point;
 /// sections along them tilt against each other and the PSP weights' partition of unity
-/// breaks (vmtk's aorta along its own unsmoothed lines: dips of 25% in area on a healthy
-/// aorta, surface 95th percentile 1.8 mm from vmtk's).
+/// breaks, which dips the area on a healthy vessel (figures: docs/reconstruction.md,
+/// "Given centrelines").
 pub fn given_centerline(
     d: &DistanceAt<'_>,
     given: &ProbedBranch,
@@ -102,7 +102,8 @@ pub fn given_centerline(
 /// along its heading over the last `reach` mm, in steps of its spacing while D stays above
 /// `min_radius`: to where the lumen (or the image) ends, as the probe's traces run out.
 /// vmtk's lines stop at the centre of an outlet's last Voronoi ball, short of the
-/// segmentation's end (vmtk's aorta: 3 to 7 mm, and 7% of its surface beyond them).
+/// segmentation's end, so the model would close short of the lumen's (figures:
+/// docs/reconstruction.md, "Given centrelines").
 fn run_on(d: &DistanceAt<'_>, line: &mut Vec<DVec3>, end: usize, reach: f64, min_radius: f64) {
     if end == 0 {
         line.reverse();
@@ -233,8 +234,8 @@ const HOOK_REACH: f64 = 4.0;
 /// weights' partition of unity breaks. No vessel bends so; a probe does, at the end of a
 /// lumen wider one way than the other (a crescent, an ellipse), where D's ridge runs on
 /// sideways along the end's face and the probe with it, into a horn. The sections' planes
-/// there lie along the vessel and their weights reach over its whole width (the crescent
-/// phantom's area was 2 to 5% out up to 12 mm from its ends).
+/// there lie along the vessel and their weights reach over its whole width, which puts the
+/// area out along the tube near the end (figures: docs/reconstruction.md, "Free ends").
 fn unhook_free_ends(
     d: &DistanceAt<'_>,
     points: &mut Vec<DVec3>,

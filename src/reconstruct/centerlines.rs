@@ -29,8 +29,8 @@ use super::probe::ProbedBranch;
 
 /// Points of a line within this fraction of the local radius of the tree's lines are on them.
 /// vmtk's lines share their points exactly up to a division; a line that runs beside another
-/// more than a twentieth of the radius away has parted from it (vmtk's aorta: the iliac lines
-/// are 0.39 mm apart, 0.06 of the radius, 1.2 mm after their last shared point).
+/// more than a twentieth of the radius away has parted from it, as two daughters' lines have
+/// soon after their division (figures: docs/reconstruction.md, "Given centrelines").
 pub const SHARED: f64 = 0.05;
 
 /// A line leaves from a branch's end rather than splitting it when the branch's rest beyond

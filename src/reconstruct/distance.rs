@@ -34,8 +34,6 @@
 //! - Where the mask samples a surface S (a voxel is inside when its centre is), S crosses each
 //!   crossing edge within ha / 2 of its midpoint, so |s(v)| ≥ dist(v, S) − max(h) / 2. A mask
 //!   cannot tell where S lies between two centres, so errors up to ha / 2 are its own.
-//!   Measured on a ball of radius 8 mm at spacing 0.88 × 0.88 × 1.5 mm:
-//!   |s − sd_S| ≤ 0.735 mm (0.49 of the largest spacing).
 //!
 //! Level set: the boundary S is that of the inside of φh, and C lies on it. Every point of S
 //! lies in a grid cell that holds a crossing (a trilinear function takes its extremes at its
@@ -45,16 +43,16 @@
 //! S along the previous step, ν v's height over the plane), and projects back onto S along
 //! the interpolated central-difference gradient. |s(v)| is the least of d_C and the
 //! distances to the points of S they visit. Hence always
-//! dist(v, S) ≤ |s(v)| ≤ d_C ≤ dist(v, S) + g (to 1e-5 mm). Measured:
+//! dist(v, S) ≤ |s(v)| ≤ d_C ≤ dist(v, S) + g (to 1e-5 mm). Within those bounds:
 //! - a planar level set is exact (up to the rounding of f32 values) wherever v's closest
 //!   point is in the hull of the voxel centres, the region the search keeps to;
-//! - a ball of radius 8 mm at 0.88 × 0.88 × 1.5 mm, given as its signed distance:
-//!   |s − sd_ball| ≤ 0.047 mm (0.053 of the smallest spacing) everywhere, nearly all of it S's
-//!   own departure from the sphere (trilinear interpolation shrinks a sphere by about
-//!   Σ ha² / 8R);
-//! - vmtk's aorta, whose level set bends at the voxel scale: the search is local, and one
-//!   from the nearest crossings of all 27 voxels around v finds points of S nearer by at most
-//!   0.24 mm, by over 0.05 mm at 34 of its 2.1 million voxels.
+//! - on a ball given as its signed distance the error is nearly all S's own departure from
+//!   the sphere (trilinear interpolation shrinks a sphere by about Σ ha² / 8R);
+//! - the search is local: where the level set bends at the voxel scale, S may have points
+//!   nearer to v than those reached from v's nearest crossing, which a search from the
+//!   nearest crossings of all 27 voxels around v finds.
+//!
+//! (Figures, masks' and level sets': docs/reconstruction.md, "The signed distance's error".)
 //!
 //! Signs: inside voxels are ≥ 0 (a mask's at least min(h) / 2), outside voxels ≤ 0.
 //!

@@ -128,7 +128,8 @@ pub const EDGE_BAND: f64 = 2.0;
 /// Knots whose fits set a knot's move: those within this many voxels (the largest side)
 /// along the branch, through which the quadratic of their moved walls' radii is fitted
 /// (or, without two on each side, the median of their offsets taken); their noise and the
-/// grid's phase under their planes differ, the lumen's size changes more slowly.
+/// grid's phase under their planes differ, the lumen's size changes more slowly (figures:
+/// docs/reconstruction.md, "Edge fit").
 pub const EDGE_WINDOW: f64 = 3.0;
 
 /// The scene of the vessel tree in `distance` (signed distance, mm, positive inside), named
@@ -331,12 +332,12 @@ fn leave_out_invalid_sections(scene: &mut Scene) -> Result<Vec<LeftOut>, ModelEr
 /// wall's equivalent radius is the least-squares quadratic's, at its s, through the moved
 /// walls of the fitted knots within [`EDGE_WINDOW`] ([`quadratic_at`]); any other knot,
 /// or one without two fitted knots either side, by the median offset of the fitted knots
-/// within the window (the nearest one's where none is). The median alone left each contour
-/// its own error: at the carotid phantom's lesion, knots a quarter of a voxel apart
-/// scattered by 1.5% in area about the wall, and the throat was 3.8% out (3.3% with the
-/// quadratic, 2.0% with noise and blur from 3.0%). Each knot's voxels are measured to the
-/// loft of its branch's clear knots' contours ([`EdgeSamples::new`]). `None`, and nothing
-/// moved, where no knot's edge can be fitted.
+/// within the window (the nearest one's where none is). The median offset alone leaves each
+/// contour its own error: knots a fraction of a voxel apart see the grid at different
+/// phases under their planes and scatter about the wall, while the lumen's size follows
+/// the quadratic (figures: docs/reconstruction.md, "Edge fit"). Each knot's voxels are
+/// measured to the loft of its branch's clear knots' contours ([`EdgeSamples::new`]).
+/// `None`, and nothing moved, where no knot's edge can be fitted.
 fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolume> {
     let coarsest = fractions.spacing.max_element();
     let (band, most) = (EDGE_BAND * coarsest, coarsest);
@@ -631,13 +632,11 @@ fn knot_spacing(
     // map's own error, independent between knots a voxel apart, and sections fitted exactly
     // through contours closer than that fit the error. The PSP blend of their alternating
     // sizes then ribs the wall, with a curvature that grows as the inverse square of the
-    // spacing (the vmtk aorta's iliacs, knots 0.9 mm apart in 1.5 mm slices: AUMC 0.34 1/mm
-    // against the reference's 0.12 near the division).
+    // spacing.
     // The floor gives way to half the coarsest side where, at the floor, the wall would move
     // by more than the whole smoothing between knots (a lesion's flank steeper than the
     // smoothing over a voxel): sections that far apart step the flank by more than the map's
-    // error (the carotid phantom's lesion flanks, slope 0.42 at 0.5 mm voxels: area 5.2% out,
-    // 2.9% with knots half a voxel apart; the vmtk iliacs' 0.27 at 1.5 mm moves 0.7 of it).
+    // error. (Figures: docs/reconstruction.md, "Knot spacing".)
     let floor = if slope * coarsest > options.section_smoothing * small {
         0.5 * coarsest
     } else {

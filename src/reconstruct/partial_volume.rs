@@ -7,8 +7,8 @@
 //! variance along each axis (Verbeek & van Vliet, "On the location error of curved edges in
 //! low-pass filtered 2-D and 3-D images", IEEE PAMI 16(7), 1994), and reading that level
 //! between voxel centres by interpolation of a ramp clamped at 0 and 1 adds as much again.
-//! At 0.5 mm voxels the tree phantom's 1 mm leaves came out 3% small from the distance
-//! map's contours, 4.7% with a 0.2 mm blur.
+//! So thin lumens, read at that level, come out small (figures: docs/reconstruction.md,
+//! "Edge fit").
 //!
 //! The voxels themselves say where the wall is. Near a contour, a voxel at signed distance d
 //! from it (positive inside) holds about Φ((d + δ − k σ² / 2) / σ): Φ the normal
@@ -21,12 +21,11 @@
 //! point-spread needs to be known, and the fit reads voxel values, not an interpolation of
 //! them. A mask or a level set (vmtk's), whose values are not fractions, is not refined.
 //!
-//! Measured (tests/cpu/partial_volume.rs, tests/cpu/reconstruct.rs): a contour 0.04 mm inside a 1 mm
-//! oblique cylinder's wall is fitted back to 0.002 mm on average, 0.005 mm at worst per
-//! plane (the grid's phase under each plane differs); contours on the wall of a waist of the
-//! carotid phantom's lesion shape, 1.75 voxels in radius at its throat, stay within 0.007 mm
-//! of it. The contours' own scatter between knots a fraction of a voxel apart
-//! ([`quadratic_at`]) is smoothed away by the model (`model::refine_edges`).
+//! Each knot's fit sees the grid at its own phase under the knot's plane, so fitted contours
+//! scatter about the wall from knot to knot; that scatter between knots a fraction of a
+//! voxel apart ([`quadratic_at`]) is smoothed away by the model (`model::refine_edges`).
+//! How closely the fit finds a wall: docs/reconstruction.md, "Edge fit" (measured by
+//! tests/cpu/partial_volume.rs and tests/cpu/reconstruct.rs).
 
 use glam::{DMat4, DVec2, DVec3, DVec4};
 use rayon::prelude::*;
@@ -155,10 +154,10 @@ const LOFT_REACH: usize = 4;
 /// knot's plane on, towards the side `x` lies on, the first two neighbouring planes that `x`
 /// lies between, and the distances to their contours weighted by how near `x` is to each
 /// plane (linear along the skeleton: a throat's curvature adds r'' h^2 / 8 between knots h
-/// apart, 0.003 mm at the carotid phantom's). `None` where a knot on the way has no contour
-/// of its own or the branch ends first. On a lumen whose centre moves along the skeleton (an
-/// eccentric lesion) the wall moves by other amounts on each side; the knot's contour moved
-/// by the mean radius's slope put the stenosis phantom's flanks 2.5% out, 1.2% with the loft.
+/// apart). `None` where a knot on the way has no contour of its own or the branch ends
+/// first. On a lumen whose centre moves along the skeleton (an eccentric lesion) the wall
+/// moves by other amounts on each side, which the knot's contour moved by the mean radius's
+/// slope misses and the loft follows (figures: docs/reconstruction.md, "Edge fit").
 pub fn loft_distance(wall: &Wall, index: usize, x: DVec3) -> Option<f64> {
     let (frame, contour) = (*wall.get(index)?)?;
     let mut along = (x - frame.point).dot(frame.tangent);
@@ -306,14 +305,13 @@ impl AxialShape {
 /// The [`AxialShape`] at each of a branch's knots, from their contours' areas `areas` at
 /// arc lengths `s` (increasing): the slope and second derivative of the least-squares cubic
 /// of the equivalent radius through the knots within `window` mm either side
-/// ([`local_polynomial`]), the default where fewer than two lie on either side. A cubic's
-/// slope is the lumen's to a hundredth on the stenosis phantom's flanks (over 1.5 mm either
-/// side), and its second derivative to a tenth. The boxcar means differenced over the window
-/// that came before it read the flanks' slope a third low: on a vessel along the grid, whose
-/// knots' voxels all lie in one slice up to a quarter of a voxel off the plane, that moved the
-/// fitted wall 0.03 mm out on one flank and in on the other (+3.1% and -1.6% in area). The
-/// slope serves [`EdgeSamples`] only where the loft has no neighbouring contour; the
-/// curvature serves the edge model's lag everywhere.
+/// ([`local_polynomial`]), the default where fewer than two lie on either side. A cubic
+/// follows a lesion's flank, where the slope changes within the window; means differenced
+/// over the window flatten it and read a flank's slope low, which on a vessel along the
+/// grid (its knots' voxels all in one slice, up to a quarter of a voxel off the plane) moves
+/// the fitted wall out on one flank and in on the other (figures: docs/reconstruction.md,
+/// "Edge fit"). The slope serves [`EdgeSamples`] only where the loft has no neighbouring
+/// contour; the curvature serves the edge model's lag everywhere.
 pub fn axial_shapes(s: &[f64], areas: &[f64], window: f64) -> Vec<AxialShape> {
     let points: Vec<(f64, f64)> = s
         .iter()
@@ -345,9 +343,9 @@ pub fn equivalent_radius(contour: &[DVec2]) -> (f64, f64) {
 
 /// The value at `at` of the least-squares quadratic through the `points` (s, value) within
 /// `window` of it ([`local_polynomial`]). A lumen's size along its skeleton is such a
-/// quadratic over a few voxels (a lesion's throat and flanks too: the carotid phantom's
-/// departs from it by 0.002 mm over 1.5 mm either side), while the contours of knots a
-/// fraction of a voxel apart scatter about it by the grid's phase under each plane.
+/// quadratic over a few voxels (a lesion's throat and flanks too), while the contours of
+/// knots a fraction of a voxel apart scatter about it by the grid's phase under each plane
+/// (figures: docs/reconstruction.md, "Edge fit").
 pub fn quadratic_at(points: &[(f64, f64)], at: f64, window: f64) -> Option<f64> {
     local_polynomial(points, at, window, 2).map(|c| c.x)
 }

@@ -762,24 +762,22 @@ fn centred(
 }
 
 /// How much further than its median radius a lumen reaches from the axis, at most, for
-/// [`straighten_free_ends`] to take it as round: the vmtk aorta's and iliacs' ends reach
-/// 1.22-1.24 median radii, the carotid phantom's up to 1.39, an ellipse of semi-axes 4 and 2
-/// mm 2.2 and the crescent phantom 6.
+/// [`straighten_free_ends`] to take it as round: above what round vessels' ends reach, below
+/// what an ellipse's or a crescent's do (figures: docs/reconstruction.md, "Free ends").
 const FLAT: f64 = 1.5;
 
 /// The last stretch of each free end of `points` (`step` mm apart) made straight, along
 /// the line the centred points held a further stretch before it. Near a free end D is the
 /// distance to the end's face and the normal plane cuts that face: the cross-section's
 /// centroid there is the part of the lumen in front of the face, off the axis, and following
-/// it would hook the centreline's end (the vmtk aorta's iliacs turned 20 to 60 degrees in
-/// their last few millimetres, and the sections' planes, turning with them, broke the PSP
-/// weights' partition of unity into rings). A tilted plane cuts the face as far from the end
-/// as the lumen reaches from its axis: the stretch is a median radius of `branch`, or, where
-/// the lumen is flat (the farthest point of its whole contour, [`whole_contour`], two median
-/// radii from the end, is more than [`FLAT`] median radii out), that reach. The noisy
-/// ellipse phantom's ends, 2.2 median radii wide, turned 48 degrees over their last 3 mm
-/// with a median radius's stretch. Points of the straight run where D is below 0 (outside
-/// the lumen; not where D is unknown, past the image's edge) are dropped.
+/// it would hook the centreline's end in its last few millimetres, and the sections'
+/// planes, turning with it, would break the PSP weights' partition of unity into rings. A tilted plane cuts the face as far from the end as the lumen reaches from
+/// its axis: the stretch is a median radius of `branch`, or, where the lumen is flat (the
+/// farthest point of its whole contour, [`whole_contour`], two median radii from the end,
+/// is more than [`FLAT`] median radii out), that reach, since a median radius's stretch
+/// leaves a flat lumen's end hooked (figures: docs/reconstruction.md, "Free ends"). Points
+/// of the straight run where D is below 0 (outside the lumen; not where D is unknown, past
+/// the image's edge) are dropped.
 fn straighten_free_ends(
     distance: &DistanceAt<'_>,
     points: &mut Vec<DVec3>,

@@ -163,8 +163,9 @@ fn voxel_centre(distance: &Volume, o: usize) -> DVec3 {
 
 /// `branches` without their spurs: a child that ends free before it reaches the sphere that
 /// saw it leave, `divide_sphere` times the radius where it starts, is a shallow remnant of
-/// its parent's lumen, not a vessel (noise on a crescent's flat ridge of D shows the probe's
-/// wide sphere two maxima, and the shorter ran out at 1.25 radii). Each spur is removed;
+/// its parent's lumen, not a vessel (noise on a crescent's flat ridge of D can show the
+/// probe's wide sphere two maxima where there is one vessel; figures:
+/// docs/reconstruction.md, "Free ends"). Each spur is removed;
 /// where one child is left at its division, that child is joined to its parent (at the
 /// parent's end, or reversed before the root's start), and where none is, the parent ends
 /// free there. Parents are renumbered; every child still starts at its parent's end or at

@@ -79,8 +79,8 @@ pub struct Parameters {
     /// Width of the Gaussian that smooths the image for the edge indicator g, in voxels of
     /// the smallest spacing. Under a voxel, so that a gap of one voxel between the lumen and a
     /// bright neighbour stays two edges with a ridge of g between them, not one smeared edge
-    /// that the geodesic term pulls the contour across (half a voxel: the crescent phantom's
-    /// Dice 0.948 at 1 voxel of 0.5 mm, 0.964 at half).
+    /// that the geodesic term pulls the contour across (figures: docs/segmentation.md, "The
+    /// model").
     pub edge_smoothing: f64,
     /// The gradient magnitude of the normalised image, per mm, at which g = 1/2:
     /// g = 1 / (1 + |grad (G * I)|^2 / edge^2), so c = 1 / edge^2.

@@ -2,12 +2,11 @@
 //! within a stated distance of F = 0 everywhere (README, "VTK, vmtk and Slicer out").
 //!
 //! A uniform grid fine enough for the tightest bend (a cap's rim, a junction's crease) is
-//! millions of triangles on a whole tree (the vmtk aorta at the default voxel: 985k). So the
-//! surface is polygonised on a coarse grid ([`coarse_voxel`]: the smallest section's radius
-//! over [`COARSE_DIVISIONS`], at most [`MAX_COARSE_VOXEL`]) and refined onto F = 0 as the
-//! fine mesh is
-//! ([`super::surface`]), then every triangle whose distance from F = 0 exceeds the target is
-//! split ([`adapt`]):
+//! millions of triangles on a whole tree (figures: docs/reconstruction.md, "Surface mesh").
+//! So the surface is polygonised on a coarse grid ([`coarse_voxel`]: the smallest section's
+//! radius over [`COARSE_DIVISIONS`], at most [`MAX_COARSE_VOXEL`]) and refined onto F = 0 as
+//! the fine mesh is ([`super::surface`]), then every triangle whose distance from F = 0
+//! exceeds the target is split ([`adapt`]):
 //!
 //! - a triangle's distance is the largest over its [`SAMPLES`] barycentric points (corners
 //!   excluded: they are on F = 0) of the length of the point's projection onto F = 0
@@ -35,10 +34,9 @@ use crate::field::VesselField;
 pub const MAX_DISTANCE: f64 = 0.02;
 /// The coarse grid's voxel is the smallest section's radius over this, at most
 /// [`MAX_COARSE_VOXEL`]: a vessel is then eight voxels across, enough for the signs at the
-/// grid's samples to give its topology. (At a third of the radius every phantom and the vmtk
-/// aorta still came out whole; at half of it, 1.7 mm on the aorta, triangles across the
-/// iliacs' crease had midpoints projected onto another sheet of the wall, and the area grew
-/// by 2%.)
+/// grid's samples to give its topology. On a coarser grid, triangles across a junction's
+/// crease can have their midpoints projected onto another sheet of the wall (figures:
+/// docs/reconstruction.md, "Surface mesh").
 pub const COARSE_DIVISIONS: f64 = 4.0;
 /// The coarse grid's largest voxel, mm.
 pub const MAX_COARSE_VOXEL: f64 = 1.0;
@@ -276,8 +274,8 @@ fn folded(mesh: &TriangleMesh, t: [u32; 3]) -> bool {
 /// Mends folded triangles by flipping an edge: a folded triangle (a, b, c) and its neighbour
 /// (b, a, d) across one of its edges become (a, d, c) and (b, c, d) where neither is folded,
 /// the edge c-d is new (the surface stays a manifold) and both are within `target` of F = 0.
-/// Returns how many flips were made. Marching tetrahedra leave such slivers on the fine mesh
-/// too (tens among the carotid's 619k triangles); a coarse grid leaves more.
+/// Returns how many flips were made. Marching tetrahedra leave a few such slivers on the fine
+/// mesh too; a coarse grid leaves more (figures: docs/reconstruction.md, "Surface mesh").
 fn unfold(field: &VesselField, mesh: &mut TriangleMesh, target: f64) -> usize {
     let mut flips = 0;
     for _ in 0..4 {

@@ -19,8 +19,9 @@
 //!    samples at the ends of the edges the surface crosses (a few percent of the grid) are
 //!    evaluated in float64 and the vertices placed again from them: an edge that grazes the
 //!    wall has ends of nearly equal value, where float32's 1e-5 would move the vertex along
-//!    the wall by up to 3e-4 mm (seen on `carotid`), and refinement would keep that. With it,
-//!    the GPU evaluation gives the CPU evaluation's mesh exactly.
+//!    the wall by many times that, and refinement would keep it (figures:
+//!    docs/reconstruction.md, "Surface mesh"). With it, the GPU evaluation gives the CPU
+//!    evaluation's mesh exactly.
 //! 4. **Refinement**: every vertex is moved onto F = 0 in float64 by Newton steps along
 //!    grad F, x <- x - F grad F / |grad F|^2 (each at most a voxel long, kept only while |F|
 //!    falls), to |F| <= [`REFINE_TOLERANCE`]; a vertex where that fails is placed by regula
@@ -47,11 +48,11 @@ pub const MAX_GRID_SAMPLES: usize = 256 * 256 * 256;
 pub const MAX_DEFAULT_VOXEL: f64 = 0.2;
 /// Voxels of outside margin around the field's bounds.
 pub const MARGIN_VOXELS: usize = 2;
-/// GPU values with |F| below this are evaluated again in float64. The float32 field differs
-/// from the float64 one by at most 1.4e-5 on `carotid` and 1.1e-5 on `tree`
-/// (docs/rendering.md, "The field on the GPU": 100,000 points each, a third of them within 0.5 mm of the wall), so a
-/// float32 value of magnitude 1e-4 or more, seven times that, has the float64 sign. F jumps at
-/// support-box faces only where F < -h + delta_b, far below this.
+/// GPU values with |F| below this are evaluated again in float64: it is seven times the
+/// largest difference between the float32 and the float64 field at the parity test's points
+/// (docs/rendering.md, "The field on the GPU"), so a float32 value of magnitude 1e-4 or more
+/// has the float64 sign. F jumps at support-box faces only where F < -h + delta_b, far below
+/// this.
 pub const RECHECK: f64 = 1e-4;
 /// Refinement stops when |F| is this small (about 1e-10 mm from the wall at |grad F| ~ 1).
 pub const REFINE_TOLERANCE: f64 = 1e-10;
