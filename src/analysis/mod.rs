@@ -1,8 +1,9 @@
 //! Measurements on the field: cross-section area along branch skeletons
 //! (`docs/field-math.md` section 8), automatic lesion detection on the area curves, plots
-//! (area curves; curvature maps of surfaces), and what goes out to other programs: meshes
-//! of F = 0 ([`mesh`]) and sampled centrelines ([`skeleton_export`]), which [`crate::io`]
-//! writes in LPS or RAS ([`crate::io::coordinates`]).
+//! (area curves as PNG/SVG in [`plot`] and on screen in [`profile_plot`]; curvature maps of
+//! surfaces), and what goes out to other programs: meshes of F = 0 ([`mesh`]) and sampled
+//! centrelines ([`skeleton_export`]), which [`crate::io`] writes in LPS or RAS
+//! ([`crate::io::coordinates`]).
 
 pub mod area;
 pub mod curvature_map;
@@ -11,6 +12,7 @@ pub mod mesh;
 pub mod paths;
 pub mod plot;
 pub mod profile;
+pub mod profile_plot;
 pub mod skeleton_export;
 pub mod validate;
 pub mod wall;

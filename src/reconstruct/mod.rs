@@ -17,6 +17,7 @@ pub mod centerlines;
 pub mod contour;
 pub mod distance;
 pub mod model;
+pub mod notes;
 pub mod partial_volume;
 pub mod probe;
 pub mod skeleton;

@@ -123,24 +123,25 @@ pub struct PartialVolume {
 
 /// Width of the band either side of a contour whose voxels its edge is fitted to, in voxels
 /// (the largest side): a blur of up to a voxel fades within it.
-const EDGE_BAND: f64 = 2.0;
+pub const EDGE_BAND: f64 = 2.0;
 
 /// Knots whose fits set a knot's move: those within this many voxels (the largest side)
 /// along the branch, through which the quadratic of their moved walls' radii is fitted
 /// (or, without two on each side, the median of their offsets taken); their noise and the
-/// grid's phase under their planes differ, the lumen's size changes more slowly.
-const EDGE_WINDOW: f64 = 3.0;
+/// grid's phase under their planes differ, the lumen's size changes more slowly (figures:
+/// docs/reconstruction.md, "Edge fit").
+pub const EDGE_WINDOW: f64 = 3.0;
 
 /// The scene of the vessel tree in `distance` (signed distance, mm, positive inside), named
-/// `name`, its notes `notes`, its skeleton found by the probing sphere. `fractions`, the
-/// fractional segmentation `distance` was made from (same grid), if it was: the contours are
-/// refined by fitting its edge ([`super::partial_volume`]) and the notes say by how much.
+/// `name`, its skeleton found by the probing sphere. `fractions`, the fractional
+/// segmentation `distance` was made from (same grid), if it was: the contours are refined by
+/// fitting its edge ([`super::partial_volume`]), and [`Model::partial_volume`] says by how
+/// much. The scene has no notes: [`super::notes::scene_notes`] writes them.
 /// `progress(done, total)` counts branches.
 pub fn model(
     distance: &Volume,
     fractions: Option<&Volume>,
     name: &str,
-    notes: String,
     options: &ModelOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Model, ModelError> {
@@ -160,9 +161,7 @@ pub fn model(
             )
         })
         .collect();
-    model_on(
-        distance, fractions, skeleton, name, notes, options, progress,
-    )
+    model_on(distance, fractions, skeleton, name, options, progress)
 }
 
 /// As [`model`], along the skeleton `given` (centrelines another tool computed, as
@@ -172,7 +171,7 @@ pub fn model_on_centerlines(
     distance: &Volume,
     fractions: Option<&Volume>,
     given: &[ProbedBranch],
-    (name, notes): (&str, String),
+    name: &str,
     options: &ModelOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Model, ModelError> {
@@ -190,9 +189,7 @@ pub fn model_on_centerlines(
             )
         })
         .collect();
-    model_on(
-        distance, fractions, skeleton, name, notes, options, progress,
-    )
+    model_on(distance, fractions, skeleton, name, options, progress)
 }
 
 /// The scene along `skeleton` ([`model`]'s contract).
@@ -201,7 +198,6 @@ fn model_on(
     fractions: Option<&Volume>,
     skeleton: Vec<SkeletonBranch>,
     name: &str,
-    notes: String,
     options: &ModelOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Model, ModelError> {
@@ -238,19 +234,7 @@ fn model_on(
             &neighbours,
         )?);
     }
-    let mut notes = notes;
     let partial_volume = fractions.and_then(|fractions| refine_edges(fractions, &mut planned));
-    if let Some(pv) = partial_volume {
-        notes = format!(
-            "{notes} Contours refined against the fractions: each moved out by the offset that \
-             fits the voxels within {EDGE_BAND} voxels of it to a blurred edge \
-             (Phi((d + offset - sigma^2 / 2r) / sigma)), the moved walls' equivalent radii \
-             smoothed by the least-squares quadratic over knots within {EDGE_WINDOW} voxels \
-             (the median offset where they do not surround it); sigma = {:.4} mm fitted over {} knots; median offset \
-             {:.4} mm, largest {:.4} mm.",
-            pv.spread, pv.knots, pv.median_offset, pv.largest_offset
-        );
-    }
     let branches = fit_branches(&planned, &skeleton)?;
     progress(skeleton.len(), skeleton.len());
     let reports: Vec<BranchReport> = planned.into_iter().map(|plan| plan.report).collect();
@@ -261,18 +245,9 @@ fn model_on(
         field: options.field,
         branches,
         camera,
-        notes: Some(notes),
+        notes: None,
     };
     let left_out = leave_out_invalid_sections(&mut scene)?;
-    if !left_out.is_empty()
-        && let Some(notes) = &mut scene.notes
-    {
-        let list: Vec<String> = left_out.iter().map(ToString::to_string).collect();
-        notes.push_str(&format!(
-            " Left out as the scene format does not allow them: {}.",
-            list.join("; ")
-        ));
-    }
     Ok(Model {
         scene,
         branches: reports,
@@ -357,12 +332,12 @@ fn leave_out_invalid_sections(scene: &mut Scene) -> Result<Vec<LeftOut>, ModelEr
 /// wall's equivalent radius is the least-squares quadratic's, at its s, through the moved
 /// walls of the fitted knots within [`EDGE_WINDOW`] ([`quadratic_at`]); any other knot,
 /// or one without two fitted knots either side, by the median offset of the fitted knots
-/// within the window (the nearest one's where none is). The median alone left each contour
-/// its own error: at the carotid phantom's lesion, knots a quarter of a voxel apart
-/// scattered by 1.5% in area about the wall, and the throat was 3.8% out (3.3% with the
-/// quadratic, 2.0% with noise and blur from 3.0%). Each knot's voxels are measured to the
-/// loft of its branch's clear knots' contours ([`EdgeSamples::new`]). `None`, and nothing
-/// moved, where no knot's edge can be fitted.
+/// within the window (the nearest one's where none is). The median offset alone leaves each
+/// contour its own error: knots a fraction of a voxel apart see the grid at different
+/// phases under their planes and scatter about the wall, while the lumen's size follows
+/// the quadratic (figures: docs/reconstruction.md, "Edge fit"). Each knot's voxels are
+/// measured to the loft of its branch's clear knots' contours ([`EdgeSamples::new`]).
+/// `None`, and nothing moved, where no knot's edge can be fitted.
 fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolume> {
     let coarsest = fractions.spacing.max_element();
     let (band, most) = (EDGE_BAND * coarsest, coarsest);
@@ -657,13 +632,11 @@ fn knot_spacing(
     // map's own error, independent between knots a voxel apart, and sections fitted exactly
     // through contours closer than that fit the error. The PSP blend of their alternating
     // sizes then ribs the wall, with a curvature that grows as the inverse square of the
-    // spacing (the vmtk aorta's iliacs, knots 0.9 mm apart in 1.5 mm slices: AUMC 0.34 1/mm
-    // against the reference's 0.12 near the division).
+    // spacing.
     // The floor gives way to half the coarsest side where, at the floor, the wall would move
     // by more than the whole smoothing between knots (a lesion's flank steeper than the
     // smoothing over a voxel): sections that far apart step the flank by more than the map's
-    // error (the carotid phantom's lesion flanks, slope 0.42 at 0.5 mm voxels: area 5.2% out,
-    // 2.9% with knots half a voxel apart; the vmtk iliacs' 0.27 at 1.5 mm moves 0.7 of it).
+    // error. (Figures: docs/reconstruction.md, "Knot spacing".)
     let floor = if slope * coarsest > options.section_smoothing * small {
         0.5 * coarsest
     } else {

@@ -9,7 +9,6 @@ mod evaluate;
 mod gpu;
 mod lines;
 mod pack;
-mod reference;
 pub mod shaders;
 mod tint;
 mod view;
@@ -19,7 +18,6 @@ pub use evaluate::FieldEvaluator;
 pub use gpu::{Gpu, GpuError};
 pub use lines::{ARROW, ROUTE, SKELETON};
 pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField};
-pub use reference::{REFERENCE_STEP, reference_hit};
 pub use tint::{
     AreaTint, NO_STENOSIS, TINT_STOPS, TintSection, WallColour, area_tint, tint_colour,
 };

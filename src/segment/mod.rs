@@ -79,8 +79,8 @@ pub struct Parameters {
     /// Width of the Gaussian that smooths the image for the edge indicator g, in voxels of
     /// the smallest spacing. Under a voxel, so that a gap of one voxel between the lumen and a
     /// bright neighbour stays two edges with a ridge of g between them, not one smeared edge
-    /// that the geodesic term pulls the contour across (half a voxel: the crescent phantom's
-    /// Dice 0.948 at 1 voxel of 0.5 mm, 0.964 at half).
+    /// that the geodesic term pulls the contour across (figures: docs/segmentation.md, "The
+    /// model").
     pub edge_smoothing: f64,
     /// The gradient magnitude of the normalised image, per mm, at which g = 1/2:
     /// g = 1 / (1 + |grad (G * I)|^2 / edge^2), so c = 1 / edge^2.
@@ -179,7 +179,11 @@ pub enum SegmentError {
     Intensity(#[from] normalise::IntensityError),
     #[error("the image has an empty axis ({}x{}x{})", .0[0], .0[1], .0[2])]
     Empty([usize; 3]),
-    #[error("the region of interest {min:?}..{max:?} holds no voxel of the image")]
+    #[error(
+        "the region of interest ({:.2}, {:.2}, {:.2}) to ({:.2}, {:.2}, {:.2}) mm holds no \
+         voxel of the image",
+        min[0], min[1], min[2], max[0], max[1], max[2]
+    )]
     EmptyRoi { min: [f64; 3], max: [f64; 3] },
     #[error("seed {n} at ({x:.2}, {y:.2}, {z:.2}) mm lies outside the region of interest")]
     SeedOutsideRoi { n: usize, x: f64, y: f64, z: f64 },

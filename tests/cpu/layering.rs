@@ -33,8 +33,6 @@ const ORDER: &[&str] = &[
 
 /// Uses against [`ORDER`] that are known and due to go, as (user, used).
 const KNOWN: &[(&str, &str)] = &[
-    // issue 21: profile_plot moves below both
-    ("record", "app"),
     // issue 21: analysis::mesh::surface evaluates F with render's GPU evaluator, and
     // render::tint colours the wall by analysis's branch profiles; the evaluator (gpu, pack,
     // evaluate) would move below both
