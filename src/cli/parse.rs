@@ -24,7 +24,10 @@ pub fn parse_point(text: &str) -> Result<DVec3, String> {
         [_, _, _] => Err(format!(
             "'{text}' is not a point X,Y,Z (not a finite point: NaN or infinite)"
         )),
-        _ => Err(format!("'{text}' is not a point X,Y,Z")),
+        _ => Err(format!(
+            "'{text}' is not a point X,Y,Z ({} coordinates, not 3)",
+            v.len()
+        )),
     }
 }
 
