@@ -1,8 +1,7 @@
 //! angioscope: virtual angioscopy of vessels modelled as skeleton-based implicit splines.
 //!
 //! The modules, lowest first: each uses only those listed before it (`tests/cpu/layering.rs`
-//! reads the uses from the source and checks them; [`analysis`]'s meshes evaluating F with
-//! [`render`]'s GPU evaluator are the known exception, due to go).
+//! reads the uses from the source and checks them).
 //!
 //! - [`budget`]: the memory an input may take.
 //! - [`geometry`]: centrelines, frames, planar polygons and triangle meshes, the geometry the

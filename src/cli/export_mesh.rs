@@ -24,7 +24,7 @@ use angioscope::analysis::mesh::adapt::{
 };
 use angioscope::analysis::mesh::surface::{
     ChosenGrid, Coarsened, Evaluation, MAX_GRID_SAMPLES, RECHECK, Surface, SurfaceError,
-    SurfaceOptions, Voxel, choose_grid, evaluate_cpu, evaluate_gpu, refined_surface,
+    SurfaceOptions, Voxel, choose_grid, evaluate_cpu, refined_surface,
 };
 use angioscope::analysis::mesh::{
     SampleGrid, components, edge_report, euler_characteristic, signed_volume,
@@ -34,6 +34,7 @@ use angioscope::io::files::{Output, check_outputs, write_atomically};
 use angioscope::io::mesh::{
     obj::obj_text, ply::ply_bytes, stl::stl_bytes, vtp_write::mesh_vtp_bytes,
 };
+use angioscope::render::evaluate_grid;
 use anyhow::{Context, Result, bail};
 use indicatif::ProgressBar;
 
@@ -195,7 +196,7 @@ fn grid(field: &VesselField, name: &str, voxel: Option<f64>) -> Result<SampleGri
 fn evaluate(field: &VesselField, grid: &SampleGrid, cpu: bool) -> Evaluation {
     if !cpu {
         let bar = Bar::new("field (GPU)");
-        let gpu = evaluate_gpu(field, grid, &|done, total| bar.report(done, total));
+        let gpu = evaluate_grid(field, grid, &|done, total| bar.report(done, total));
         bar.finish();
         match gpu {
             Ok(evaluation) => return evaluation,

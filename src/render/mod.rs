@@ -7,6 +7,7 @@ pub mod accel;
 mod camera;
 mod evaluate;
 mod gpu;
+mod grid_values;
 mod lines;
 mod pack;
 pub mod shaders;
@@ -16,6 +17,7 @@ mod view;
 pub use camera::{Camera, CameraBasis, DEFAULT_FOV_Y};
 pub use evaluate::FieldEvaluator;
 pub use gpu::{Gpu, GpuError};
+pub use grid_values::evaluate_grid;
 pub use lines::{ARROW, ROUTE, SKELETON};
 pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField};
 pub use tint::{

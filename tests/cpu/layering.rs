@@ -3,8 +3,7 @@
 //! the source itself: every `crate::X` path (in the command line, the binary's, every
 //! `angioscope::X`) and every `super::` path that climbs out of its top-level module, in code;
 //! comments and string literals are skipped. A use against the order fails here with the file
-//! it is in, unless it is one of the [`KNOWN`] exceptions, each of which must still occur (so
-//! that the list shrinks as they are removed).
+//! it is in.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -29,14 +28,6 @@ const ORDER: &[&str] = &[
     "record",
     "app",
     "cli",
-];
-
-/// Uses against [`ORDER`] that are known and due to go, as (user, used).
-const KNOWN: &[(&str, &str)] = &[
-    // issue 21: analysis::mesh::surface evaluates F with render's GPU evaluator, and
-    // render::tint colours the wall by analysis's branch profiles; the evaluator (gpu, pack,
-    // evaluate) would move below both
-    ("analysis", "render"),
 ];
 
 /// One use of a top-level module by another: the user, the used, and the file it is in.
@@ -369,7 +360,6 @@ fn modules_use_only_the_modules_below_them() {
     let wrong: Vec<String> = uses
         .iter()
         .filter(|u| rank(&u.to) >= rank(&u.from))
-        .filter(|u| !KNOWN.contains(&(u.from.as_str(), u.to.as_str())))
         .map(|u| {
             format!(
                 "  {}: {} uses {}, which is not below it",
@@ -386,17 +376,6 @@ fn modules_use_only_the_modules_below_them() {
         wrong.join("\n"),
         graph(&uses)
     );
-}
-
-#[test]
-fn every_known_exception_still_occurs() {
-    let uses = uses();
-    for &(from, to) in KNOWN {
-        assert!(
-            uses.iter().any(|u| u.from == from && u.to == to),
-            "{from} no longer uses {to}: remove ({from:?}, {to:?}) from KNOWN"
-        );
-    }
 }
 
 #[test]

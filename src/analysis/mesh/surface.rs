@@ -11,7 +11,8 @@
 //!    ([`SurfaceError::TooFine`]), covering the field's bounds plus [`MARGIN_VOXELS`] on every
 //!    side, so that the grid's border is outside (F = -h there) and the surface closed.
 //! 2. **Field evaluation** on it: [`evaluate_cpu`] in float64 with rayon, or
-//!    [`evaluate_gpu`] with the compute shader built from the inside view's WGSL field
+//!    [`crate::render::evaluate_grid`] with the compute shader built from the inside view's
+//!    WGSL field
 //!    (float32; values within [`RECHECK`] of 0 evaluated again in float64, so that every
 //!    sample has the float64 sign and both give the same triangles).
 //! 3. **Polygonisation** by marching tetrahedra ([`polygonise()`]): watertight and oriented by
@@ -41,7 +42,6 @@ use rayon::prelude::*;
 use super::{GridError, Isosurface, SampleGrid, edge_point, polygonise};
 use crate::field::{Aabb, VesselField};
 use crate::geometry::TriangleMesh;
-use crate::render::{FieldEvaluator, Gpu, GpuError, PackedField};
 
 /// The most grid samples `export-mesh` takes: 256^3 (128 MiB of float64 values).
 pub const MAX_GRID_SAMPLES: usize = 256 * 256 * 256;
@@ -60,8 +60,6 @@ pub const REFINE_TOLERANCE: f64 = 1e-10;
 /// Newton steps at most, per vertex; from a linearly interpolated vertex two or three reach
 /// the tolerance.
 pub const NEWTON_STEPS: usize = 4;
-/// Samples per GPU dispatch batch (whole z-slices of them).
-const GPU_BATCH: usize = 1 << 20;
 
 /// The grid spacing asked for.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -283,72 +281,6 @@ pub fn evaluate_cpu(
             recheck: None,
         },
     }
-}
-
-/// F at every sample of `grid` on a headless GPU, float32, in batches of whole z-slices,
-/// then float64 for those within [`RECHECK`] of 0 (module documentation, step 2);
-/// `progress(slices done, slices)`. An error when no adapter is usable or the GPU fails.
-pub fn evaluate_gpu(
-    field: &VesselField,
-    grid: &SampleGrid,
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<Evaluation, GpuError> {
-    let t = Instant::now();
-    let gpu = Gpu::headless()?;
-    let evaluator = gpu.checked("build the field's compute pipeline", || {
-        FieldEvaluator::new(&gpu, PackedField::new(field))
-    })?;
-    let setup = t.elapsed().as_secs_f64();
-
-    let t = Instant::now();
-    let [nx, ny, nz] = grid.dims;
-    let slice = nx * ny;
-    let slices_per_batch = (GPU_BATCH / slice.max(1)).max(1);
-    let mut values = Vec::with_capacity(grid.len());
-    progress(0, nz);
-    for first in (0..nz).step_by(slices_per_batch) {
-        let last = (first + slices_per_batch).min(nz);
-        let points: Vec<DVec3> = (first * slice..last * slice)
-            .map(|n| grid.point_at(n))
-            .collect();
-        let batch = gpu.checked("evaluate the field", || evaluator.evaluate(&gpu, &points))??;
-        if batch.len() != points.len() {
-            return Err(GpuError::Lost(format!(
-                "{} values for {} points",
-                batch.len(),
-                points.len()
-            )));
-        }
-        values.extend(batch.iter().map(|&v| v as f64));
-        progress(last, nz);
-    }
-    let seconds = t.elapsed().as_secs_f64();
-
-    let t = Instant::now();
-    let rechecked: usize = values
-        .par_iter_mut()
-        .enumerate()
-        .map(|(n, v)| {
-            if v.abs() < RECHECK {
-                *v = field.value(grid.point_at(n));
-                1
-            } else {
-                0
-            }
-        })
-        .sum();
-    Ok(Evaluation {
-        values,
-        report: EvaluationReport {
-            device: format!("GPU, float32: {}", gpu.name()),
-            seconds,
-            setup: Some(setup),
-            recheck: Some(Recheck {
-                seconds: t.elapsed().as_secs_f64(),
-                samples: rechecked,
-            }),
-        },
-    })
 }
 
 /// The surface F = 0: a closed, outward-oriented mesh with a unit normal per vertex, and how
