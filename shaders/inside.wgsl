@@ -1,8 +1,8 @@
 // The raymarched views: a fragment shader marches every pixel's ray from the camera to the
 // first point where F changes sign (the wall, from inside the lumen or from outside the
-// vessels) and shades the wall there. Appended to field.wgsl; the Rust side is
-// src/render/view.rs (View, Marching), src/render/accel.rs (the grid) and
-// src/render/camera.rs (the ray of a pixel).
+// vessels) and shades the wall there. After field.wgsl, screen.wgsl and camera.wgsl (the ray
+// of a pixel); the Rust side is src/render/view.rs (View, Marching) and src/render/accel.rs
+// (the grid).
 
 // accel.rs: CellBound, one per cell of the grid in field.grid_* (the renderer's index).
 struct CellBound {
@@ -10,19 +10,12 @@ struct CellBound {
     side: i32,
 }
 
-// view.rs: GpuView.
+// view.rs: GpuView. The camera (camera.wgsl) and how its rays are marched and shaded.
 struct View {
-    position: vec3<f32>,
-    tan_half_fov: f32,
-    forward: vec3<f32>,
-    aspect: f32,
-    right: vec3<f32>,
+    camera: Camera,
     far: f32,
-    up: vec3<f32>,
     resolution: f32,
     accelerated: u32,
-    width: u32,
-    height: u32,
     max_steps: u32,
     global_lipschitz: f32,
     light_falloff: f32,
@@ -30,8 +23,8 @@ struct View {
     overview: u32,
     bracket: f32,
     wall_colour: u32,
+    _pad0: f32,
     _pad1: f32,
-    _pad2: f32,
 }
 
 // tint.rs: TintSection, one per section.
@@ -53,13 +46,6 @@ const OUTSIDE: i32 = -1;
 
 // Past a cell's face by this much, mm, so that the next sample lies in the next cell.
 const STEP_PAST: f32 = 1e-4;
-
-// camera.rs: CameraBasis::ray.
-fn ray_direction(x: f32, y: f32) -> vec3<f32> {
-    let sx = (2.0 * x / f32(view.width) - 1.0) * view.aspect * view.tan_half_fov;
-    let sy = (1.0 - 2.0 * y / f32(view.height)) * view.tan_half_fov;
-    return normalize(view.forward + view.right * sx + view.up * sy);
-}
 
 // Distance along d from p to the far face of the cell holding p.
 fn cell_exit(p: vec3<f32>, d: vec3<f32>) -> f32 {
@@ -413,13 +399,13 @@ struct Pixel {
 
 @fragment
 fn march_pixel(@builtin(position) at: vec4<f32>) -> Pixel {
-    let d = ray_direction(at.x, at.y);
-    let hit = march(view.position, d);
+    let d = ray_direction(view.camera, at.x, at.y);
+    let hit = march(view.camera.position, d);
     var colour = select(INSIDE_BACKGROUND, OVERVIEW_BACKGROUND, view.overview == 1u);
     var depth = -1.0;
     if hit.hit {
         let plain = select(WALL, OUTER_WALL, view.overview == 1u);
-        let base = wall_tint(view.position + d * hit.t, hit.section, plain);
+        let base = wall_tint(view.camera.position + d * hit.t, hit.section, plain);
         colour = shade(hit.normal, d, hit.t, base);
         depth = hit.t;
     } else if !hit.finished {

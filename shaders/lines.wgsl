@@ -1,19 +1,13 @@
-// Lines over a raymarched view: the overview's skeleton and the inside camera's arrow. Each
-// instance is one segment, drawn as a screen-space quad of constant pixel width with the
-// same pinhole projection as the rays (src/render/camera.rs: CameraBasis::project), so that
-// the lines sit exactly on the marched image. The Rust side is src/render/lines.rs.
+// Lines over a raymarched view: the overview's skeleton, the route and the inside camera's
+// arrow. Each instance is one segment, drawn as a screen-space quad of constant pixel width
+// with the rays' own pinhole projection (`project` of camera.wgsl, which comes before this
+// file), so that the lines sit exactly on the marched image. The Rust side is
+// src/render/lines.rs.
 
-// lines.rs: GpuLineView.
+// lines.rs: GpuLineView. The camera (camera.wgsl) and the lines' width, pixels.
 struct LineView {
-    position: vec3<f32>,
-    tan_half_fov: f32,
-    forward: vec3<f32>,
-    aspect: f32,
-    right: vec3<f32>,
+    camera: Camera,
     line_width: f32,
-    up: vec3<f32>,
-    width: f32,
-    height: f32,
     _pad0: f32,
     _pad1: f32,
     _pad2: f32,
@@ -31,21 +25,6 @@ struct Segment {
 @group(0) @binding(0) var<uniform> line_view: LineView;
 @group(0) @binding(1) var<storage, read> segments: array<Segment>;
 
-struct Projected {
-    ndc: vec2<f32>,
-    depth: f32,
-}
-
-// CameraBasis::project, in normalised device coordinates; depth <= 0 behind the camera.
-fn project(p: vec3<f32>) -> Projected {
-    let q = p - line_view.position;
-    let z = dot(q, line_view.forward);
-    let zs = max(z, 1e-4);
-    let sx = dot(q, line_view.right) / (zs * line_view.tan_half_fov * line_view.aspect);
-    let sy = dot(q, line_view.up) / (zs * line_view.tan_half_fov);
-    return Projected(vec2<f32>(sx, sy), z);
-}
-
 struct Corner {
     @builtin(position) position: vec4<f32>,
     @location(0) colour: vec4<f32>,
@@ -54,9 +33,9 @@ struct Corner {
 @vertex
 fn segment_corner(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> Corner {
     let s = segments[i];
-    let a = project(s.a);
-    let b = project(s.b);
-    let pixels = vec2<f32>(line_view.width, line_view.height);
+    let a = project(line_view.camera, s.a);
+    let b = project(line_view.camera, s.b);
+    let pixels = vec2<f32>(line_view.camera.width, line_view.camera.height);
     let along = (b.ndc - a.ndc) * pixels;
     let len = length(along);
     let dir = select(vec2<f32>(1.0, 0.0), along / len, len > 0.0);

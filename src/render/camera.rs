@@ -1,6 +1,10 @@
-//! A pinhole camera, and the rays it casts: the same formula here and in the shaders.
+//! A pinhole camera, and the rays it casts: the same formula here and in the shaders
+//! (`shaders/camera.wgsl`, which [`GpuCamera`] feeds).
 
+use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
+
+use super::PackedField;
 
 use crate::field::Aabb;
 use crate::scene::Scene;
@@ -78,7 +82,7 @@ impl Camera {
 impl CameraBasis {
     /// The unit direction through the centre of pixel (x, y) of a `width` x `height` image
     /// (row 0 at the top) for vertical field of view `fov_y` degrees. `ray_direction` in
-    /// `shaders/inside.wgsl` is the same formula.
+    /// `shaders/camera.wgsl` is the same formula.
     pub fn ray(&self, x: u32, y: u32, width: u32, height: u32, fov_y: f64) -> DVec3 {
         self.ray_through(x as f64 + 0.5, y as f64 + 0.5, width, height, fov_y)
     }
@@ -94,7 +98,7 @@ impl CameraBasis {
 
     /// Where `p` (seen from `position`) lands in a `width` x `height` image, in pixels from
     /// the top-left corner; `None` behind the camera. The inverse of
-    /// [`CameraBasis::ray_through`], as `project` in `shaders/lines.wgsl`.
+    /// [`CameraBasis::ray_through`], as `project` in `shaders/camera.wgsl`.
     pub fn project(
         &self,
         position: DVec3,
@@ -116,5 +120,44 @@ impl CameraBasis {
             0.5 * (sx + 1.0) * width as f64,
             0.5 * (1.0 - sy) * height as f64,
         ))
+    }
+}
+
+/// `Camera` of camera.wgsl: a camera in scene-local coordinates and the `width` x `height`
+/// image it sees, as the marched views and the lines over them read it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub(super) struct GpuCamera {
+    pub(super) position: [f32; 3],
+    pub(super) tan_half_fov: f32,
+    pub(super) forward: [f32; 3],
+    pub(super) aspect: f32,
+    pub(super) right: [f32; 3],
+    pub(super) width: f32,
+    pub(super) up: [f32; 3],
+    pub(super) height: f32,
+}
+
+impl GpuCamera {
+    /// `camera` seeing a `width` x `height` image, at its place in `packed`'s coordinates;
+    /// `None` where it has no basis (position and look-at coincide).
+    pub(super) fn new(
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        packed: &PackedField,
+    ) -> Option<GpuCamera> {
+        let basis = camera.basis()?;
+        let f3 = |v: DVec3| -> [f32; 3] { v.as_vec3().into() };
+        Some(GpuCamera {
+            position: packed.local(camera.position),
+            tan_half_fov: (0.5 * camera.fov_y.to_radians()).tan() as f32,
+            forward: f3(basis.forward),
+            aspect: width as f32 / height as f32,
+            right: f3(basis.right),
+            width: width as f32,
+            up: f3(basis.up),
+            height: height as f32,
+        })
     }
 }

@@ -4,6 +4,7 @@
 use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 
+use super::camera::GpuCamera;
 use super::{Camera, PackedField};
 use crate::scene::Scene;
 
@@ -18,19 +19,13 @@ pub struct Segment {
     pub colour: [f32; 4],
 }
 
-/// `LineView` of lines.wgsl.
+/// `LineView` of lines.wgsl: the camera the lines are projected with, and their width in
+/// pixels.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct GpuLineView {
-    pub position: [f32; 3],
-    pub tan_half_fov: f32,
-    pub forward: [f32; 3],
-    pub aspect: f32,
-    pub right: [f32; 3],
+    pub camera: GpuCamera,
     pub line_width: f32,
-    pub up: [f32; 3],
-    pub width: f32,
-    pub height: f32,
     pub pad: [f32; 3],
 }
 

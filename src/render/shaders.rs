@@ -3,7 +3,8 @@
 //! on, in order. The programs on the field start with `shaders/field.wgsl` (group 0,
 //! bindings 0-4) after the kernel's constants; `evaluate.wgsl` and `inside.wgsl` follow it.
 //! `screen.wgsl` (the full-screen triangle, sRGB both ways) comes before `inside.wgsl` and
-//! `blit.wgsl`.
+//! `blit.wgsl`; `camera.wgsl` (the camera's rays and projection) before `inside.wgsl` and
+//! `lines.wgsl`.
 //! Each program is parsed and validated by naga in this module's tests, and every
 //! `#[repr(C)]` type a shader reads is checked there against the WGSL struct it mirrors
 //! (size and each member's offset), so that a mismatch fails without a GPU.
@@ -20,8 +21,10 @@ const EVALUATE: &str = include_str!("../../shaders/evaluate.wgsl");
 const INSIDE: &str = include_str!("../../shaders/inside.wgsl");
 /// `shaders/screen.wgsl`: the full-screen triangle and the sRGB transfer functions.
 const SCREEN: &str = include_str!("../../shaders/screen.wgsl");
+/// `shaders/camera.wgsl`: the camera's rays and its projection.
+const CAMERA: &str = include_str!("../../shaders/camera.wgsl");
 /// `shaders/lines.wgsl`: the skeleton, route and arrow over the overview.
-pub const LINES: &str = include_str!("../../shaders/lines.wgsl");
+const LINES: &str = include_str!("../../shaders/lines.wgsl");
 /// `shaders/blit.wgsl`: a texture copied to the window (sRGB-encoding or not).
 const BLIT: &str = include_str!("../../shaders/blit.wgsl");
 
@@ -38,10 +41,15 @@ pub fn evaluate_program(kernel: &Kernel) -> String {
 /// The march program of the inside and overview views.
 pub fn inside_program(kernel: &Kernel) -> String {
     format!(
-        "{}\n{}\n{SCREEN}\n{INSIDE}",
+        "{}\n{}\n{SCREEN}\n{CAMERA}\n{INSIDE}",
         field_program(kernel),
         tint_wgsl()
     )
+}
+
+/// The program of the lines over the overview.
+pub fn lines_program() -> String {
+    format!("{CAMERA}\n{LINES}")
 }
 
 /// The program that copies a texture to the window.
@@ -125,7 +133,7 @@ mod tests {
             module(&evaluate_program(&kernel), &format!("evaluate, m = {m}"));
             module(&inside_program(&kernel), &format!("inside, m = {m}"));
         }
-        module(LINES, "lines");
+        module(&lines_program(), "lines");
         module(&blit_program(), "blit");
     }
 
@@ -179,6 +187,7 @@ mod tests {
     #[test]
     fn every_type_a_shader_reads_has_its_wgsl_layout() {
         use super::super::accel::CellBound;
+        use super::super::camera::GpuCamera;
         use super::super::lines::{GpuLineView, Segment};
         use super::super::pack::{GpuField, GpuSection};
         use super::super::tint::TintSection;
@@ -230,17 +239,10 @@ mod tests {
             "View",
             GpuView,
             [
-                position,
-                tan_half_fov,
-                forward,
-                aspect,
-                right,
+                camera,
                 far,
-                up,
                 resolution,
                 accelerated,
-                width,
-                height,
                 max_steps,
                 global_lipschitz,
                 light_falloff,
@@ -250,23 +252,25 @@ mod tests {
                 wall_colour,
             ]
         );
-        let lines = module(LINES, "lines");
-        assert_mirrors!(
-            lines,
-            "LineView",
-            GpuLineView,
-            [
-                position,
-                tan_half_fov,
-                forward,
-                aspect,
-                right,
-                line_width,
-                up,
-                width,
-                height
-            ]
-        );
+        let lines = module(&lines_program(), "lines");
+        assert_mirrors!(lines, "LineView", GpuLineView, [camera, line_width]);
         assert_mirrors!(lines, "Segment", Segment, [a, b, colour]);
+        for program in [&inside, &lines] {
+            assert_mirrors!(
+                program,
+                "Camera",
+                GpuCamera,
+                [
+                    position,
+                    tan_half_fov,
+                    forward,
+                    aspect,
+                    right,
+                    width,
+                    up,
+                    height
+                ]
+            );
+        }
     }
 }

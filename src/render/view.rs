@@ -8,6 +8,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::accel::{Acceleration, bake};
+use super::camera::GpuCamera;
 use super::lines::{GpuLineView, Segment, camera_arrow, route_segments, skeleton_segments};
 use super::tint::{AreaTint, WallColour};
 use super::{
@@ -17,21 +18,15 @@ use super::{
 use crate::field::VesselField;
 use crate::scene::Scene;
 
-/// `View` of inside.wgsl.
+/// `View` of inside.wgsl: the camera whose rays are marched, and how they are marched and
+/// shaded ([`Marching`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub(super) struct GpuView {
-    pub(super) position: [f32; 3],
-    pub(super) tan_half_fov: f32,
-    pub(super) forward: [f32; 3],
-    pub(super) aspect: f32,
-    pub(super) right: [f32; 3],
+    pub(super) camera: GpuCamera,
     pub(super) far: f32,
-    pub(super) up: [f32; 3],
     pub(super) resolution: f32,
     pub(super) accelerated: u32,
-    pub(super) width: u32,
-    pub(super) height: u32,
     pub(super) max_steps: u32,
     pub(super) global_lipschitz: f32,
     pub(super) light_falloff: f32,
@@ -309,7 +304,7 @@ impl Renderer {
         );
         let lines_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("lines.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(super::shaders::LINES.into()),
+            source: wgpu::ShaderSource::Wgsl(super::shaders::lines_program().into()),
         });
         let vertex_fragment = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
         let lines_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -382,29 +377,19 @@ impl Renderer {
             ViewKind::Inside => &shot.camera,
             ViewKind::Overview => &shot.orbit,
         };
-        let basis = camera
-            .basis()
+        let camera = GpuCamera::new(camera, shot.width, shot.height, &self.packed)
             .ok_or_else(|| GpuError::Camera("its position and look-at point coincide".into()))?;
-        let f3 = |v: glam::DVec3| -> [f32; 3] { v.as_vec3().into() };
         let m = &shot.marching;
-        let overview = shot.kind == ViewKind::Overview;
         Ok(GpuView {
-            position: self.packed.local(camera.position),
-            tan_half_fov: (0.5 * camera.fov_y.to_radians()).tan() as f32,
-            forward: f3(basis.forward),
-            aspect: shot.width as f32 / shot.height as f32,
-            right: f3(basis.right),
+            camera,
             far: m.far as f32,
-            up: f3(basis.up),
             resolution: m.resolution as f32,
             accelerated: u32::from(m.accelerated),
-            width: shot.width,
-            height: shot.height,
             max_steps: m.max_steps,
             global_lipschitz: self.accel.global_lipschitz as f32,
             light_falloff: m.light_falloff as f32,
             fog_distance: m.fog_distance as f32,
-            overview: u32::from(overview),
+            overview: u32::from(shot.kind == ViewKind::Overview),
             bracket: m.bracket as f32,
             wall_colour: match m.wall_colour {
                 WallColour::Plain => 0,
@@ -583,15 +568,8 @@ impl Renderer {
         segments.extend_from_slice(&self.route);
         segments.extend(camera_arrow(&shot.camera, self.arrow_length, &self.packed));
         let line_view = GpuLineView {
-            position: view.position,
-            tan_half_fov: view.tan_half_fov,
-            forward: view.forward,
-            aspect: view.aspect,
-            right: view.right,
+            camera: view.camera,
             line_width: (shot.height as f32 / 180.0).max(1.0),
-            up: view.up,
-            width: shot.width as f32,
-            height: shot.height as f32,
             pad: [0.0; 3],
         };
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
