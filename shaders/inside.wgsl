@@ -35,10 +35,11 @@ struct TintSection {
     step: f32,
 }
 
-@group(0) @binding(5) var<uniform> view: View;
-@group(0) @binding(6) var<storage, read> cell_bounds: array<CellBound>;
-@group(0) @binding(7) var<storage, read> tint_sections: array<TintSection>;
-@group(0) @binding(8) var<storage, read> tint_values: array<f32>;
+// Group 1, after the field's group 0: the view (one per view kind) and the scene's tables.
+@group(1) @binding(0) var<uniform> view: View;
+@group(1) @binding(1) var<storage, read> cell_bounds: array<CellBound>;
+@group(1) @binding(2) var<storage, read> tint_sections: array<TintSection>;
+@group(1) @binding(3) var<storage, read> tint_values: array<f32>;
 
 // accel.rs: INSIDE, OUTSIDE.
 const INSIDE: i32 = 1;

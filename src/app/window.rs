@@ -728,7 +728,7 @@ impl Shown {
                 }
                 _ => Vec::new(),
             };
-            self.renderer.set_route(&route);
+            self.renderer.set_route(&self.gpu, &route);
             if let Some(o) = &self.overview {
                 self.renderer
                     .redraw_lines(&self.gpu, &overview, &o.base, &o.shown)?;

@@ -4,7 +4,7 @@
 use glam::DVec3;
 use wgpu::util::DeviceExt;
 
-use super::{Gpu, GpuError, PackedField, field_bind_group_entries, field_layout_entries};
+use super::{FieldGroup, Gpu, GpuError, PackedField};
 
 /// Points one dispatch evaluates at most (65,535 workgroups of 64).
 const MAX_DISPATCH: usize = 65_535 * 64;
@@ -12,8 +12,9 @@ const MAX_DISPATCH: usize = 65_535 * 64;
 /// The `evaluate` compute pipeline of `shaders/evaluate.wgsl` with a scene's buffers.
 pub struct FieldEvaluator {
     pipeline: wgpu::ComputePipeline,
-    layout: wgpu::BindGroupLayout,
-    buffers: super::FieldBuffers,
+    field: FieldGroup,
+    /// Group 1: the points and their values, bound per dispatch.
+    points_layout: wgpu::BindGroupLayout,
     packed: PackedField,
 }
 
@@ -26,9 +27,9 @@ impl FieldEvaluator {
                 super::shaders::evaluate_program(&packed.kernel).into(),
             ),
         });
-        let mut entries = field_layout_entries(wgpu::ShaderStages::COMPUTE);
-        for (binding, read_only) in [(5, true), (6, false)] {
-            entries.push(wgpu::BindGroupLayoutEntry {
+        let field = FieldGroup::new(device, &packed, wgpu::ShaderStages::COMPUTE);
+        let entries =
+            [(0, true), (1, false)].map(|(binding, read_only)| wgpu::BindGroupLayoutEntry {
                 binding,
                 visibility: wgpu::ShaderStages::COMPUTE,
                 ty: wgpu::BindingType::Buffer {
@@ -38,14 +39,13 @@ impl FieldEvaluator {
                 },
                 count: None,
             });
-        }
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("evaluate"),
+        let points_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("points"),
             entries: &entries,
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("evaluate"),
-            bind_group_layouts: &[Some(&layout)],
+            bind_group_layouts: &[Some(&field.layout), Some(&points_layout)],
             immediate_size: 0,
         });
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -56,11 +56,10 @@ impl FieldEvaluator {
             compilation_options: Default::default(),
             cache: None,
         });
-        let buffers = super::FieldBuffers::new(device, &packed);
         FieldEvaluator {
             pipeline,
-            layout,
-            buffers,
+            field,
+            points_layout,
             packed,
         }
     }
@@ -131,25 +130,26 @@ impl FieldEvaluator {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let mut entries = field_bind_group_entries(&self.buffers);
-        entries.push(wgpu::BindGroupEntry {
-            binding: 5,
-            resource: input.as_entire_binding(),
-        });
-        entries.push(wgpu::BindGroupEntry {
-            binding: 6,
-            resource: output.as_entire_binding(),
-        });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("evaluate"),
-            layout: &self.layout,
-            entries: &entries,
+        let points_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("points"),
+            layout: &self.points_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: input.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: output.as_entire_binding(),
+                },
+            ],
         });
         let mut encoder = device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &bind_group, &[]);
+            pass.set_bind_group(0, &self.field.group, &[]);
+            pass.set_bind_group(1, &points_group, &[]);
             pass.dispatch_workgroups(points.len().div_ceil(64) as u32, 1, 1);
         }
         encoder.copy_buffer_to_buffer(&output, 0, &readback, 0, size);

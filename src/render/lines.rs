@@ -69,30 +69,37 @@ pub fn route_segments(points: &[DVec3], stride: usize, packed: &PackedField) -> 
         .collect()
 }
 
+/// The segments of [`camera_arrow`].
+pub const ARROW_SEGMENTS: usize = 7;
+
 /// An arrow for `camera`: a shaft `length` mm long from its position along its view
-/// direction, a head of two barbs, and a small cross at the position.
-pub fn camera_arrow(camera: &Camera, length: f64, packed: &PackedField) -> Vec<Segment> {
-    let Some(basis) = camera.basis() else {
-        return Vec::new();
-    };
+/// direction, a head of four barbs, and a small cross at the position; `None` where the
+/// camera has no basis.
+pub fn camera_arrow(
+    camera: &Camera,
+    length: f64,
+    packed: &PackedField,
+) -> Option<[Segment; ARROW_SEGMENTS]> {
+    let basis = camera.basis()?;
     let p = camera.position;
     let tip = p + basis.forward * length;
     let barb = 0.3 * length;
     let back = tip - basis.forward * barb;
-    let mut out = vec![
+    let cross = |axis: DVec3| {
+        segment(
+            packed,
+            p - axis * 0.2 * length,
+            p + axis * 0.2 * length,
+            ARROW,
+        )
+    };
+    Some([
         segment(packed, p, tip, ARROW),
         segment(packed, tip, back + basis.right * 0.5 * barb, ARROW),
         segment(packed, tip, back - basis.right * 0.5 * barb, ARROW),
         segment(packed, tip, back + basis.up * 0.5 * barb, ARROW),
         segment(packed, tip, back - basis.up * 0.5 * barb, ARROW),
-    ];
-    for axis in [basis.right, basis.up] {
-        out.push(segment(
-            packed,
-            p - axis * 0.2 * length,
-            p + axis * 0.2 * length,
-            ARROW,
-        ));
-    }
-    out
+        cross(basis.right),
+        cross(basis.up),
+    ])
 }

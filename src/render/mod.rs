@@ -67,68 +67,78 @@ pub fn colour_pass<'e>(
     })
 }
 
-/// The buffers behind bindings 0-4 of field.wgsl.
-pub struct FieldBuffers {
-    field: wgpu::Buffer,
-    sections: wgpu::Buffer,
-    vertices: wgpu::Buffer,
-    cell_starts: wgpu::Buffer,
-    cell_ids: wgpu::Buffer,
+/// A uniform buffer of one `T`, zeroed, that `queue.write_buffer` fills before each use.
+pub(crate) fn uniform_buffer<T: bytemuck::Pod>(device: &wgpu::Device, label: &str) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: std::mem::size_of::<T>() as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
 }
 
-impl FieldBuffers {
-    pub fn new(device: &wgpu::Device, packed: &PackedField) -> FieldBuffers {
+/// The packed field as group 0 of every program on it (bindings 0-4 of field.wgsl): made once
+/// per scene and bound as it is by every draw and dispatch; a program's own bindings are in
+/// its groups from 1.
+pub(crate) struct FieldGroup {
+    pub(crate) layout: wgpu::BindGroupLayout,
+    pub(crate) group: wgpu::BindGroup,
+}
+
+impl FieldGroup {
+    /// `packed`'s buffers, visible to `stages`.
+    pub(crate) fn new(
+        device: &wgpu::Device,
+        packed: &PackedField,
+        stages: wgpu::ShaderStages,
+    ) -> FieldGroup {
         let storage = |label, bytes: &[u8]| storage_buffer(device, label, bytes);
-        FieldBuffers {
-            field: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        let buffers = [
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("field"),
                 contents: bytemuck::bytes_of(&packed.field),
                 usage: wgpu::BufferUsages::UNIFORM,
             }),
-            sections: storage("sections", bytemuck::cast_slice(&packed.sections)),
-            vertices: storage("vertices", bytemuck::cast_slice(&packed.vertices)),
-            cell_starts: storage("cell_starts", bytemuck::cast_slice(&packed.cell_starts)),
-            cell_ids: storage("cell_ids", bytemuck::cast_slice(&packed.cell_ids)),
-        }
-    }
-}
-
-/// Layout entries of bindings 0-4 (field.wgsl) for `stages`.
-pub fn field_layout_entries(stages: wgpu::ShaderStages) -> Vec<wgpu::BindGroupLayoutEntry> {
-    (0..5)
-        .map(|binding| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: stages,
-            ty: wgpu::BindingType::Buffer {
-                ty: if binding == 0 {
-                    wgpu::BufferBindingType::Uniform
-                } else {
-                    wgpu::BufferBindingType::Storage { read_only: true }
+            storage("sections", bytemuck::cast_slice(&packed.sections)),
+            storage("vertices", bytemuck::cast_slice(&packed.vertices)),
+            storage("cell_starts", bytemuck::cast_slice(&packed.cell_starts)),
+            storage("cell_ids", bytemuck::cast_slice(&packed.cell_ids)),
+        ];
+        let entries: Vec<_> = (0..buffers.len() as u32)
+            .map(|binding| wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: stages,
+                ty: wgpu::BindingType::Buffer {
+                    ty: if binding == 0 {
+                        wgpu::BufferBindingType::Uniform
+                    } else {
+                        wgpu::BufferBindingType::Storage { read_only: true }
+                    },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
                 },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        })
-        .collect()
-}
-
-/// Bind group entries of bindings 0-4 (field.wgsl).
-pub fn field_bind_group_entries(b: &FieldBuffers) -> Vec<wgpu::BindGroupEntry<'_>> {
-    [
-        &b.field,
-        &b.sections,
-        &b.vertices,
-        &b.cell_starts,
-        &b.cell_ids,
-    ]
-    .into_iter()
-    .enumerate()
-    .map(|(i, buffer)| wgpu::BindGroupEntry {
-        binding: i as u32,
-        resource: buffer.as_entire_binding(),
-    })
-    .collect()
+                count: None,
+            })
+            .collect();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("field"),
+            entries: &entries,
+        });
+        let entries: Vec<_> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, buffer)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: buffer.as_entire_binding(),
+            })
+            .collect();
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("field"),
+            layout: &layout,
+            entries: &entries,
+        });
+        FieldGroup { layout, group }
+    }
 }
 
 /// Waits for the GPU and reads a mappable buffer of `T`s.

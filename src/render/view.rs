@@ -5,16 +5,14 @@
 //! [`Renderer::render`].
 
 use bytemuck::{Pod, Zeroable};
-use wgpu::util::DeviceExt;
 
 use super::accel::{Acceleration, bake};
 use super::camera::GpuCamera;
-use super::lines::{GpuLineView, Segment, camera_arrow, route_segments, skeleton_segments};
-use super::tint::{AreaTint, WallColour};
-use super::{
-    Camera, FieldBuffers, Gpu, GpuError, PackedField, field_bind_group_entries,
-    field_layout_entries, storage_buffer,
+use super::lines::{
+    ARROW_SEGMENTS, GpuLineView, Segment, camera_arrow, route_segments, skeleton_segments,
 };
+use super::tint::{AreaTint, WallColour};
+use super::{Camera, FieldGroup, Gpu, GpuError, PackedField, storage_buffer, uniform_buffer};
 use crate::field::VesselField;
 use crate::scene::Scene;
 
@@ -121,7 +119,7 @@ pub const MISS: f32 = -1.0;
 /// before it met a wall or left the model; drawn in a dark violet no wall has.
 pub const UNFINISHED: f32 = -2.0;
 
-/// The render targets of one frame size.
+/// The render targets of one frame size, with the views a march draws into.
 pub struct Targets {
     pub width: u32,
     pub height: u32,
@@ -129,6 +127,8 @@ pub struct Targets {
     depth: wgpu::Texture,
     evaluations: wgpu::Texture,
     cells: wgpu::Texture,
+    /// Views of colour, depth, evaluations and cells, the march's attachments in order.
+    attachments: [wgpu::TextureView; 4],
 }
 
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -162,28 +162,97 @@ impl Targets {
                 view_formats: &[],
             })
         };
+        let colour = texture("colour", COLOUR_FORMAT);
+        let depth = texture("depth", DEPTH_FORMAT);
+        let evaluations = texture("evaluations", EVALUATIONS_FORMAT);
+        let cells = texture("cells", EVALUATIONS_FORMAT);
+        let attachments =
+            [&colour, &depth, &evaluations, &cells].map(|t| t.create_view(&Default::default()));
         Targets {
             width,
             height,
-            colour: texture("colour", COLOUR_FORMAT),
-            depth: texture("depth", DEPTH_FORMAT),
-            evaluations: texture("evaluations", EVALUATIONS_FORMAT),
-            cells: texture("cells", EVALUATIONS_FORMAT),
+            colour,
+            depth,
+            evaluations,
+            cells,
+            attachments,
         }
     }
 }
 
-/// A scene on the GPU: the packed field, its acceleration grid, the pipelines, the skeleton.
+/// One view kind's uniforms ([`GpuView`]) and the march's group 1 over them and the scene's
+/// tables. Each kind has its own, so that an inside view and an overview recorded into one
+/// submission each read theirs; one kind is drawn once per submission.
+struct MarchView {
+    uniforms: wgpu::Buffer,
+    group: wgpu::BindGroup,
+}
+
+/// The lines' uniforms ([`GpuLineView`]), a buffer of segments with room for `capacity`
+/// (the skeleton, then the route, then the arrow) and the lines' group 0 over both. The
+/// lines of one overview are drawn per submission.
+struct LineBuffers {
+    uniforms: wgpu::Buffer,
+    segments: wgpu::Buffer,
+    capacity: usize,
+    group: wgpu::BindGroup,
+}
+
+impl LineBuffers {
+    fn new(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, capacity: usize) -> LineBuffers {
+        let uniforms = uniform_buffer::<GpuLineView>(device, "line_view");
+        let segments = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("segments"),
+            size: (capacity * std::mem::size_of::<Segment>()) as u64,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("lines"),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniforms.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: segments.as_entire_binding(),
+                },
+            ],
+        });
+        LineBuffers {
+            uniforms,
+            segments,
+            capacity,
+            group,
+        }
+    }
+
+    /// Writes `segments` from segment `first` on.
+    fn write(&self, gpu: &Gpu, first: usize, segments: &[Segment]) {
+        let offset = (first * std::mem::size_of::<Segment>()) as u64;
+        gpu.queue
+            .write_buffer(&self.segments, offset, bytemuck::cast_slice(segments));
+    }
+}
+
+/// A scene on the GPU: the packed field, its acceleration grid, the pipelines, the skeleton,
+/// and the uniforms and bind groups every draw reuses.
 pub struct Renderer {
     march: wgpu::RenderPipeline,
+    /// The layout of the march's group 1 (its view and the scene's tables).
     march_layout: wgpu::BindGroupLayout,
     lines: wgpu::RenderPipeline,
     lines_layout: wgpu::BindGroupLayout,
-    buffers: FieldBuffers,
+    field: FieldGroup,
     cells: wgpu::Buffer,
     /// [`AreaTint`]'s tables (empty until [`Renderer::set_tint`]).
     tint_sections: wgpu::Buffer,
     tint_values: wgpu::Buffer,
+    inside: MarchView,
+    overview: MarchView,
+    line_buffers: LineBuffers,
     accel: Acceleration,
     packed: PackedField,
     skeleton: Vec<Segment>,
@@ -221,14 +290,15 @@ fn colour_target(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> 
 fn pipeline(
     device: &wgpu::Device,
     label: &str,
-    layout: &wgpu::BindGroupLayout,
+    layouts: &[&wgpu::BindGroupLayout],
     module: &wgpu::ShaderModule,
     entry_points: (&str, &str),
     targets: &[Option<wgpu::ColorTargetState>],
 ) -> wgpu::RenderPipeline {
+    let layouts: Vec<_> = layouts.iter().copied().map(Some).collect();
     let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(label),
-        bind_group_layouts: &[Some(layout)],
+        bind_group_layouts: &layouts,
         immediate_size: 0,
     });
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -276,23 +346,21 @@ impl Renderer {
             source: wgpu::ShaderSource::Wgsl(super::shaders::inside_program(&packed.kernel).into()),
         });
         let stages = wgpu::ShaderStages::FRAGMENT;
-        let mut entries = field_layout_entries(stages);
-        entries.push(layout_entry(5, stages, wgpu::BufferBindingType::Uniform));
-        for binding in 6..=8 {
-            entries.push(layout_entry(
-                binding,
-                stages,
-                wgpu::BufferBindingType::Storage { read_only: true },
-            ));
-        }
+        let field_group = FieldGroup::new(device, &packed, stages);
+        let storage = wgpu::BufferBindingType::Storage { read_only: true };
         let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("march"),
-            entries: &entries,
+            entries: &[
+                layout_entry(0, stages, wgpu::BufferBindingType::Uniform),
+                layout_entry(1, stages, storage),
+                layout_entry(2, stages, storage),
+                layout_entry(3, stages, storage),
+            ],
         });
         let march = pipeline(
             device,
             "march",
-            &march_layout,
+            &[&field_group.layout, &march_layout],
             &march_module,
             ("full_screen", "march_pixel"),
             &[
@@ -311,33 +379,52 @@ impl Renderer {
             label: Some("lines"),
             entries: &[
                 layout_entry(0, vertex_fragment, wgpu::BufferBindingType::Uniform),
-                layout_entry(
-                    1,
-                    vertex_fragment,
-                    wgpu::BufferBindingType::Storage { read_only: true },
-                ),
+                layout_entry(1, vertex_fragment, storage),
             ],
         });
         let lines = pipeline(
             device,
             "lines",
-            &lines_layout,
+            &[&lines_layout],
             &lines_module,
             ("segment_corner", "segment_colour"),
             &[colour_target(COLOUR_FORMAT)],
         );
         let cells = storage_buffer(device, "cell_bounds", bytemuck::cast_slice(&accel.cells));
+        let tint_sections = storage_buffer(device, "tint_sections", &[]);
+        let tint_values = storage_buffer(device, "tint_values", &[]);
+        let march_view = |label| {
+            let uniforms = uniform_buffer::<GpuView>(device, label);
+            let group = march_group(
+                device,
+                &march_layout,
+                [&uniforms, &cells, &tint_sections, &tint_values],
+            );
+            MarchView { uniforms, group }
+        };
+        let inside = march_view("inside view");
+        let overview = march_view("overview");
+        let skeleton = skeleton_segments(scene, &packed);
+        let line_buffers = LineBuffers::new(
+            device,
+            &lines_layout,
+            (skeleton.len() + ARROW_SEGMENTS).next_power_of_two(),
+        );
+        line_buffers.write(gpu, 0, &skeleton);
         let bounds = field.bounds();
         Renderer {
             march,
             march_layout,
             lines,
             lines_layout,
-            buffers: FieldBuffers::new(device, &packed),
+            field: field_group,
             cells,
-            tint_sections: storage_buffer(device, "tint_sections", &[]),
-            tint_values: storage_buffer(device, "tint_values", &[]),
-            skeleton: skeleton_segments(scene, &packed),
+            tint_sections,
+            tint_values,
+            inside,
+            overview,
+            line_buffers,
+            skeleton,
             route: Vec::new(),
             arrow_length: if bounds.is_empty() {
                 1.0
@@ -351,8 +438,20 @@ impl Renderer {
 
     /// The route the overview draws from now on (the autopilot's), a polyline through
     /// `points`; empty for none. At most about 2,000 segments are kept.
-    pub fn set_route(&mut self, points: &[glam::DVec3]) {
-        self.route = route_segments(points, points.len().div_ceil(2000), &self.packed);
+    pub fn set_route(&mut self, gpu: &Gpu, points: &[glam::DVec3]) {
+        let route = route_segments(points, points.len().div_ceil(2000), &self.packed);
+        if route == self.route {
+            return;
+        }
+        self.route = route;
+        let needed = self.skeleton.len() + self.route.len() + ARROW_SEGMENTS;
+        if needed > self.line_buffers.capacity {
+            self.line_buffers =
+                LineBuffers::new(&gpu.device, &self.lines_layout, needed.next_power_of_two());
+            self.line_buffers.write(gpu, 0, &self.skeleton);
+        }
+        self.line_buffers
+            .write(gpu, self.skeleton.len(), &self.route);
     }
 
     /// The tables that [`WallColour::Area`] colours the wall by, from now on.
@@ -365,6 +464,18 @@ impl Renderer {
         );
         self.tint_values =
             storage_buffer(device, "tint_values", bytemuck::cast_slice(&tint.values));
+        for view in [&mut self.inside, &mut self.overview] {
+            view.group = march_group(
+                device,
+                &self.march_layout,
+                [
+                    &view.uniforms,
+                    &self.cells,
+                    &self.tint_sections,
+                    &self.tint_values,
+                ],
+            );
+        }
     }
 
     /// The acceleration grid this renderer baked.
@@ -372,16 +483,20 @@ impl Renderer {
         &self.accel
     }
 
-    fn view(&self, shot: &Shot) -> Result<GpuView, GpuError> {
+    /// The camera `shot`'s kind sees, at the shot's size.
+    fn camera(&self, shot: &Shot) -> Result<GpuCamera, GpuError> {
         let camera = match shot.kind {
             ViewKind::Inside => &shot.camera,
             ViewKind::Overview => &shot.orbit,
         };
-        let camera = GpuCamera::new(camera, shot.width, shot.height, &self.packed)
-            .ok_or_else(|| GpuError::Camera("its position and look-at point coincide".into()))?;
+        GpuCamera::new(camera, shot.width, shot.height, &self.packed)
+            .ok_or_else(|| GpuError::Camera("its position and look-at point coincide".into()))
+    }
+
+    fn view(&self, shot: &Shot) -> Result<GpuView, GpuError> {
         let m = &shot.marching;
         Ok(GpuView {
-            camera,
+            camera: self.camera(shot)?,
             far: m.far as f32,
             resolution: m.resolution as f32,
             accelerated: u32::from(m.accelerated),
@@ -404,8 +519,13 @@ impl Renderer {
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         let view = self.encode_march(gpu, shot, targets, None, &mut encoder)?;
         if shot.kind == ViewKind::Overview {
-            let colour = targets.colour.create_view(&Default::default());
-            self.draw_lines(gpu, shot, &view, &colour, &mut encoder);
+            self.draw_lines(
+                gpu,
+                shot,
+                view.camera,
+                &targets.attachments[0],
+                &mut encoder,
+            );
         }
         gpu.queue.submit([encoder.finish()]);
         Ok(())
@@ -436,6 +556,8 @@ impl Renderer {
         Ok(())
     }
 
+    /// Writes `shot`'s view into its kind's uniforms and records its march into `targets`
+    /// (only `rows`, when given); returns the view.
     fn encode_march(
         &self,
         gpu: &Gpu,
@@ -444,42 +566,13 @@ impl Renderer {
         rows: Option<std::ops::Range<u32>>,
         encoder: &mut wgpu::CommandEncoder,
     ) -> Result<GpuView, GpuError> {
-        let device = &gpu.device;
         let view = self.view(shot)?;
-        let view_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("view"),
-            contents: bytemuck::bytes_of(&view),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let mut entries = field_bind_group_entries(&self.buffers);
-        entries.push(wgpu::BindGroupEntry {
-            binding: 5,
-            resource: view_buffer.as_entire_binding(),
-        });
-        entries.push(wgpu::BindGroupEntry {
-            binding: 6,
-            resource: self.cells.as_entire_binding(),
-        });
-        entries.push(wgpu::BindGroupEntry {
-            binding: 7,
-            resource: self.tint_sections.as_entire_binding(),
-        });
-        entries.push(wgpu::BindGroupEntry {
-            binding: 8,
-            resource: self.tint_values.as_entire_binding(),
-        });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("march"),
-            layout: &self.march_layout,
-            entries: &entries,
-        });
-        let views = [
-            &targets.colour,
-            &targets.depth,
-            &targets.evaluations,
-            &targets.cells,
-        ]
-        .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
+        let march_view = match shot.kind {
+            ViewKind::Inside => &self.inside,
+            ViewKind::Overview => &self.overview,
+        };
+        gpu.queue
+            .write_buffer(&march_view.uniforms, 0, bytemuck::bytes_of(&view));
         let attachment = |view| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
@@ -494,29 +587,23 @@ impl Renderer {
                 },
             })
         };
-        {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("march"),
-                color_attachments: &[
-                    attachment(&views[0]),
-                    attachment(&views[1]),
-                    attachment(&views[2]),
-                    attachment(&views[3]),
-                ],
-                ..Default::default()
-            });
-            if let Some(rows) = &rows {
-                let top = rows.start.min(targets.height);
-                let bottom = rows.end.clamp(top, targets.height);
-                if bottom == top {
-                    return Ok(view);
-                }
-                pass.set_scissor_rect(0, top, targets.width, bottom - top);
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("march"),
+            color_attachments: &targets.attachments.each_ref().map(attachment),
+            ..Default::default()
+        });
+        if let Some(rows) = &rows {
+            let top = rows.start.min(targets.height);
+            let bottom = rows.end.clamp(top, targets.height);
+            if bottom == top {
+                return Ok(view);
             }
-            pass.set_pipeline(&self.march);
-            pass.set_bind_group(0, &bind_group, &[]);
-            pass.draw(0..3, 0..1);
+            pass.set_scissor_rect(0, top, targets.width, bottom - top);
         }
+        pass.set_pipeline(&self.march);
+        pass.set_bind_group(0, &self.field.group, &[]);
+        pass.set_bind_group(1, &march_view.group, &[]);
+        pass.draw(0..3, 0..1);
         Ok(view)
     }
 
@@ -541,61 +628,45 @@ impl Renderer {
                 ),
             });
         }
-        let view = self.view(shot)?;
+        let camera = self.camera(shot)?;
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         encoder.copy_texture_to_texture(
             base.colour.as_image_copy(),
             targets.colour.as_image_copy(),
             base.colour.size(),
         );
-        let target = targets.colour.create_view(&Default::default());
-        self.draw_lines(gpu, shot, &view, &target, &mut encoder);
+        self.draw_lines(gpu, shot, camera, &targets.attachments[0], &mut encoder);
         gpu.queue.submit([encoder.finish()]);
         Ok(())
     }
 
-    /// The skeleton and the inside camera's arrow over the overview.
+    /// The skeleton, the route and the inside camera's arrow over the overview, projected
+    /// with `camera`: writes the lines' uniforms and the arrow, and records the draw.
     fn draw_lines(
         &self,
         gpu: &Gpu,
         shot: &Shot,
-        view: &GpuView,
+        camera: GpuCamera,
         target: &wgpu::TextureView,
         encoder: &mut wgpu::CommandEncoder,
     ) {
-        let device = &gpu.device;
-        let mut segments = self.skeleton.clone();
-        segments.extend_from_slice(&self.route);
-        segments.extend(camera_arrow(&shot.camera, self.arrow_length, &self.packed));
+        let lines = &self.line_buffers;
         let line_view = GpuLineView {
-            camera: view.camera,
+            camera,
             line_width: (shot.height as f32 / 180.0).max(1.0),
             pad: [0.0; 3],
         };
-        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("line_view"),
-            contents: bytemuck::bytes_of(&line_view),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let storage = storage_buffer(device, "segments", bytemuck::cast_slice(&segments));
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("lines"),
-            layout: &self.lines_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: storage.as_entire_binding(),
-                },
-            ],
-        });
+        gpu.queue
+            .write_buffer(&lines.uniforms, 0, bytemuck::bytes_of(&line_view));
+        let mut count = self.skeleton.len() + self.route.len();
+        if let Some(arrow) = camera_arrow(&shot.camera, self.arrow_length, &self.packed) {
+            lines.write(gpu, count, &arrow);
+            count += arrow.len();
+        }
         let mut pass = super::colour_pass(encoder, "lines", target, None);
         pass.set_pipeline(&self.lines);
-        pass.set_bind_group(0, &bind_group, &[]);
-        pass.draw(0..6, 0..segments.len() as u32);
+        pass.set_bind_group(0, &lines.group, &[]);
+        pass.draw(0..6, 0..count as u32);
     }
 
     /// Waits for the GPU and reads `targets` back.
@@ -620,4 +691,26 @@ impl Renderer {
         gpu.checked(&what, || self.draw(gpu, shot, &targets))??;
         gpu.checked(&what, || self.read(gpu, &targets))?
     }
+}
+
+/// The march's group 1: a view's uniforms, then the cell bounds and the tint's two tables.
+fn march_group(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    buffers: [&wgpu::Buffer; 4],
+) -> wgpu::BindGroup {
+    let entries = buffers.map(|b| b.as_entire_binding());
+    let entries: Vec<_> = entries
+        .into_iter()
+        .enumerate()
+        .map(|(i, resource)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource,
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("march"),
+        layout,
+        entries: &entries,
+    })
 }

@@ -1,13 +1,14 @@
 //! The raymarched views on whatever adapter wgpu finds (lavapipe in CI): every pixel's hit
 //! distance against the float64 reference ray cast, a wall thinner than 0.3 mm between two
-//! lumens, and the images themselves (not blank, the overview's arrow where the camera is).
+//! lumens, and the images themselves (not blank, the overview's arrow where the camera is,
+//! its route where it is set).
 
 use crate::common;
 
 use angioscope::field::VesselField;
 use angioscope::render::{
-    ARROW, Camera, Frame, Gpu, MISS, Marching, REFERENCE_STEP, Renderer, Shot, Targets, UNFINISHED,
-    ViewKind, reference_hit,
+    ARROW, Camera, Frame, Gpu, MISS, Marching, REFERENCE_STEP, ROUTE, Renderer, Shot, Targets,
+    UNFINISHED, ViewKind, reference_hit,
 };
 use angioscope::scene::Scene;
 use glam::DVec3;
@@ -360,4 +361,55 @@ fn images_are_not_blank_and_the_overview_shows_the_camera() {
     assert_ne!(renderer.read(&gpu, &shown).unwrap().rgba, overview.rgba);
     let small = Targets::new(&gpu, SIZE / 2, SIZE);
     assert!(renderer.redraw_lines(&gpu, &moved, &base, &small).is_err());
+}
+
+/// The route over the overview, in its colour where it is set; its buffer grows for a long
+/// route, and an empty route leaves the overview as it was before any.
+#[test]
+fn the_overview_draws_the_route_it_is_given() {
+    let scene = common::scene("carotid");
+    let field = VesselField::new(&scene).unwrap();
+    let gpu = Gpu::headless().unwrap();
+    let mut renderer = Renderer::new(&gpu, &field, &scene).unwrap();
+    let overview_shot = shot(ViewKind::Overview, Camera::start(&scene).unwrap(), &field);
+    let before = renderer.render(&gpu, &overview_shot).unwrap();
+    let route: Vec<u8> = ROUTE[..3]
+        .iter()
+        .map(|c| (c * 255.0).round() as u8)
+        .collect();
+    let route_pixels = |frame: &Frame| {
+        frame
+            .rgba
+            .chunks(4)
+            .filter(|p| p[..3].iter().zip(&route).all(|(a, b)| a.abs_diff(*b) <= 2))
+            .count()
+    };
+    assert_eq!(route_pixels(&before), 0);
+    // Along the first branch's centreline, 21 points, then 4,000: more segments than the
+    // skeleton and the arrow take.
+    let centreline: Vec<DVec3> = scene.branches[0]
+        .centerline
+        .iter()
+        .map(|&p| DVec3::from(p))
+        .collect();
+    let points: Vec<DVec3> = (0..4000)
+        .map(|i| {
+            let x = i as f64 / 3999.0 * (centreline.len() - 1) as f64;
+            let k = (x as usize).min(centreline.len() - 2);
+            centreline[k].lerp(centreline[k + 1], x - k as f64)
+        })
+        .collect();
+    let few: Vec<DVec3> = points.iter().copied().step_by(3999 / 20).collect();
+    for route in [few, points] {
+        renderer.set_route(&gpu, &route);
+        let frame = renderer.render(&gpu, &overview_shot).unwrap();
+        let n = route.len();
+        eprintln!("route of {n} points: {} pixels", route_pixels(&frame));
+        assert!(
+            route_pixels(&frame) > 5,
+            "the route of {n} points is not drawn"
+        );
+    }
+    renderer.set_route(&gpu, &[]);
+    assert_eq!(renderer.render(&gpu, &overview_shot).unwrap(), before);
 }
