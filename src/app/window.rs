@@ -1,45 +1,29 @@
 //! The explorer's window: winit for the window and its events, gilrs for gamepads, wgpu for
-//! the inside view and the overview (the [`Renderer`]), egui through egui-winit and
-//! egui-wgpu for the panels. Each frame: input -> [`InputState`] -> the explorer's update ->
-//! panels -> inside view into the panels' free rectangle at the render scale -> composed
-//! into a window-sized texture (which screenshots read) -> the swapchain.
-//!
-//! Under `--script` the clock is simulated: every frame advances it by [`SCRIPT_DT`]
-//! whatever the frame really took, so that a script replays the same on any machine.
+//! the inside view and the overview (the [`Renderer`](crate::render::Renderer)), egui
+//! through egui-winit and egui-wgpu for the panels. While it is open three parts live: the
+//! window and its surface, the compositor that puts the views and panels on it, and the
+//! session (the explorer, input, clock, recordings). Each frame: the clock and the input ->
+//! the explorer's update -> panels -> the views (the inside view into the panels' free
+//! rectangle at the render scale, the overview inset) -> composed into a window-sized texture
+//! (which screenshots read) -> the swapchain.
 
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::time::Instant;
 
 use anyhow::{Context as _, Result, anyhow};
 use winit::application::ApplicationHandler;
 use winit::event::{DeviceEvent, ElementState, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::{KeyCode, PhysicalKey};
-use winit::window::{CursorGrabMode, Window, WindowId};
+use winit::window::WindowId;
 
-use super::blit::{Blit, Over};
+use super::compositor::Compositor;
 use super::explorer::Explorer;
-use super::input::{Command, GamepadAxis, GamepadButton, InputEvent, InputState, Key, MouseButton};
+use super::input::{InputEvent, Key, MouseButton};
 use super::recorder::{RecordSettings, Recorder};
-use super::refine::Refinement;
 use super::script::Script;
-use super::ui::{FrameStats, UiAction, UiState, panels};
-use crate::navigation::Mode;
-use crate::record::PathSample;
-use crate::render::{
-    Camera, Gpu, GpuError, Marching, Renderer, Shot, Targets, ViewKind, WallColour, area_tint,
-    colour_pass, save_png,
-};
-
-/// Simulated seconds per frame under a script.
-pub const SCRIPT_DT: f64 = 1.0 / 30.0;
-/// The composed window's format: the inside view's colour (sRGB-encoded bytes), which
-/// egui-wgpu draws into as a gamma-space target.
-const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-/// The overview inset's size, pixels. Its march is drawn once per scene; its lines (route,
-/// camera arrow) every frame over a copy.
-const OVERVIEW_SIZE: (u32, u32) = (240, 150);
+use super::session::Session;
+use super::surface::Surface;
+use crate::render::Gpu;
 
 /// What `angioscope view` was asked to do.
 pub struct ViewOptions {
@@ -98,12 +82,13 @@ pub fn run(explorer: Explorer, options: ViewOptions) -> Result<Option<Ending>> {
     event_loop
         .run_app(&mut app)
         .context("the window's event loop failed")?;
-    let recordings = app.window.take().map(|mut shown| {
-        if shown.recorder.live.is_some() {
-            let e = &shown.explorer;
-            eprintln!("{}", shown.recorder.stop(&e.scene, &e.field, &e.skeleton));
+    let recordings = app.window.take().map(|shown| {
+        let mut session = shown.session;
+        if session.recorder.live.is_some() {
+            let e = &session.explorer;
+            eprintln!("{}", session.recorder.stop(&e.scene, &e.field, &e.skeleton));
         }
-        finish_recordings(shown.recorder)
+        finish_recordings(session.recorder)
     });
     match app.error {
         Some(e) => Err(e),
@@ -176,65 +161,12 @@ struct App {
     ending: Option<Ending>,
 }
 
-/// The renderer of the explorer's scene, with the tables of the wall's colouring by area
-/// from its profiles.
-fn scene_renderer(gpu: &Gpu, explorer: &Explorer) -> Result<Renderer, GpuError> {
-    let mut renderer = Renderer::new(gpu, &explorer.field, &explorer.scene)?;
-    let tint = area_tint(&explorer.scene, &explorer.field, &explorer.profiles);
-    renderer.set_tint(gpu, &tint);
-    Ok(renderer)
-}
-
-/// The overview inset: its march (drawn once per wall colour), what is shown (the march with
-/// the lines of this frame) and the egui texture showing it.
-struct Overview {
-    /// The overview's march, drawn with this wall colour.
-    base: Targets,
-    colour: WallColour,
-    shown: Targets,
-    id: egui::TextureId,
-}
-
 /// Everything that lives while the window is open.
 struct Shown {
-    window: Arc<Window>,
-    surface: wgpu::Surface<'static>,
-    config: wgpu::SurfaceConfiguration,
     gpu: Gpu,
-    renderer: Renderer,
-    explorer: Explorer,
-    input: InputState,
-    gamepads: Option<gilrs::Gilrs>,
-    egui: egui_winit::State,
-    painter: egui_wgpu::Renderer,
-    ui: UiState,
-    to_window: Blit,
-    to_surface: Blit,
-    composed: Option<wgpu::Texture>,
-    inside: Option<Targets>,
-    overview: Option<Overview>,
-    stats: FrameStats,
-    last_frame: Instant,
-    fps_window: (Instant, u32),
-    frames: u64,
-    /// The last inside shot drawn at the render scale: the view holds still while it repeats.
-    last_live: Option<Shot>,
-    /// The still view being refined to full scale.
-    refinement: Option<Refinement>,
-    /// The inside view's last measured cost, ms per pixel, and the last frame's time spent
-    /// on it (live or refining), ms.
-    ms_per_pixel: f64,
-    view_ms: f64,
-    /// The last frame drew the inside view at the render scale, so its time is what the
-    /// auto render scale adapts to (refinement frames are sized to the target instead).
-    live_frame: bool,
-    /// Every frame's time since the one before, ms, from the second frame on.
-    frame_times: Vec<f64>,
-    script: Option<Script>,
-    script_next: usize,
-    screenshot_to: Option<PathBuf>,
-    screenshot_wanted: bool,
-    recorder: Recorder,
+    surface: Surface,
+    compositor: Compositor,
+    session: Session,
 }
 
 impl ApplicationHandler for App {
@@ -244,7 +176,7 @@ impl ApplicationHandler for App {
         }
         match self.open(event_loop) {
             Ok(shown) => {
-                shown.window.request_redraw();
+                shown.surface.window().request_redraw();
                 self.window = Some(shown);
             }
             Err(e) => {
@@ -258,23 +190,25 @@ impl ApplicationHandler for App {
         let Some(shown) = &mut self.window else {
             return;
         };
-        let consumed = shown.egui.on_window_event(&shown.window, &event).consumed;
+        let session = &mut shown.session;
+        let consumed = session
+            .egui
+            .on_window_event(shown.surface.window(), &event)
+            .consumed;
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(size) => {
-                shown.config.width = size.width.max(1);
-                shown.config.height = size.height.max(1);
-                shown.surface.configure(&shown.gpu.device, &shown.config);
+                shown.surface.resize(&shown.gpu, size);
             }
-            WindowEvent::Focused(false) => shown.input.release_all(),
+            WindowEvent::Focused(false) => session.input.release_all(),
             WindowEvent::DroppedFile(path) => shown.open_scene(path),
             WindowEvent::KeyboardInput { event, .. } if !event.repeat => {
                 let pressed = event.state == ElementState::Pressed;
                 if let Some(key) = key_of(event.physical_key) {
                     if !pressed {
-                        shown.input.apply(InputEvent::KeyUp(key));
-                    } else if !consumed && !shown.egui.egui_ctx().egui_wants_keyboard_input() {
-                        shown.input.apply(InputEvent::KeyDown(key));
+                        session.input.apply(InputEvent::KeyUp(key));
+                    } else if !consumed && !session.egui.egui_ctx().egui_wants_keyboard_input() {
+                        session.input.apply(InputEvent::KeyDown(key));
                     }
                 }
             }
@@ -286,9 +220,9 @@ impl ApplicationHandler for App {
                     _ => return,
                 };
                 if state == ElementState::Released {
-                    shown.input.apply(InputEvent::ButtonUp(button));
+                    session.input.apply(InputEvent::ButtonUp(button));
                 } else if !consumed {
-                    shown.input.apply(InputEvent::ButtonDown(button));
+                    session.input.apply(InputEvent::ButtonDown(button));
                 }
             }
             WindowEvent::MouseWheel { delta, .. } if !consumed => {
@@ -296,7 +230,7 @@ impl ApplicationHandler for App {
                     MouseScrollDelta::LineDelta(_, y) => f64::from(y),
                     MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
                 };
-                shown.input.apply(InputEvent::Scroll(lines));
+                session.input.apply(InputEvent::Scroll(lines));
             }
             WindowEvent::RedrawRequested => {
                 if let Err(e) = shown.frame() {
@@ -304,7 +238,11 @@ impl ApplicationHandler for App {
                     event_loop.exit();
                     return;
                 }
-                if self.options.exit_after.is_some_and(|n| shown.frames >= n) {
+                if self
+                    .options
+                    .exit_after
+                    .is_some_and(|n| shown.session.frames >= n)
+                {
                     match shown.finish(self.options.screenshot.clone()) {
                         Ok(ending) => self.ending = Some(ending),
                         Err(e) => self.error = Some(e),
@@ -312,7 +250,7 @@ impl ApplicationHandler for App {
                     event_loop.exit();
                     return;
                 }
-                shown.window.request_redraw();
+                shown.surface.window().request_redraw();
             }
             _ => {}
         }
@@ -320,9 +258,10 @@ impl ApplicationHandler for App {
 
     fn device_event(&mut self, _: &ActiveEventLoop, _: winit::event::DeviceId, event: DeviceEvent) {
         if let (Some(shown), DeviceEvent::MouseMotion { delta }) = (&mut self.window, event)
-            && shown.script.is_none()
+            && shown.session.script.is_none()
         {
             shown
+                .session
                 .input
                 .apply(InputEvent::MouseMove(glam::DVec2::new(delta.0, delta.1)));
         }
@@ -331,624 +270,76 @@ impl ApplicationHandler for App {
 
 impl App {
     fn open(&mut self, event_loop: &ActiveEventLoop) -> Result<Shown> {
-        let (w, h) = self.options.size;
-        let attributes = Window::default_attributes()
-            .with_title(format!("angioscope: {}", self.title))
-            .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
-        let window = Arc::new(
-            event_loop
-                .create_window(attributes)
-                .context("cannot create the window")?,
-        );
-        let instance = wgpu::Instance::new(
-            wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(window.clone())),
-        );
-        let surface = instance
-            .create_surface(window.clone())
-            .context("cannot draw into the window (no surface)")?;
-        let gpu = Gpu::for_surface(&instance, &surface)?;
-        let size = window.inner_size();
-        let caps = surface.get_capabilities(&gpu.adapter);
-        let format = caps
-            .formats
-            .iter()
-            .copied()
-            .find(|f| !f.is_srgb())
-            .or_else(|| caps.formats.first().copied())
-            .ok_or_else(|| anyhow!("the window's surface offers no format on {}", gpu.name()))?;
-        let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            format,
-            width: size.width.max(1),
-            height: size.height.max(1),
-            present_mode: wgpu::PresentMode::AutoVsync,
-            desired_maximum_frame_latency: 2,
-            alpha_mode: caps
-                .alpha_modes
-                .first()
-                .copied()
-                .unwrap_or(wgpu::CompositeAlphaMode::Auto),
-            view_formats: vec![],
-            color_space: wgpu::SurfaceColorSpace::Auto,
-        };
-        surface.configure(&gpu.device, &config);
+        let title = format!("angioscope: {}", self.title);
+        let (surface, gpu) = Surface::open(event_loop, &title, self.options.size)?;
         let explorer = self
             .explorer
             .take()
             .ok_or_else(|| anyhow!("the window was opened twice"))?;
-        let renderer = scene_renderer(&gpu, &explorer)?;
-        let ctx = egui::Context::default();
-        let egui = egui_winit::State::new(
-            ctx,
-            egui::ViewportId::ROOT,
-            &window,
-            Some(window.scale_factor() as f32),
-            None,
-            Some(gpu.device.limits().max_texture_dimension_2d as usize),
-        );
-        let painter = egui_wgpu::Renderer::new(
-            &gpu.device,
-            WINDOW_FORMAT,
-            egui_wgpu::RendererOptions::default(),
-        );
-        let gamepads = match gilrs::Gilrs::new() {
-            Ok(g) => Some(g),
-            Err(e) => {
-                eprintln!("gamepads unavailable: {e}");
-                None
-            }
-        };
-        let stats = FrameStats {
-            adapter: gpu.name(),
-            ..FrameStats::default()
-        };
+        let session = Session::new(&gpu, &surface, explorer, &mut self.options)?;
         Ok(Shown {
-            to_window: Blit::new(&gpu.device, WINDOW_FORMAT, false),
-            to_surface: Blit::new(&gpu.device, format, format.is_srgb()),
-            window,
-            surface,
-            config,
-            renderer,
-            explorer,
-            input: InputState::default(),
-            gamepads,
-            egui,
-            painter,
-            ui: UiState {
-                colour_by_area: self.options.colour_by_area,
-                ..UiState::default()
-            },
-            composed: None,
-            inside: None,
-            overview: None,
-            stats,
-            last_frame: Instant::now(),
-            fps_window: (Instant::now(), 0),
-            frames: 0,
-            last_live: None,
-            refinement: None,
-            ms_per_pixel: 0.0,
-            view_ms: 0.0,
-            live_frame: true,
-            frame_times: Vec::new(),
-            script: self.options.script.take(),
-            script_next: 0,
-            screenshot_to: self.options.screenshot.clone(),
-            screenshot_wanted: false,
-            recorder: Recorder::new(self.options.record.clone()),
+            compositor: Compositor::new(&gpu, surface.format()),
             gpu,
+            surface,
+            session,
         })
     }
 }
 
 impl Shown {
-    /// One frame: input, update, panels, inside view, overview, composition, present.
+    /// One frame, in its steps: the clock (with the input and the explorer's update it
+    /// drives), the panels, the views, the composed window presented, and the screenshot
+    /// asked for.
     fn frame(&mut self) -> Result<()> {
-        let now = Instant::now();
-        let wall_ms = now.duration_since(self.last_frame).as_secs_f64() * 1e3;
-        self.last_frame = now;
-        let dt = if self.script.is_some() {
-            SCRIPT_DT
-        } else {
-            (wall_ms / 1e3).min(0.25)
-        };
-        if self.frames > 0 {
-            self.stats.frame_ms = wall_ms;
-            self.frame_times.push(wall_ms);
-            if self.live_frame {
-                self.explorer.scale.update(wall_ms);
-            }
-        }
-        self.fps_window.1 += 1;
-        let since = now.duration_since(self.fps_window.0).as_secs_f64();
-        if since >= 1.0 {
-            self.stats.fps = f64::from(self.fps_window.1) / since;
-            self.fps_window = (now, 0);
-        }
-        if let Some(script) = &self.script {
-            for &(_, event) in script.due(&mut self.script_next, self.explorer.clock + dt) {
-                self.input.apply(event);
-            }
-        }
-        self.poll_gamepads();
-        let (intents, commands) = self.input.frame();
-        for c in commands {
-            self.command(c);
-        }
-        self.explorer.update(&intents, dt);
-        if self.recorder.live.is_some() {
-            self.recorder.capture(
-                self.explorer.clock,
-                PathSample {
-                    frame: 0,
-                    time: 0.0,
-                    place: self.explorer.place(),
-                    pose: self.explorer.navigator.pose,
-                },
-            );
-        }
-
-        let raw = self.egui.take_egui_input(&self.window);
-        let overview = self.overview.as_ref().map(|o| {
-            let (t, id) = (&o.shown, &o.id);
-            let ppp = self.egui.egui_ctx().pixels_per_point();
-            (
-                *id,
-                egui::Vec2::new(t.width as f32 / ppp, t.height as f32 / ppp),
-            )
-        });
-        let mut view_rect = egui::Rect::NOTHING;
-        let mut actions = Vec::new();
-        let ctx = self.egui.egui_ctx().clone();
-        let output = ctx.run_ui(raw, |ui| {
-            let (rect, a) = panels(
-                ui,
-                &mut self.explorer,
-                &mut self.ui,
-                &self.stats,
-                &mut self.recorder,
-                overview,
-            );
-            view_rect = rect;
-            actions = a;
-        });
-        self.egui
-            .handle_platform_output(&self.window, output.platform_output);
-        let ppp = output.pixels_per_point;
-        let jobs = ctx.tessellate(output.shapes, ppp);
-        for a in actions {
-            match a {
-                UiAction::Screenshot => self.screenshot_wanted = true,
-                UiAction::ToggleRecording => self.command(Command::ToggleRecording),
-                UiAction::RecordRoute => self.command(Command::RecordRoute),
-            }
-        }
-
-        let (width, height) = (self.config.width, self.config.height);
-        let viewport = clamp_rect(view_rect, ppp, width, height);
-        self.draw_views(viewport)?;
-        let composed = self.composed_texture(width, height);
-        let composed_view = composed.create_view(&Default::default());
-        let device = &self.gpu.device;
-        let mut encoder = device.create_command_encoder(&Default::default());
-        // The live inside view, then the rows of a still view's refinement done so far.
-        let mut layers: Vec<(&wgpu::Texture, Over)> = Vec::new();
-        if let Some(inside) = &self.inside {
-            layers.push((inside.colour(), Over::Cleared(BACKGROUND)));
-        }
-        if let Some(r) = self.refinement.as_ref().filter(|r| r.rows > 0) {
-            let [x, y, w, h] = viewport;
-            let done = (h * r.fraction() as f32).ceil();
-            let clip = [x, y, w, done].map(|v| v.max(0.0) as u32);
-            layers.push((r.targets.colour(), Over::Clipped(clip)));
-        }
-        for (texture, over) in layers {
-            let source = texture.create_view(&Default::default());
-            self.to_window.draw(
-                device,
-                &mut encoder,
-                &source,
-                &composed_view,
-                viewport,
-                over,
-            );
-        }
-        let screen = egui_wgpu::ScreenDescriptor {
-            size_in_pixels: [width, height],
-            pixels_per_point: ppp,
-        };
-        for (id, deltas) in &output.textures_delta.set {
-            for delta in deltas {
-                self.painter
-                    .update_texture(device, &self.gpu.queue, *id, delta);
-            }
-        }
-        self.painter
-            .update_buffers(device, &self.gpu.queue, &mut encoder, &jobs, &screen);
-        {
-            let pass = colour_pass(&mut encoder, "egui", &composed_view, None);
-            self.painter
-                .render(&mut pass.forget_lifetime(), &jobs, &screen);
-        }
-        let frame = match self.surface.get_current_texture() {
-            wgpu::CurrentSurfaceTexture::Success(f)
-            | wgpu::CurrentSurfaceTexture::Suboptimal(f) => Some(f),
-            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
-                self.surface.configure(device, &self.config);
-                None
-            }
-            _ => None,
-        };
-        if let Some(frame) = &frame {
-            let target = frame.texture.create_view(&Default::default());
-            let full = [0.0, 0.0, width as f32, height as f32];
-            self.to_surface.draw(
-                device,
-                &mut encoder,
-                &composed_view,
-                &target,
-                full,
-                Over::Kept,
-            );
-        }
-        self.gpu.queue.submit([encoder.finish()]);
-        for id in &output.textures_delta.free {
-            self.painter.free_texture(id);
-        }
-        if let Some(frame) = frame {
-            self.window.pre_present_notify();
-            self.gpu.queue.present(frame);
-        }
-        self.frames += 1;
-        if std::mem::take(&mut self.screenshot_wanted) {
-            let path = self
-                .screenshot_to
-                .clone()
-                .unwrap_or_else(|| default_screenshot_path(self.frames));
-            match self.save_screenshot(&path) {
-                Ok(()) => self.say(format!("screenshot saved to {}", path.display())),
-                Err(e) => self.say(format!("screenshot failed: {e:#}")),
-            }
-        }
+        self.session.advance(&self.surface);
+        let panels = self
+            .session
+            .panels(&self.surface, self.compositor.overview_inset());
+        let viewport = panels.viewport(self.surface.size());
+        self.session
+            .draw_views(&self.gpu, &mut self.compositor, viewport)?;
+        self.compositor.present(
+            &self.gpu,
+            &mut self.surface,
+            &panels,
+            viewport,
+            self.session.refinement.as_ref(),
+        );
+        self.screenshot();
         Ok(())
     }
 
-    /// The inside view into its targets at the render scale, or, while it holds still, the
-    /// next band of its refinement to full scale; and the overview's lines.
-    fn draw_views(&mut self, viewport: [f32; 4]) -> Result<()> {
-        let (vw, vh) = (viewport[2].max(1.0) as u32, viewport[3].max(1.0) as u32);
-        let (w, h) = self.explorer.scale.size(vw, vh);
-        if self
-            .inside
-            .as_ref()
-            .is_none_or(|t| (t.width, t.height) != (w, h))
-        {
-            self.inside = Some(
-                self.gpu
-                    .checked("allocate the inside view", || Targets::new(&self.gpu, w, h))?,
-            );
-            self.last_live = None;
-        }
-        let camera = self.explorer.navigator.pose.camera();
-        let bounds = self.explorer.field.bounds();
-        let shot = |kind, width, height| Shot {
-            kind,
-            camera,
-            orbit: Camera::orbit(&bounds, -60.0, 20.0),
-            width,
-            height,
-            marching: Marching {
-                wall_colour: self.ui.wall_colour(),
-                ..Marching::default()
-            },
-        };
-        let live = shot(ViewKind::Inside, w, h);
-        let (fw, fh) = self.explorer.scale.full_size(vw, vh);
-        let still = self.last_live == Some(live) && (fw, fh) != (w, h);
-        self.live_frame = !still;
-        // The queue runs in order: wait for the last frame's composition first, so that the
-        // time measured is the inside view's own.
-        self.gpu
-            .device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| anyhow!("the GPU did not finish the last frame: {e}"))?;
-        let started = Instant::now();
-        if still {
-            let full = shot(ViewKind::Inside, fw, fh);
-            if self.refinement.as_ref().is_none_or(|r| r.shot != full) {
-                let targets = self.gpu.checked("allocate the refined view", || {
-                    Targets::new(&self.gpu, fw, fh)
-                })?;
-                self.refinement = Some(Refinement::new(full, targets));
+    /// Saves the screenshot asked for this frame, if any, and says where (or why not).
+    fn screenshot(&mut self) {
+        if let Some(path) = self.session.screenshot_due() {
+            match self.compositor.save_screenshot(&self.gpu, &path) {
+                Ok(()) => self
+                    .session
+                    .say(format!("screenshot saved to {}", path.display())),
+                Err(e) => self.session.say(format!("screenshot failed: {e:#}")),
             }
-            if let Some(r) = &mut self.refinement
-                && !r.done()
-            {
-                // The band may take as long as the rest of the frame does, where that
-                // alone exceeds the target: the refinement then at most halves the frame
-                // rate, instead of crawling at a row a frame.
-                let rest_ms = self.stats.frame_ms - self.view_ms;
-                let budget = self.explorer.scale.target_ms.max(rest_ms);
-                let band = r.next_band(budget, self.ms_per_pixel);
-                let pixels = f64::from(fw * (band.end - band.start));
-                self.renderer
-                    .draw_rows(&self.gpu, &full, &r.targets, band.clone())?;
-                self.gpu
-                    .device
-                    .poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| anyhow!("the GPU did not finish the inside view: {e}"))?;
-                r.rows = band.end;
-                self.ms_per_pixel = started.elapsed().as_secs_f64() * 1e3 / pixels;
-            }
-            self.view_ms = started.elapsed().as_secs_f64() * 1e3;
-        } else {
-            self.refinement = None;
-            if let Some(inside) = &self.inside {
-                self.renderer.draw(&self.gpu, &live, inside)?;
-                self.gpu
-                    .device
-                    .poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| anyhow!("the GPU did not finish the inside view: {e}"))?;
-            }
-            self.last_live = Some(live);
-            self.stats.inside_ms = started.elapsed().as_secs_f64() * 1e3;
-            self.stats.inside_size = (w, h);
-            self.ms_per_pixel = self.stats.inside_ms / f64::from(w * h);
-            self.view_ms = self.stats.inside_ms;
-        }
-        self.stats.refined = self.refinement.as_ref().map(Refinement::fraction);
-        if self.ui.show_overview {
-            let overview = shot(ViewKind::Overview, OVERVIEW_SIZE.0, OVERVIEW_SIZE.1);
-            if let Some(o) = &mut self.overview
-                && o.colour != overview.marching.wall_colour
-            {
-                self.renderer.draw_march(&self.gpu, &overview, &o.base)?;
-                o.colour = overview.marching.wall_colour;
-            }
-            if self.overview.is_none() {
-                let base = Targets::new(&self.gpu, OVERVIEW_SIZE.0, OVERVIEW_SIZE.1);
-                self.renderer.draw_march(&self.gpu, &overview, &base)?;
-                let shown = Targets::new(&self.gpu, OVERVIEW_SIZE.0, OVERVIEW_SIZE.1);
-                let view = shown.colour().create_view(&Default::default());
-                let id = self.painter.register_native_texture(
-                    &self.gpu.device,
-                    &view,
-                    wgpu::FilterMode::Linear,
-                );
-                self.overview = Some(Overview {
-                    base,
-                    colour: overview.marching.wall_colour,
-                    shown,
-                    id,
-                });
-            }
-            let route: Vec<glam::DVec3> = match &self.explorer.navigator.autopilot {
-                Some(a) if self.explorer.navigator.mode != Mode::Free => {
-                    a.route.points.iter().map(|p| p.position).collect()
-                }
-                _ => Vec::new(),
-            };
-            self.renderer.set_route(&self.gpu, &route);
-            if let Some(o) = &self.overview {
-                self.renderer
-                    .redraw_lines(&self.gpu, &overview, &o.base, &o.shown)?;
-            }
-        }
-        Ok(())
-    }
-
-    fn composed_texture(&mut self, width: u32, height: u32) -> wgpu::Texture {
-        if let Some(t) = &self.composed
-            && (t.width(), t.height()) == (width, height)
-        {
-            return t.clone();
-        }
-        let texture = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("window"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: WINDOW_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
-        self.composed = Some(texture.clone());
-        texture
-    }
-
-    /// Writes the composed window (what the user sees) to `path` as PNG.
-    fn save_screenshot(&self, path: &std::path::Path) -> Result<()> {
-        let texture = self
-            .composed
-            .as_ref()
-            .ok_or_else(|| anyhow!("nothing drawn yet"))?;
-        let rgba = crate::render::read_texture(&self.gpu, texture)?;
-        save_png(path, texture.width(), texture.height(), &rgba)
-            .with_context(|| format!("cannot write {}", path.display()))
-    }
-
-    fn command(&mut self, command: Command) {
-        match command {
-            Command::Screenshot => self.screenshot_wanted = true,
-            Command::ToggleHelp => self.ui.show_help = !self.ui.show_help,
-            Command::ToggleOverview => self.ui.show_overview = !self.ui.show_overview,
-            Command::ToggleAreaColour => self.ui.colour_by_area = !self.ui.colour_by_area,
-            Command::ToggleCapture => self.capture(!self.input.captured),
-            Command::SetMode(mode) => self.explorer.set_mode(mode),
-            Command::Tour => self
-                .explorer
-                .navigator
-                .tour(&self.explorer.field, &self.explorer.skeleton),
-            Command::ToggleRecording => {
-                let e = &self.explorer;
-                let message = if self.recorder.live.is_some() {
-                    self.recorder.stop(&e.scene, &e.field, &e.skeleton)
-                } else {
-                    self.recorder.start(e.clock);
-                    "recording the flight: F9 again to stop".into()
-                };
-                self.say(message);
-            }
-            Command::RecordRoute => {
-                let e = &self.explorer;
-                let message = match &e.navigator.autopilot {
-                    Some(a) if e.navigator.mode != Mode::Free => self.recorder.record_route(
-                        &e.scene,
-                        &e.field,
-                        &e.skeleton,
-                        a.route.clone(),
-                        e.navigator.speed,
-                    ),
-                    _ => {
-                        "no route to record: start the autopilot (Space) or a tour (T) first".into()
-                    }
-                };
-                self.say(message);
-            }
-            Command::Release => {
-                self.capture(false);
-                self.ui.show_help = false;
-            }
-        }
-    }
-
-    /// Captures the mouse for looking around (or releases it).
-    fn capture(&mut self, on: bool) {
-        let grab = if on {
-            self.window
-                .set_cursor_grab(CursorGrabMode::Locked)
-                .or_else(|_| self.window.set_cursor_grab(CursorGrabMode::Confined))
-        } else {
-            self.window.set_cursor_grab(CursorGrabMode::None)
-        };
-        if let Err(e) = grab {
-            self.say(format!("cannot capture the mouse: {e}"));
-        }
-        self.window.set_cursor_visible(!on);
-        self.input.captured = on;
-    }
-
-    fn poll_gamepads(&mut self) {
-        let Some(gilrs) = &mut self.gamepads else {
-            return;
-        };
-        let mut messages = Vec::new();
-        while let Some(gilrs::Event { event, id, .. }) = gilrs.next_event() {
-            use gilrs::EventType as E;
-            let mapped = match event {
-                E::ButtonPressed(b, _) => pad_button(b).map(InputEvent::GamepadButtonDown),
-                E::ButtonReleased(b, _) => pad_button(b).map(InputEvent::GamepadButtonUp),
-                E::ButtonChanged(gilrs::Button::LeftTrigger2, v, _) => Some(
-                    InputEvent::GamepadAxis(GamepadAxis::LeftTrigger, f64::from(v)),
-                ),
-                E::ButtonChanged(gilrs::Button::RightTrigger2, v, _) => Some(
-                    InputEvent::GamepadAxis(GamepadAxis::RightTrigger, f64::from(v)),
-                ),
-                E::AxisChanged(a, v, _) => {
-                    pad_axis(a).map(|a| InputEvent::GamepadAxis(a, f64::from(v)))
-                }
-                E::Connected => {
-                    messages.push(format!("gamepad connected: {}", gilrs.gamepad(id).name()));
-                    None
-                }
-                E::Disconnected => {
-                    messages.push("gamepad disconnected".to_string());
-                    None
-                }
-                _ => None,
-            };
-            if let Some(e) = mapped {
-                self.input.apply(e);
-            }
-        }
-        for m in messages {
-            self.say(m);
         }
     }
 
     /// Replaces the scene with the file dropped on the window; a bad file leaves the current
     /// scene and says why.
     fn open_scene(&mut self, path: PathBuf) {
-        let name = path.display().to_string();
-        let opened = Explorer::load(&path).and_then(|explorer| {
-            let renderer = scene_renderer(&self.gpu, &explorer).map_err(|e| e.to_string())?;
-            Ok((renderer, explorer))
-        });
-        match opened {
-            Ok((renderer, explorer)) => {
-                for m in &explorer.messages {
-                    eprintln!("{m}");
-                }
-                self.renderer = renderer;
-                self.explorer = explorer;
-                if let Some(o) = self.overview.take() {
-                    self.painter.free_texture(&o.id);
-                }
-                self.window
-                    .set_title(&format!("angioscope: {}", self.explorer.scene.name));
-                self.say(format!("opened {name}"));
-            }
-            Err(e) => self.say(format!("cannot open {name}: {e}")),
+        if self.session.open_scene(&self.gpu, path) {
+            self.compositor.forget_overview();
+            let name = &self.session.explorer.scene.name;
+            self.surface
+                .window()
+                .set_title(&format!("angioscope: {name}"));
         }
-    }
-
-    fn say(&mut self, message: String) {
-        eprintln!("{message}");
-        self.explorer.messages.push(message);
     }
 
     /// The last frame's screenshot (when asked) and the state at exit.
     fn finish(&mut self, screenshot: Option<PathBuf>) -> Result<Ending> {
         if let Some(path) = &screenshot {
-            self.save_screenshot(path)?;
+            self.compositor.save_screenshot(&self.gpu, path)?;
         }
-        let p = self.explorer.navigator.pose.position;
-        Ok(Ending {
-            frames: self.frames,
-            clock: self.explorer.clock,
-            position: p.into(),
-            value: self.explorer.field.value(p),
-            mode: format!("{:?}", self.explorer.navigator.mode).to_lowercase(),
-            screenshot: screenshot.map(|p| p.display().to_string()),
-            recordings: Vec::new(),
-            median_frame_ms: crate::analysis::median(self.frame_times.clone()),
-            inside_size: self.stats.inside_size.into(),
-        })
+        Ok(self.session.ending(screenshot))
     }
-}
-
-const BACKGROUND: wgpu::Color = wgpu::Color {
-    r: 0.05,
-    g: 0.05,
-    b: 0.06,
-    a: 1.0,
-};
-
-/// `rect` (points) in pixels, clamped to the window.
-fn clamp_rect(rect: egui::Rect, ppp: f32, width: u32, height: u32) -> [f32; 4] {
-    let (w, h) = (width as f32, height as f32);
-    if !rect.is_positive() {
-        return [0.0, 0.0, w, h];
-    }
-    let x0 = (rect.min.x * ppp).clamp(0.0, w).round();
-    let y0 = (rect.min.y * ppp).clamp(0.0, h).round();
-    let x1 = (rect.max.x * ppp).clamp(0.0, w).round();
-    let y1 = (rect.max.y * ppp).clamp(0.0, h).round();
-    [x0, y0, (x1 - x0).max(1.0), (y1 - y0).max(1.0)]
-}
-
-fn default_screenshot_path(frame: u64) -> PathBuf {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    PathBuf::from(format!("angioscope-{secs}-{frame}.png"))
 }
 
 fn key_of(key: PhysicalKey) -> Option<Key> {
@@ -985,35 +376,6 @@ fn key_of(key: PhysicalKey) -> Option<Key> {
         KeyCode::F12 => Key::F12,
         KeyCode::Slash => Key::Question,
         KeyCode::Escape => Key::Escape,
-        _ => return None,
-    })
-}
-
-fn pad_button(b: gilrs::Button) -> Option<GamepadButton> {
-    use gilrs::Button as B;
-    Some(match b {
-        B::South => GamepadButton::A,
-        B::East => GamepadButton::B,
-        B::West => GamepadButton::X,
-        B::North => GamepadButton::Y,
-        B::LeftTrigger => GamepadButton::LeftBumper,
-        B::RightTrigger => GamepadButton::RightBumper,
-        B::DPadLeft => GamepadButton::DPadLeft,
-        B::DPadRight => GamepadButton::DPadRight,
-        B::DPadUp => GamepadButton::DPadUp,
-        B::DPadDown => GamepadButton::DPadDown,
-        B::Start => GamepadButton::Start,
-        _ => return None,
-    })
-}
-
-fn pad_axis(a: gilrs::Axis) -> Option<GamepadAxis> {
-    use gilrs::Axis as A;
-    Some(match a {
-        A::LeftStickX => GamepadAxis::LeftX,
-        A::LeftStickY => GamepadAxis::LeftY,
-        A::RightStickX => GamepadAxis::RightX,
-        A::RightStickY => GamepadAxis::RightY,
         _ => return None,
     })
 }
