@@ -699,13 +699,11 @@ fn march_group(
     layout: &wgpu::BindGroupLayout,
     buffers: [&wgpu::Buffer; 4],
 ) -> wgpu::BindGroup {
-    let entries = buffers.map(|b| b.as_entire_binding());
-    let entries: Vec<_> = entries
-        .into_iter()
-        .enumerate()
-        .map(|(i, resource)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource,
+    let entries: Vec<_> = (0..)
+        .zip(buffers)
+        .map(|(binding, buffer)| wgpu::BindGroupEntry {
+            binding,
+            resource: buffer.as_entire_binding(),
         })
         .collect();
     device.create_bind_group(&wgpu::BindGroupDescriptor {
