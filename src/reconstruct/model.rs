@@ -326,6 +326,14 @@ fn leave_out_invalid_sections(scene: &mut Scene) -> Result<Vec<LeftOut>, ModelEr
     )))
 }
 
+/// A knot whose edge [`refine_edges`] fitted: its s along the branch, the offset that fits
+/// its contour to the blurred edge, and its wall's equivalent radius once moved by it, mm.
+struct FittedKnot {
+    s: f64,
+    offset: f64,
+    wall: f64,
+}
+
 /// Moves every knot's contour in `planned` onto the wall `fractions` shows
 /// ([`super::partial_volume`]): the edge's spread fitted over the knots whose lumen stands
 /// clear and each of those knots' offset fitted. A clear knot is then moved so that its
@@ -368,22 +376,25 @@ fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolum
     let mut offsets = Vec::new();
     let window = EDGE_WINDOW * coarsest;
     for (plan, samples) in planned.iter_mut().zip(&samples) {
-        // Each fitted knot's s, offset, and its wall's equivalent radius once moved.
-        let fitted: Vec<(f64, f64, f64)> = plan
+        let fitted: Vec<FittedKnot> = plan
             .knots
             .iter()
             .zip(samples)
             .filter_map(|(k, x)| {
                 let offset = edge_offset(x.as_ref()?, spread, most)?.0;
                 let (r, perimeter) = equivalent_radius(&k.contour);
-                Some((k.s, offset, r + offset * perimeter / (TAU * r)))
+                Some(FittedKnot {
+                    s: k.s,
+                    offset,
+                    wall: r + offset * perimeter / (TAU * r),
+                })
             })
             .collect();
         if fitted.is_empty() {
             continue;
         }
-        offsets.extend(fitted.iter().map(|f| f.1));
-        let walls: Vec<(f64, f64)> = fitted.iter().map(|f| (f.0, f.2)).collect();
+        offsets.extend(fitted.iter().map(|f| f.offset));
+        let walls: Vec<(f64, f64)> = fitted.iter().map(|f| (f.s, f.wall)).collect();
         for (k, &clear) in plan.knots.iter_mut().zip(&plan.clear) {
             let (r, perimeter) = equivalent_radius(&k.contour);
             let smooth = clear
@@ -393,14 +404,14 @@ fn refine_edges(fractions: &Volume, planned: &mut [Plan]) -> Option<PartialVolum
             let offset = smooth.unwrap_or_else(|| {
                 let mut near: Vec<f64> = fitted
                     .iter()
-                    .filter(|f| (f.0 - k.s).abs() <= window)
-                    .map(|f| f.1)
+                    .filter(|f| (f.s - k.s).abs() <= window)
+                    .map(|f| f.offset)
                     .collect();
                 if near.is_empty() {
                     let nearest = fitted
                         .iter()
-                        .min_by(|a, b| (a.0 - k.s).abs().total_cmp(&(b.0 - k.s).abs()));
-                    near.extend(nearest.map(|f| f.1));
+                        .min_by(|a, b| (a.s - k.s).abs().total_cmp(&(b.s - k.s).abs()));
+                    near.extend(nearest.map(|f| f.offset));
                 }
                 near.sort_by(f64::total_cmp);
                 0.5 * (near[(near.len() - 1) / 2] + near[near.len() / 2])
