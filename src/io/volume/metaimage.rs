@@ -24,7 +24,7 @@ use glam::{DMat3, DVec3};
 
 use super::{
     MAX_SPACING, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, decode_voxels,
-    decompress, grid_name, parse_number, read_file, voxel_count,
+    decompress, grid_name, header_lines, parse_number, read_file, voxel_count,
 };
 
 /// One `Key = Value` line of the header.
@@ -98,16 +98,7 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
 /// that line.
 fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError> {
     let mut fields = Vec::new();
-    let mut start = 0;
-    let mut line = 0;
-    while start < bytes.len() {
-        line += 1;
-        let end = bytes[start..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(bytes.len(), |n| start + n + 1);
-        let raw = &bytes[start..end];
-        start = end;
+    for (line, raw, end) in header_lines(bytes) {
         let text = std::str::from_utf8(raw)
             .map_err(|_| VolumeError::header(path, line, "not a MetaImage header line (not text)"))?
             .trim();
@@ -139,7 +130,7 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<(Vec<Field>, usize), VolumeError>
             line,
         });
         if last {
-            return Ok((fields, start));
+            return Ok((fields, end));
         }
     }
     Err(VolumeError::invalid(

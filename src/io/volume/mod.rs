@@ -124,6 +124,27 @@ pub fn read_volume_files(paths: &[PathBuf], series: Option<&str>) -> Result<Volu
     }
 }
 
+/// The lines of the text header at the start of `bytes` (MetaImage's, NRRD's), numbered
+/// from 1, each with its newline and the offset just past it, where the data would start
+/// if the header ended there.
+fn header_lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8], usize)> {
+    let mut start = 0;
+    let mut line = 0;
+    std::iter::from_fn(move || {
+        if start >= bytes.len() {
+            return None;
+        }
+        line += 1;
+        let end = bytes[start..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(bytes.len(), |n| start + n + 1);
+        let raw = &bytes[start..end];
+        start = end;
+        Some((line, raw, end))
+    })
+}
+
 /// How messages name the inputs `paths`: one path as it is; several as the first and last
 /// in sorted order and their count (`a/IM001 ... a/IM120 (120 files)`).
 pub fn name_inputs(paths: &[PathBuf]) -> PathBuf {

@@ -23,7 +23,8 @@ use glam::{DMat3, DVec3};
 
 use super::{
     RAS_TO_LPS, ScalarType, Volume, VolumeError, axes_geometry, check_stream_end, check_writable,
-    decode_voxels, decompress, gzip, little_endian, parse_number, read_file, voxel_count,
+    decode_voxels, decompress, gzip, header_lines, little_endian, parse_number, read_file,
+    voxel_count,
 };
 use crate::volume::labels::{Segment, SlicerSegmentation};
 
@@ -192,20 +193,13 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<Fields, VolumeError> {
     }
     let mut fields = Vec::new();
     let mut entries = Vec::new();
-    let mut start = 0;
-    let mut line = 0;
-    while start < bytes.len() {
-        line += 1;
-        let end = bytes[start..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(bytes.len(), |n| start + n + 1);
-        let raw = &bytes[start..end];
-        start = end;
+    let mut data = bytes.len();
+    for (line, raw, end) in header_lines(bytes) {
         let text = std::str::from_utf8(raw)
             .map_err(|_| VolumeError::header(path, line, "not a NRRD header line (not text)"))?
             .trim_end_matches(['\n', '\r']);
         if text.trim().is_empty() {
+            data = end;
             break;
         }
         if line == 1 || text.starts_with('#') {
@@ -242,7 +236,7 @@ fn fields(path: &Path, bytes: &[u8]) -> Result<Fields, VolumeError> {
             line,
         });
     }
-    Ok((fields, entries, start))
+    Ok((fields, entries, data))
 }
 
 /// The names NRRD readers take for one field (lower case).
