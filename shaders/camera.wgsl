@@ -39,3 +39,18 @@ fn project(c: Camera, p: vec3<f32>) -> Projected {
     let sy = dot(q, c.up) / (zs * c.tan_half_fov);
     return Projected(vec2<f32>(sx, sy), z);
 }
+
+// The rasterizer's near plane, mm in front of the camera.
+const NEAR: f32 = 1e-3;
+
+// p in clip coordinates, for the rasterized hint mesh (hint.wgsl): x and y those of
+// `project` times the depth z, and reversed depth NEAR / z (1 at the near plane, falling to 0
+// at infinity, with no far plane), so that float32 depth keeps the same relative precision at
+// every distance. With a right-handed (right, up, -forward), a triangle counter-clockwise
+// seen from the camera's side is front-facing.
+fn clip_position(c: Camera, p: vec3<f32>) -> vec4<f32> {
+    let q = p - c.position;
+    let x = dot(q, c.right) / (c.tan_half_fov * c.aspect);
+    let y = dot(q, c.up) / c.tan_half_fov;
+    return vec4<f32>(x, y, NEAR, dot(q, c.forward));
+}

@@ -1,8 +1,9 @@
 // The raymarched views: a fragment shader marches every pixel's ray from the camera to the
 // first point where F changes sign (the wall, from inside the lumen or from outside the
-// vessels) and shades the wall there. After field.wgsl, screen.wgsl and camera.wgsl (the ray
-// of a pixel); the Rust side is src/render/view.rs (View, Marching) and src/render/accel.rs
-// (the grid).
+// vessels) and shades the wall there, starting from the pixel's hint (hint.wgsl) where the
+// view is hinted. After field.wgsl, screen.wgsl and camera.wgsl (the ray of a pixel) and the
+// generated outcomes; the Rust side is src/render/view.rs (View, Marching, Outcome) and
+// src/render/accel.rs (the grid).
 
 // accel.rs: CellBound, one per cell of the grid in field.grid_* (the renderer's index).
 struct CellBound {
@@ -23,8 +24,8 @@ struct View {
     overview: u32,
     bracket: f32,
     wall_colour: u32,
-    _pad0: f32,
-    _pad1: f32,
+    hinted: u32,
+    hint_distance: f32,
 }
 
 // tint.rs: TintSection, one per section.
@@ -40,6 +41,9 @@ struct TintSection {
 @group(1) @binding(1) var<storage, read> cell_bounds: array<CellBound>;
 @group(1) @binding(2) var<storage, read> tint_sections: array<TintSection>;
 @group(1) @binding(3) var<storage, read> tint_values: array<f32>;
+// Group 2: the hint pass's output (hint.wgsl) for this frame's targets, read where
+// view.hinted is 1.
+@group(2) @binding(0) var hints: texture_2d<f32>;
 
 // accel.rs: INSIDE, OUTSIDE.
 const INSIDE: i32 = 1;
@@ -90,6 +94,10 @@ struct Hit {
     normal: vec3<f32>,
     // The dominant section at the wall.
     section: u32,
+    // view.rs: Outcome, how the ray was marched (OUTCOME_*).
+    outcome: u32,
+    // Evaluations of F with its gradient (of `evaluations`).
+    gradients: u32,
 }
 
 // The bracket (t_a, g_a > 0) .. (t_b, g_b <= 0) of the wall; `kept` is 1 when t_a moved last,
@@ -128,6 +136,14 @@ fn illinois(b: Bracket, tc: f32, gc: f32) -> Bracket {
 const OVER_RELAX: f32 = 0.95;
 // Most regula falsi steps in a bracket.
 const REFINE_STEPS: u32 = 6u;
+// A hinted ray's Newton step no longer than this, mm, places the wall: the step's own error
+// is about (g'' / 2 g') s^2 along the ray, under 1e-4 mm for curvatures up to 1/mm.
+const HINT_CONVERGED: f32 = 0.01;
+// Most Newton evaluations from a hint before the ray is marched exactly instead.
+const HINT_STEPS: u32 = 4u;
+// The cosine below which a hint's reach (the mesh's distance over the cosine) stops growing:
+// at grazing incidence the bracket is view.bracket.
+const HINT_COSINE_FLOOR: f32 = 0.05;
 
 // The phases of march.
 const START: u32 = 0u;
@@ -136,6 +152,7 @@ const PROBE: u32 = 2u;
 const REFINE: u32 = 3u;
 const NORMAL: u32 = 4u;
 const DONE: u32 = 5u;
+const NEWTON: u32 = 6u;
 
 // view.rs: the marching contract. Let g = side F, side the sign of F at the camera, so that
 // g > 0 up to the wall. A step s from t (g = g0 > 0) to t + s (g = g1) is accepted only when
@@ -163,8 +180,23 @@ const DONE: u32 = 5u;
 // F): one call site of F in the whole shader. A ray whose loop ends before it met a wall or
 // left the model (view.max_steps, or lavapipe's limit of about 65,535 loop iterations in all)
 // returns finished = false.
-fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
-    var result = Hit(0.0, false, false, 0u, 0u, vec3<f32>(0.0), NO_SECTION);
+//
+// Hinted (view.hinted), the ray starts at its hint (hint.wgsl: x the distance to the hint
+// mesh, y the signed cosine, whose sign gives the camera's side): the wall is taken to lie in
+// the window [t_h - r, t_h + r], r the mesh's measured distance over the cosine (at most
+// view.bracket), and NEWTON places it from F and grad F at t_h: a Newton step of at most
+// HINT_CONVERGED ends the ray one step past the last evaluation, with the normal of that
+// evaluation; a point with g > 0 moves the window's near end to it and one with g <= 0 its
+// far end, and once both ends are known a Newton step that leaves them is replaced by regula
+// falsi between them. A step past the far end from g > 0 (the lumen goes on past the window)
+// continues with the exact march from that point (OUTCOME_BEYOND); one before the near end
+// from g <= 0 (the wall came before the window: OUTCOME_BEFORE), a step that does not descend,
+// or HINT_STEPS evaluations without convergence (OUTCOME_REJECTED) start the exact march
+// from the camera, as does a pixel the mesh does not cover (OUTCOME_NO_HINT). Every pixel is
+// thus a wall placed on F = 0, a miss or an unfinished ray of the exact march, never the
+// mesh's own point.
+fn march(o: vec3<f32>, d: vec3<f32>, hint: vec2<f32>) -> Hit {
+    var result = Hit(0.0, false, false, 0u, 0u, vec3<f32>(0.0), NO_SECTION, OUTCOME_EXACT, 0u);
     var phase = START;
     var side = 1.0;
     var far = view.far;
@@ -177,6 +209,30 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
     var step = 0.0;
     var b = Bracket(0.0, 0.0, 0.0, 0.0, 0);
     var refined = 0u;
+    // The hinted window [lo, hi], and g at its ends once evaluated there.
+    var lo = 0.0;
+    var hi = 0.0;
+    var g_lo = 0.0;
+    var g_hi = 0.0;
+    var lo_known = false;
+    var hi_known = false;
+    var newton = 0u;
+    if view.hinted == 1u {
+        result.outcome = OUTCOME_NO_HINT;
+        if hint.x >= 0.0 {
+            result.outcome = OUTCOME_HINTED;
+            side = select(-1.0, 1.0, hint.y > 0.0);
+            let cosine = max(abs(hint.y), HINT_COSINE_FLOOR);
+            let reach = min(view.hint_distance / cosine + view.resolution, view.bracket);
+            lo = max(hint.x - reach, 0.0);
+            hi = hint.x + reach;
+            t = hint.x;
+            if view.accelerated == 1u {
+                far = min(far, grid_span(o, d).y);
+            }
+            phase = NEWTON;
+        }
+    }
     for (var i = 0u; i < view.max_steps && phase != DONE; i++) {
         // The sample: p, at ray parameter `at` (STEP, PROBE, REFINE).
         var p = o;
@@ -227,6 +283,9 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
         } else if phase == PROBE {
             at = t + step;
             p = o + d * at;
+        } else if phase == NEWTON {
+            at = t;
+            p = o + d * t;
         } else if phase == REFINE {
             if b.tb - b.ta <= view.resolution || refined == REFINE_STEPS {
                 result.t = bracket_root(b);
@@ -243,9 +302,11 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
             continue;
         }
 
-        let sample = field_at(p, phase == NORMAL);
+        let with_grad = phase == NORMAL || phase == NEWTON;
+        let sample = field_at(p, with_grad);
         let value = sample.value;
         result.evaluations += 1u;
+        result.gradients += u32(with_grad);
 
         let gv = side * value;
         if phase == START {
@@ -309,6 +370,67 @@ fn march(o: vec3<f32>, d: vec3<f32>) -> Hit {
                 relax = true;
                 t += step;
                 g = gv;
+            }
+        } else if phase == NEWTON {
+            newton += 1u;
+            if gv > 0.0 {
+                lo = t;
+                g_lo = gv;
+                lo_known = true;
+            } else {
+                hi = t;
+                g_hi = gv;
+                hi_known = true;
+            }
+            let along = side * dot(sample.grad, d);
+            let descends = along < 0.0;
+            let s = -gv / along;
+            var next = t + s;
+            var placed = descends && abs(s) <= HINT_CONVERGED && next >= 0.0;
+            var restart = false;
+            if !placed && lo_known && hi_known {
+                if !(descends && next > lo && next < hi) {
+                    next = lo + (hi - lo) * g_lo / (g_lo - g_hi);
+                }
+                placed = hi - lo <= view.resolution;
+            } else if !placed && descends && next > hi {
+                result.outcome = OUTCOME_BEYOND;
+                phase = STEP;
+                g = gv;
+                known = true;
+                relax = false;
+            } else if !placed {
+                if descends && next < lo {
+                    result.outcome = OUTCOME_BEFORE;
+                    restart = true;
+                } else if !descends {
+                    result.outcome = OUTCOME_REJECTED;
+                    restart = true;
+                }
+            }
+            if placed {
+                phase = DONE;
+                result.finished = true;
+                if next <= far {
+                    result.t = next;
+                    result.hit = true;
+                    let n = sample.grad;
+                    result.normal = select(vec3<f32>(0.0), normalize(n), length(n) > 0.0);
+                    result.section = sample.section;
+                }
+            } else if phase == NEWTON && newton == HINT_STEPS {
+                result.outcome = OUTCOME_REJECTED;
+                restart = true;
+            } else if phase == NEWTON && !restart {
+                t = next;
+            }
+            if restart {
+                phase = START;
+                t = 0.0;
+                far = view.far;
+                known = false;
+                relax = false;
+                lipschitz = view.global_lipschitz;
             }
         } else if phase == REFINE {
             b = illinois(b, at, gv);
@@ -396,12 +518,18 @@ struct Pixel {
     @location(1) depth: f32,
     @location(2) evaluations: u32,
     @location(3) cells: u32,
+    @location(4) outcome: u32,
+    @location(5) gradients: u32,
 }
 
 @fragment
 fn march_pixel(@builtin(position) at: vec4<f32>) -> Pixel {
     let d = ray_direction(view.camera, at.x, at.y);
-    let hit = march(view.camera.position, d);
+    var hint = vec2<f32>(-1.0, 0.0);
+    if view.hinted == 1u {
+        hint = textureLoad(hints, vec2<i32>(at.xy), 0).xy;
+    }
+    let hit = march(view.camera.position, d, hint);
     var colour = select(INSIDE_BACKGROUND, OVERVIEW_BACKGROUND, view.overview == 1u);
     var depth = -1.0;
     if hit.hit {
@@ -413,5 +541,12 @@ fn march_pixel(@builtin(position) at: vec4<f32>) -> Pixel {
         colour = UNFINISHED;
         depth = -2.0;
     }
-    return Pixel(vec4<f32>(encode_srgb(colour), 1.0), depth, hit.evaluations, hit.cells);
+    return Pixel(
+        vec4<f32>(encode_srgb(colour), 1.0),
+        depth,
+        hit.evaluations,
+        hit.cells,
+        hit.outcome,
+        hit.gradients,
+    );
 }

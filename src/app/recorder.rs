@@ -343,6 +343,7 @@ fn render(task: Task, gpu: &mut Option<Gpu>) -> Result<Recorded, String> {
         } else {
             WallColour::Plain
         },
+        hinted: true,
     };
     let scene = RecordScene {
         scene: &scene,

@@ -1,7 +1,10 @@
-//! `angioscope bench FILE [--size WxH] [--frames N] [--naive-frames N] [--record] [--json]`:
-//! GPU frame times of the inside view at a fixed set of poses, with the acceleration grid and
-//! without, and the cost of a second set (the start camera, across every bifurcation); with `--record`, frames of a recording (the inside view, the overlay, the read
-//! back and the PNG encoding) against the inside view alone at the same poses, in one run.
+//! `angioscope bench FILE [--size WxH] [--frames N] [--march hinted|exact] [--exact-frames N]
+//! [--naive-frames N] [--record] [--json]`: GPU frame times of the inside view at a fixed set
+//! of poses, hinted (or exact) against the exact march and, when asked, the unaccelerated one
+//! in the same run, their pixels compared, the hint mesh's build, and the cost of a second set
+//! of poses (the start camera, across every bifurcation); with `--record`, frames of a
+//! recording (the inside view, the overlay, the read back and the PNG encoding) against the
+//! inside view alone at the same poses, in one run.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -16,11 +19,13 @@ use angioscope::record::{
 };
 use angioscope::render::accel::{Acceleration, MIXED, bake};
 use angioscope::render::{
-    Camera, FieldEvaluator, Frame, Gpu, Marching, PackedField, Renderer, Shot, Targets, UNFINISHED,
-    ViewKind, WallColour,
+    Camera, FieldEvaluator, Frame, Gpu, Marching, Outcome, PackedField, Renderer, Shot, Targets,
+    UNFINISHED, ViewKind, WallColour, agreement,
 };
 use angioscope::scene::Scene;
 use anyhow::{Result, ensure};
+
+use super::render::MarchArg;
 use glam::{DVec3, IVec3};
 use indicatif::ProgressBar;
 use rayon::prelude::*;
@@ -32,12 +37,19 @@ pub struct Args {
     /// Image size in pixels.
     #[arg(long, value_name = "WxH", value_parser = super::parse::parse_size, default_value = "640x360")]
     size: (u32, u32),
-    /// Accelerated frames to time (the poses repeat in turn).
+    /// Frames to time with --march (the poses repeat in turn).
     #[arg(long, default_value_t = 12)]
     frames: usize,
+    /// How the timed frames are marched, as `render --march`.
+    #[arg(long, value_enum, default_value = "hinted")]
+    march: MarchArg,
+    /// Frames of the exact march to time as the baseline (the poses in turn; their pixels
+    /// are compared with the hinted frames'); 0 skips it. Ignored with --march exact.
+    #[arg(long, default_value_t = 4)]
+    exact_frames: usize,
     /// Unaccelerated frames to time (they are slow: every section at every step); 0 skips
     /// the baseline.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 0)]
     naive_frames: usize,
     /// Time recording frames instead: the first --frames frames of the scene's tour at 30 fps,
     /// 1 s apart, recorded with the overlay to PNG, against the inside view alone.
@@ -87,13 +99,28 @@ fn at(summary: &serde_json::Value, key: &str) -> f64 {
 struct Timing {
     ms: Vec<f64>,
     evaluations: f64,
+    /// Of the evaluations, those of F with its gradient, per pixel.
+    gradients: f64,
+    /// The fraction of the pixels of each outcome, over all frames.
+    outcomes: Vec<(Outcome, f64)>,
     unfinished: f64,
-    /// The fraction of pixels whose ray met a wall.
-    hits: f64,
     /// Acceleration cells looked up per pixel.
     cells: f64,
-    /// Each pose's evaluations per pixel (the frame is the same every time it is drawn).
-    per_pose: Vec<Vec<u32>>,
+    /// Each pose's frame (the same every time it is drawn).
+    per_pose: Vec<Frame>,
+}
+
+impl Timing {
+    /// Each pose's evaluations per pixel.
+    fn pose_evaluations(&self) -> impl Iterator<Item = &[u32]> {
+        self.per_pose.iter().map(|f| f.evaluations.as_slice())
+    }
+
+    /// Evaluations per pixel in value-equivalents: one of F with its gradient counts
+    /// `grad_ratio`.
+    fn value_equivalent(&self, grad_ratio: f64) -> f64 {
+        self.evaluations + (grad_ratio - 1.0) * self.gradients
+    }
 }
 
 /// The median over mixed cells near the wall (F above -0.3 somewhere in them) of a cell's
@@ -179,8 +206,9 @@ fn time_frames(
     let targets = Targets::new(gpu, shots[0].width, shots[0].height);
     let mut ms = Vec::with_capacity(frames);
     let mut evaluations = 0.0;
+    let mut gradients = 0.0;
+    let mut outcomes = vec![0.0; Outcome::ALL.len()];
     let mut unfinished = 0.0;
-    let mut hits = 0.0;
     let mut cells = 0.0;
     let mut per_pose = Vec::with_capacity(shots.len());
     for i in 0..frames {
@@ -194,19 +222,28 @@ fn time_frames(
         let frame: Frame = renderer.read(gpu, &targets)?;
         let pixels = frame.depth.len() as f64;
         evaluations += frame.evaluations.iter().map(|&e| e as f64).sum::<f64>() / pixels;
+        gradients += frame.gradients.iter().map(|&e| e as f64).sum::<f64>() / pixels;
+        for (share, &outcome) in outcomes.iter_mut().zip(&Outcome::ALL) {
+            *share += frame.fraction(outcome);
+        }
         unfinished += frame.depth.iter().filter(|&&d| d == UNFINISHED).count() as f64 / pixels;
-        hits += frame.depth.iter().filter(|&&d| d >= 0.0).count() as f64 / pixels;
         cells += frame.cells.iter().map(|&c| f64::from(c)).sum::<f64>() / pixels;
         if i < shots.len() {
-            per_pose.push(frame.evaluations);
+            per_pose.push(frame);
         }
         progress.inc(1);
     }
+    let n = frames as f64;
     Ok(Timing {
         ms,
-        evaluations: evaluations / frames as f64,
+        evaluations: evaluations / n,
+        gradients: gradients / n,
+        outcomes: Outcome::ALL
+            .iter()
+            .zip(outcomes)
+            .map(|(&o, share)| (o, share / n))
+            .collect(),
         unfinished: unfinished / frames as f64,
-        hits: hits / frames as f64,
         cells: cells / frames as f64,
         per_pose,
     })
@@ -252,6 +289,7 @@ fn bench_recording(args: &Args) -> Result<()> {
             fps: 30.0,
             overlay: true,
             wall_colour: WallColour::Plain,
+            hinted: args.march.hinted(),
         },
         &dir,
         &mut |_, _| {
@@ -276,7 +314,10 @@ fn bench_recording(args: &Args) -> Result<()> {
             orbit: s.pose.camera(),
             width,
             height,
-            marching: Marching::default(),
+            marching: Marching {
+                hinted: args.march.hinted(),
+                ..Marching::default()
+            },
         })
         .collect();
     progress.inc(1);
@@ -356,6 +397,16 @@ fn views(scene: &Scene) -> Vec<(String, Camera)> {
     views
 }
 
+/// `timing`'s outcome fractions as a JSON object keyed by [`Outcome::name`].
+fn outcome_json(timing: &Timing) -> serde_json::Value {
+    timing
+        .outcomes
+        .iter()
+        .map(|(o, share)| (o.name().to_string(), serde_json::json!(share)))
+        .collect::<serde_json::Map<_, _>>()
+        .into()
+}
+
 pub fn run(args: Args) -> Result<()> {
     if args.record {
         return bench_recording(&args);
@@ -369,38 +420,40 @@ pub fn run(args: Args) -> Result<()> {
     let renderer_ms = start.elapsed().as_secs_f64() * 1e3 - load_ms;
     let cameras = poses(&scene)?;
     let (width, height) = args.size;
-    let shot = |camera: Camera, accelerated: bool| Shot {
+    let hinted = args.march.hinted();
+    let shot = |camera: Camera, hinted: bool, accelerated: bool| Shot {
         kind: ViewKind::Inside,
         camera,
         orbit: camera,
         width,
         height,
         marching: Marching {
+            hinted,
             accelerated,
             ..Marching::default()
         },
     };
-    renderer.render(&gpu, &shot(cameras[0], true))?;
+    renderer.render(&gpu, &shot(cameras[0], hinted, true))?;
     let first_frame_ms = start.elapsed().as_secs_f64() * 1e3;
     let second_views = views(&scene);
-    let progress = ProgressBar::new((args.frames + args.naive_frames + second_views.len()) as u64);
-    let accelerated: Vec<Shot> = cameras.iter().map(|&c| shot(c, true)).collect();
-    let naive: Vec<Shot> = cameras.iter().map(|&c| shot(c, false)).collect();
-    let mut fast = time_frames(&gpu, &renderer, &accelerated, args.frames, &progress)?;
-    let slow = if args.naive_frames > 0 {
-        Some(time_frames(
-            &gpu,
-            &renderer,
-            &naive,
-            args.naive_frames,
-            &progress,
-        )?)
-    } else {
-        None
+    let exact_frames = if hinted { args.exact_frames } else { 0 };
+    let progress = ProgressBar::new(
+        (args.frames + exact_frames + args.naive_frames + second_views.len()) as u64,
+    );
+    let timed: Vec<Shot> = cameras.iter().map(|&c| shot(c, hinted, true)).collect();
+    let exact: Vec<Shot> = cameras.iter().map(|&c| shot(c, false, true)).collect();
+    let naive: Vec<Shot> = cameras.iter().map(|&c| shot(c, false, false)).collect();
+    let mut fast = time_frames(&gpu, &renderer, &timed, args.frames, &progress)?;
+    let baseline = |shots: &[Shot], frames: usize| -> Result<Option<Timing>> {
+        (frames > 0)
+            .then(|| time_frames(&gpu, &renderer, shots, frames, &progress))
+            .transpose()
     };
+    let exact = baseline(&exact, exact_frames)?;
+    let slow = baseline(&naive, args.naive_frames)?;
     let second: Vec<(String, Shot)> = second_views
         .into_iter()
-        .map(|(label, c)| (label, shot(c, true)))
+        .map(|(label, c)| (label, shot(c, hinted, true)))
         .collect();
     let mut second_report = Vec::with_capacity(second.len());
     for (label, s) in &second {
@@ -408,15 +461,15 @@ pub fn run(args: Args) -> Result<()> {
         second_report.push(serde_json::json!({
             "pose": label,
             "ms": timed.ms[0],
-            "evals": spread(&timed.per_pose[0]),
+            "evals": spread(&timed.per_pose[0].evaluations),
             "cells_per_pixel": timed.cells,
             "unfinished_fraction": timed.unfinished,
+            "outcomes": outcome_json(&timed),
         }));
     }
     progress.finish_and_clear();
     let grad_ratio = gradient_cost_ratio(&gpu, &field)?;
-    // Every ray that meets the wall evaluates F with its gradient once, for its normal.
-    let value_equivalent = fast.evaluations + (grad_ratio - 1.0) * fast.hits;
+    let value_equivalent = fast.value_equivalent(grad_ratio);
     let bake_started = Instant::now();
     bake(&field);
     let bake_ms = bake_started.elapsed().as_secs_f64() * 1e3;
@@ -431,36 +484,72 @@ pub fn run(args: Args) -> Result<()> {
         "bound_ratio_median": bound_ratio(&field, accel),
         "bake_ms": bake_ms,
     });
+    let mesh = renderer.hint_mesh();
+    let hint = serde_json::json!({
+        "build_ms": mesh.build_ms,
+        "triangles": mesh.triangles.len(),
+        "vertices": mesh.positions.len(),
+        "distance_mm": mesh.distance,
+        "spacing_mm": mesh.spacing,
+    });
+    // The hinted frames against the exact ones at the same poses, hits within 1e-3 mm.
+    let parity = exact.as_ref().map(|exact| {
+        let per_pose: Vec<_> = fast
+            .per_pose
+            .iter()
+            .zip(&exact.per_pose)
+            .map(|(f, e)| agreement(f, e, 1e-3))
+            .collect();
+        let pixels: usize = per_pose.iter().map(|a| a.pixels).sum();
+        let agreeing: usize = per_pose.iter().map(|a| a.agreeing).sum();
+        serde_json::json!({
+            "agreeing_fraction": agreeing as f64 / pixels.max(1) as f64,
+            "pixels": pixels,
+            "worst_mm": per_pose.iter().map(|a| a.worst_mm).fold(0.0, f64::max),
+            "per_pose": per_pose,
+        })
+    });
     let fast_ms = summary(&mut fast.ms);
+    let exact_ms = exact.as_ref().map(|s| summary(&mut s.ms.clone()));
     let slow_ms = slow.as_ref().map(|s| summary(&mut s.ms.clone()));
+    let median = |v: &serde_json::Value| at(v, "median");
     let report = serde_json::json!({
         "adapter": gpu.name(),
         "size": [width, height],
+        "march": if hinted { "hinted" } else { "exact" },
         "frames": args.frames,
         "accelerated_ms": fast_ms,
+        "exact_ms": exact_ms,
+        "exact_frames": exact_frames,
+        "speedup_over_exact": exact_ms.as_ref().map(|e| median(e) / median(&fast_ms)),
         "naive_ms": slow_ms,
         "naive_frames": args.naive_frames,
         "first_frame_ms": first_frame_ms,
         "load_ms": load_ms,
         "renderer_ms": renderer_ms,
         "evals_per_pixel": fast.evaluations,
+        "gradients_per_pixel": fast.gradients,
         "evals_value_equivalent": value_equivalent,
         "cells_per_pixel": fast.cells,
         "gradient_cost_ratio": grad_ratio,
-        "evals_spread": spread(&fast.per_pose.concat()),
-        "evals_per_pose": fast.per_pose.iter().map(|e| spread(e)).collect::<Vec<_>>(),
+        "evals_spread": spread(&fast.pose_evaluations().flatten().copied().collect::<Vec<_>>()),
+        "evals_per_pose": fast.pose_evaluations().map(spread).collect::<Vec<_>>(),
+        "outcomes": outcome_json(&fast),
+        "exact_evals_per_pixel": exact.as_ref().map(|s| s.evaluations),
+        "exact_evals_value_equivalent": exact.as_ref().map(|s| s.value_equivalent(grad_ratio)),
+        "parity": parity,
         "naive_evals_per_pixel": slow.as_ref().map(|s| s.evaluations),
         "unfinished_fraction": fast.unfinished,
         "naive_unfinished_fraction": slow.as_ref().map(|s| s.unfinished),
         "second_poses": second_report,
         "sections": field.sections().len(),
         "grid": grid,
+        "hint": hint,
     });
     if args.json {
         println!("{report}");
         return Ok(());
     }
-    let median = |v: &serde_json::Value| at(v, "median");
     println!("{} on {}", args.file.display(), gpu.name());
     println!(
         "inside view {width}x{height}, {} poses on the longest branch, {} sections",
@@ -469,8 +558,9 @@ pub fn run(args: Args) -> Result<()> {
     );
     let spread = &report["evals_spread"];
     println!(
-        "accelerated: median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.1} evaluations \
-         of F per pixel ({:.1}% of pixels in at most 2, p99 {}); {:.2}% of rays unfinished",
+        "{}: median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.2} evaluations of F per \
+         pixel ({:.1}% of pixels in at most 2, p99 {}); {:.2}% of rays unfinished",
+        report["march"].as_str().unwrap_or_default(),
         median(&fast_ms),
         at(&fast_ms, "min"),
         at(&fast_ms, "max"),
@@ -481,15 +571,35 @@ pub fn run(args: Args) -> Result<()> {
         100.0 * fast.unfinished
     );
     println!(
-        "in value-equivalents {value_equivalent:.1} a pixel (F with its gradient, once a hit, \
-         costs {grad_ratio:.2} evaluations of F on this adapter); {:.1} grid cells looked up \
-         a pixel",
+        "in value-equivalents {value_equivalent:.2} a pixel (F with its gradient costs \
+         {grad_ratio:.2} evaluations of F on this adapter); {:.1} grid cells looked up a pixel",
         fast.cells
     );
+    let shares: Vec<String> = fast
+        .outcomes
+        .iter()
+        .filter(|(_, share)| *share > 0.0)
+        .map(|(o, share)| format!("{} {:.3}%", o.name(), 100.0 * share))
+        .collect();
+    println!("pixels by outcome: {}", shares.join(", "));
+    if let (Some(exact), Some(exact_ms), Some(parity)) = (&exact, &exact_ms, &report["parity"].as_object()) {
+        println!(
+            "exact:       median {:.1} ms (min {:.1}, max {:.1}) over {exact_frames} frames; {:.1} \
+             evaluations per pixel; {:.1}x the hinted frame's time; {:.3}% of pixels agree \
+             within 1e-3 mm (worst {:.2e} mm)",
+            median(exact_ms),
+            at(exact_ms, "min"),
+            at(exact_ms, "max"),
+            exact.evaluations,
+            median(exact_ms) / median(&fast_ms),
+            100.0 * parity["agreeing_fraction"].as_f64().unwrap_or(f64::NAN),
+            parity["worst_mm"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
     if let (Some(slow), Some(slow_ms)) = (&slow, &slow_ms) {
         println!(
             "naive:       median {:.1} ms (min {:.1}, max {:.1}) over {} frames; {:.1} \
-             evaluations per pixel; {:.2}% of rays unfinished; speed-up {:.1}x",
+             evaluations per pixel; {:.2}% of rays unfinished; {:.1}x the timed frame's time",
             median(slow_ms),
             at(slow_ms, "min"),
             at(slow_ms, "max"),
@@ -501,7 +611,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     for pose in &second_report {
         println!(
-            "{}: {:.1} ms; {:.1} evaluations of F per pixel ({:.1}% in at most 2, p99 {}); \
+            "{}: {:.1} ms; {:.2} evaluations of F per pixel ({:.1}% in at most 2, p99 {}); \
              {:.2}% of rays unfinished",
             pose["pose"].as_str().unwrap_or_default(),
             at(pose, "ms"),
@@ -518,8 +628,15 @@ pub fn run(args: Args) -> Result<()> {
         at(&grid, "bound_ratio_median")
     );
     println!(
+        "hint mesh: {} triangles on the grid's lattice, built in {:.0} ms, within {:.4} mm of \
+         F = 0 at the centroids",
+        mesh.triangles.len(),
+        mesh.build_ms,
+        mesh.distance
+    );
+    println!(
         "load to first frame {first_frame_ms:.0} ms (reading and the field {load_ms:.0} ms, \
-         packing, grid and pipelines {renderer_ms:.0} ms, then the frame)"
+         packing, grid, hint mesh and pipelines {renderer_ms:.0} ms, then the frame)"
     );
     Ok(())
 }

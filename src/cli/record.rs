@@ -1,5 +1,6 @@
 //! `angioscope record FILE [--route tour|branch:N|from:A,to:B] [--speed MM_S] [--fps N]
-//! [--size WxH] [--duration S] [--overlay] [--path-in PATH.csv] -o OUT`
+//! [--size WxH] [--duration S] [--overlay] [--colour plain|area] [--march hinted|exact]
+//! [--path-in PATH.csv] -o OUT`
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -16,7 +17,7 @@ use angioscope::render::Gpu;
 use anyhow::{Result, anyhow};
 
 use super::parse::parse_size;
-use super::render::ColourArg;
+use super::render::{ColourArg, MarchArg};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -50,6 +51,9 @@ pub struct Args {
     /// The wall's colour, as `render --colour`.
     #[arg(long, value_enum, default_value = "plain")]
     colour: ColourArg,
+    /// How rays are marched, as `render --march`.
+    #[arg(long, value_enum, default_value = "hinted")]
+    march: MarchArg,
     /// Replay a camera path (CSV, as recordings and the viewer write) instead of flying a
     /// route; it is resampled at --fps.
     #[arg(long, value_name = "PATH.csv")]
@@ -132,6 +136,7 @@ pub fn run(args: Args) -> Result<()> {
         fps: args.fps,
         overlay: args.overlay,
         wall_colour: args.colour.wall_colour(),
+        hinted: args.march.hinted(),
     };
     let recorded = record(
         &gpu,

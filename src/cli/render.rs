@@ -1,5 +1,5 @@
 //! `angioscope render FILE [--view inside|overview] [--camera X,Y,Z:LX,LY,LZ] [--size WxH]
-//! [--orbit AZ,EL] [--colour plain|area] [--naive] -o OUT.png`
+//! [--orbit AZ,EL] [--colour plain|area] [--march hinted|exact] [--naive] -o OUT.png`
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -38,6 +38,23 @@ impl ColourArg {
     }
 }
 
+/// How rays are marched ([`Marching::hinted`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum MarchArg {
+    /// From the hint mesh's rasterized depth: F places the wall there in one or two
+    /// evaluations; rays whose hint does not hold are marched exactly.
+    #[default]
+    Hinted,
+    /// Every ray marched from the camera with certified steps: the reference.
+    Exact,
+}
+
+impl MarchArg {
+    pub fn hinted(self) -> bool {
+        self == MarchArg::Hinted
+    }
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// Scene file (.ron).
@@ -59,6 +76,9 @@ pub struct Args {
     /// amber at 40% narrower, yellow at 70%, white beyond; blue where wider.
     #[arg(long, value_enum, default_value = "plain")]
     colour: ColourArg,
+    /// How rays are marched: from the hint mesh, or exactly from the camera.
+    #[arg(long, value_enum, default_value = "hinted")]
+    march: MarchArg,
     /// March without the acceleration grid (every section at every step, one global bound).
     #[arg(long)]
     naive: bool,
@@ -120,6 +140,7 @@ pub fn run(args: Args) -> Result<()> {
         width: args.size.0,
         height: args.size.1,
         marching: Marching {
+            hinted: args.march.hinted(),
             accelerated: !args.naive,
             wall_colour,
             ..Marching::default()

@@ -45,6 +45,8 @@ pub struct RecordOptions {
     pub overlay: bool,
     /// The wall's colour; by area, every branch's profile is computed first.
     pub wall_colour: WallColour,
+    /// Start each ray at its hint ([`Marching::hinted`]); off, the exact march.
+    pub hinted: bool,
 }
 
 /// What a finished recording wrote.
@@ -110,6 +112,7 @@ pub fn record(
             width,
             height,
             marching: Marching {
+                hinted: options.hinted,
                 wall_colour: options.wall_colour,
                 ..Marching::default()
             },

@@ -8,8 +8,11 @@ mod camera;
 mod evaluate;
 mod gpu;
 mod grid_values;
+pub mod hint;
+mod hint_pass;
 mod lines;
 mod pack;
+mod parity;
 pub mod shaders;
 mod tint;
 mod view;
@@ -20,10 +23,11 @@ pub use gpu::{Gpu, GpuError};
 pub use grid_values::evaluate_grid;
 pub use lines::{ARROW, ROUTE, SKELETON};
 pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField};
+pub use parity::{Agreement, agreement};
 pub use tint::{
     AreaTint, NO_STENOSIS, TINT_STOPS, TintSection, WallColour, area_tint, tint_colour,
 };
-pub use view::{Frame, MISS, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind};
+pub use view::{Frame, MISS, Marching, Outcome, Renderer, Shot, Targets, UNFINISHED, ViewKind};
 
 use wgpu::util::DeviceExt;
 

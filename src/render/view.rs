@@ -1,13 +1,16 @@
 //! The raymarched views (`shaders/inside.wgsl`): the inside view, from a camera in the lumen,
 //! and the overview, the whole tree from an orbit camera with the skeleton and the inside
-//! camera's arrow drawn over it (`shaders/lines.wgsl`). [`Renderer`] holds a scene's GPU
-//! state; the viewer drives [`Renderer::draw`] every frame, `render` and tests use
-//! [`Renderer::render`].
+//! camera's arrow drawn over it (`shaders/lines.wgsl`). Hinted views rasterize the hint mesh
+//! first ([`super::hint`], `shaders/hint.wgsl`) and start each ray's march where it says the
+//! wall is. [`Renderer`] holds a scene's GPU state; the viewer drives [`Renderer::draw`] every
+//! frame, `render` and tests use [`Renderer::render`].
 
 use bytemuck::{Pod, Zeroable};
 
 use super::accel::{Acceleration, bake};
 use super::camera::GpuCamera;
+use super::hint::{HintMesh, hint_mesh};
+use super::hint_pass::{HINT_DEPTH_FORMAT, HINT_FORMAT, HintPass};
 use super::lines::{
     ARROW_SEGMENTS, GpuLineView, Segment, camera_arrow, route_segments, skeleton_segments,
 };
@@ -32,7 +35,8 @@ pub(super) struct GpuView {
     pub(super) overview: u32,
     pub(super) bracket: f32,
     pub(super) wall_colour: u32,
-    pub(super) pad: [f32; 2],
+    pub(super) hinted: u32,
+    pub(super) hint_distance: f32,
 }
 
 /// Which view a [`Shot`] renders.
@@ -48,6 +52,11 @@ pub enum ViewKind {
 /// How rays are marched (the contract of `march` in inside.wgsl) and the wall is lit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Marching {
+    /// Start each ray at its hint, where the rasterized hint mesh meets it, and place the
+    /// wall there with F (`march` in inside.wgsl); a ray whose hint does not hold is marched
+    /// exactly, and counted ([`Outcome`]). Off, every ray is marched from the camera (the
+    /// exact march, the reference).
+    pub hinted: bool,
     /// The acceleration grid: cell bounds, cells of the camera's side crossed without
     /// evaluating F, indexed evaluation. Off, every evaluation visits every section and one
     /// global bound steps every ray.
@@ -74,6 +83,7 @@ pub struct Marching {
 impl Default for Marching {
     fn default() -> Marching {
         Marching {
+            hinted: true,
             accelerated: true,
             far: 250.0,
             bracket: 0.2,
@@ -99,9 +109,54 @@ pub struct Shot {
     pub marching: Marching,
 }
 
+/// How a pixel's ray was marched (`Hit.outcome` in inside.wgsl, whose `OUTCOME_` constants
+/// are generated from these codes). Every kind but [`Outcome::Hinted`] ends with the exact
+/// march, from the camera or from within the hint's window.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Outcome {
+    /// The exact march from the camera: the view is not hinted.
+    Exact = 0,
+    /// The wall placed on F = 0 from the pixel's hint, or a miss past `far` there.
+    Hinted = 1,
+    /// The lumen went on past the hint's window: the exact march on from there.
+    Beyond = 2,
+    /// The wall came before the hint's window: the exact march from the camera.
+    Before = 3,
+    /// Newton from the hint did not converge in its window: the exact march from the camera.
+    Rejected = 4,
+    /// The mesh does not cover the pixel: the exact march from the camera.
+    NoHint = 5,
+}
+
+impl Outcome {
+    /// Every outcome, in the order of their codes.
+    pub const ALL: [Outcome; 6] = [
+        Outcome::Exact,
+        Outcome::Hinted,
+        Outcome::Beyond,
+        Outcome::Before,
+        Outcome::Rejected,
+        Outcome::NoHint,
+    ];
+
+    /// The name reports and `bench --json` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Exact => "exact",
+            Outcome::Hinted => "hinted",
+            Outcome::Beyond => "beyond",
+            Outcome::Before => "before",
+            Outcome::Rejected => "rejected",
+            Outcome::NoHint => "no hint",
+        }
+    }
+}
+
 /// A rendered frame: RGBA8 sRGB pixels (row 0 at the top), every pixel's ray's hit distance
 /// (mm; [`MISS`] for a ray that met no wall, [`UNFINISHED`] for one that ran out of steps),
-/// the field evaluations the ray took and the acceleration cells it looked up.
+/// the field evaluations the ray took, the acceleration cells it looked up and how it was
+/// marched.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
     pub width: u32,
@@ -109,8 +164,20 @@ pub struct Frame {
     pub rgba: Vec<u8>,
     pub depth: Vec<f32>,
     pub evaluations: Vec<u32>,
+    /// Of `evaluations`, those of F with its gradient (the normal, and the hinted Newton
+    /// steps).
+    pub gradients: Vec<u32>,
     /// The acceleration cells each ray looked up, crossed or marched (0 unaccelerated).
     pub cells: Vec<u32>,
+    pub outcomes: Vec<Outcome>,
+}
+
+impl Frame {
+    /// The fraction of the pixels marched with `outcome`.
+    pub fn fraction(&self, outcome: Outcome) -> f64 {
+        let n = self.outcomes.iter().filter(|&&o| o == outcome).count();
+        n as f64 / self.outcomes.len().max(1) as f64
+    }
 }
 
 /// [`Frame::depth`] of a ray that left the model or passed `far` without meeting a wall.
@@ -119,7 +186,8 @@ pub const MISS: f32 = -1.0;
 /// before it met a wall or left the model; drawn in a dark violet no wall has.
 pub const UNFINISHED: f32 = -2.0;
 
-/// The render targets of one frame size, with the views a march draws into.
+/// The render targets of one frame size, with the views a march draws into, and the hint
+/// pass's.
 pub struct Targets {
     pub width: u32,
     pub height: u32,
@@ -127,8 +195,14 @@ pub struct Targets {
     depth: wgpu::Texture,
     evaluations: wgpu::Texture,
     cells: wgpu::Texture,
-    /// Views of colour, depth, evaluations and cells, the march's attachments in order.
-    attachments: [wgpu::TextureView; 4],
+    outcomes: wgpu::Texture,
+    gradients: wgpu::Texture,
+    /// Views of colour, depth, evaluations, cells, outcomes and gradients, the march's
+    /// attachments in order.
+    attachments: [wgpu::TextureView; 6],
+    /// The hint pass's output, which the march reads, and its depth buffer.
+    hints: wgpu::TextureView,
+    hint_depth: wgpu::TextureView,
 }
 
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -143,7 +217,15 @@ impl Targets {
     }
 
     pub fn new(gpu: &Gpu, width: u32, height: u32) -> Targets {
-        let texture = |label, format| {
+        let texture = |label, format: wgpu::TextureFormat| {
+            let usage = if format.is_depth_stencil_format() {
+                wgpu::TextureUsages::RENDER_ATTACHMENT
+            } else {
+                wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST
+                    | wgpu::TextureUsages::TEXTURE_BINDING
+            };
             gpu.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
                 size: wgpu::Extent3d {
@@ -155,10 +237,7 @@ impl Targets {
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
                 format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::COPY_SRC
-                    | wgpu::TextureUsages::COPY_DST
-                    | wgpu::TextureUsages::TEXTURE_BINDING,
+                usage,
                 view_formats: &[],
             })
         };
@@ -166,15 +245,22 @@ impl Targets {
         let depth = texture("depth", DEPTH_FORMAT);
         let evaluations = texture("evaluations", EVALUATIONS_FORMAT);
         let cells = texture("cells", EVALUATIONS_FORMAT);
+        let outcomes = texture("outcomes", EVALUATIONS_FORMAT);
+        let gradients = texture("gradients", EVALUATIONS_FORMAT);
+        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
         let attachments =
-            [&colour, &depth, &evaluations, &cells].map(|t| t.create_view(&Default::default()));
+            [&colour, &depth, &evaluations, &cells, &outcomes, &gradients].map(view);
         Targets {
             width,
             height,
+            hints: view(&texture("hints", HINT_FORMAT)),
+            hint_depth: view(&texture("hint depth", HINT_DEPTH_FORMAT)),
             colour,
             depth,
             evaluations,
             cells,
+            outcomes,
+            gradients,
             attachments,
         }
     }
@@ -243,6 +329,10 @@ pub struct Renderer {
     march: wgpu::RenderPipeline,
     /// The layout of the march's group 1 (its view and the scene's tables).
     march_layout: wgpu::BindGroupLayout,
+    /// The layout of the march's group 2, the hints of the targets it draws into.
+    hints_layout: wgpu::BindGroupLayout,
+    hint: HintMesh,
+    hint_pass: HintPass,
     lines: wgpu::RenderPipeline,
     lines_layout: wgpu::BindGroupLayout,
     field: FieldGroup,
@@ -357,10 +447,23 @@ impl Renderer {
                 layout_entry(3, stages, storage),
             ],
         });
+        let hints_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("hints"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: stages,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
         let march = pipeline(
             device,
             "march",
-            &[&field_group.layout, &march_layout],
+            &[&field_group.layout, &march_layout, &hints_layout],
             &march_module,
             ("full_screen", "march_pixel"),
             &[
@@ -368,8 +471,12 @@ impl Renderer {
                 colour_target(DEPTH_FORMAT),
                 colour_target(EVALUATIONS_FORMAT),
                 colour_target(EVALUATIONS_FORMAT),
+                colour_target(EVALUATIONS_FORMAT),
+                colour_target(EVALUATIONS_FORMAT),
             ],
         );
+        let hint = hint_mesh(field, &accel, &packed);
+        let hint_pass = HintPass::new(gpu, &hint);
         let lines_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("lines.wgsl"),
             source: wgpu::ShaderSource::Wgsl(super::shaders::lines_program().into()),
@@ -415,6 +522,9 @@ impl Renderer {
         Renderer {
             march,
             march_layout,
+            hints_layout,
+            hint,
+            hint_pass,
             lines,
             lines_layout,
             field: field_group,
@@ -483,6 +593,11 @@ impl Renderer {
         &self.accel
     }
 
+    /// The hint mesh this renderer built.
+    pub fn hint_mesh(&self) -> &HintMesh {
+        &self.hint
+    }
+
     /// The camera `shot`'s kind sees, at the shot's size.
     fn camera(&self, shot: &Shot) -> Result<GpuCamera, GpuError> {
         let camera = match shot.kind {
@@ -510,7 +625,8 @@ impl Renderer {
                 WallColour::Plain => 0,
                 WallColour::Area => 1,
             },
-            pad: [0.0; 2],
+            hinted: u32::from(m.hinted),
+            hint_distance: self.hint.distance as f32,
         })
     }
 
@@ -573,6 +689,24 @@ impl Renderer {
         };
         gpu.queue
             .write_buffer(&march_view.uniforms, 0, bytemuck::bytes_of(&view));
+        if shot.marching.hinted {
+            self.hint_pass.encode(
+                gpu,
+                &view.camera,
+                shot.kind == ViewKind::Overview,
+                &targets.hints,
+                &targets.hint_depth,
+                encoder,
+            );
+        }
+        let hints = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("hints"),
+            layout: &self.hints_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&targets.hints),
+            }],
+        });
         let attachment = |view| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
@@ -603,6 +737,7 @@ impl Renderer {
         pass.set_pipeline(&self.march);
         pass.set_bind_group(0, &self.field.group, &[]);
         pass.set_bind_group(1, &march_view.group, &[]);
+        pass.set_bind_group(2, &hints, &[]);
         pass.draw(0..3, 0..1);
         Ok(view)
     }
@@ -671,16 +806,29 @@ impl Renderer {
 
     /// Waits for the GPU and reads `targets` back.
     pub fn read(&self, gpu: &Gpu, targets: &Targets) -> Result<Frame, GpuError> {
+        let words = |texture| -> Result<Vec<u32>, GpuError> {
+            Ok(bytemuck::pod_collect_to_vec(&super::read_texture(
+                gpu, texture,
+            )?))
+        };
         Ok(Frame {
             width: targets.width,
             height: targets.height,
             rgba: super::read_texture(gpu, &targets.colour)?,
             depth: bytemuck::pod_collect_to_vec(&super::read_texture(gpu, &targets.depth)?),
-            evaluations: bytemuck::pod_collect_to_vec(&super::read_texture(
-                gpu,
-                &targets.evaluations,
-            )?),
-            cells: bytemuck::pod_collect_to_vec(&super::read_texture(gpu, &targets.cells)?),
+            evaluations: words(&targets.evaluations)?,
+            gradients: words(&targets.gradients)?,
+            cells: words(&targets.cells)?,
+            // The march writes only the codes of Outcome; a pixel it did not draw reads 0.
+            outcomes: words(&targets.outcomes)?
+                .into_iter()
+                .map(|code| {
+                    Outcome::ALL
+                        .get(code as usize)
+                        .copied()
+                        .unwrap_or(Outcome::Exact)
+                })
+                .collect(),
         })
     }
 
