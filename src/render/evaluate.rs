@@ -27,7 +27,11 @@ impl FieldEvaluator {
                 super::shaders::evaluate_program(&packed.kernel).into(),
             ),
         });
-        let field = FieldGroup::new(device, &packed, wgpu::ShaderStages::COMPUTE);
+        let field = FieldGroup::new(
+            device,
+            &packed,
+            FieldGroup::layout(device, wgpu::ShaderStages::COMPUTE),
+        );
         let entries =
             [(0, true), (1, false)].map(|(binding, read_only)| wgpu::BindGroupLayoutEntry {
                 binding,

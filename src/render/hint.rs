@@ -9,10 +9,13 @@
 //! [`OUTSIDE`] has the sign its cells are proven to have, and an edge the surface crosses
 //! has both ends in a mixed cell (an edge lies in every cell that holds either end). Its
 //! vertices are then moved onto F = 0 in float64 as `export-mesh` moves them
-//! ([`refined_surface`]). How far the triangles lie from F = 0 is measured, not assumed:
-//! [`HintMesh::distance`] is the largest first-order distance |F| / |grad F| at the
-//! triangles' centroids, where a flat triangle over a curved wall is farthest from it (a
-//! centroid where grad F vanishes, a critical point of F, says nothing and is left out).
+//! ([`refined_surface`]): a vertex left where the lattice edge's linear interpolation put it
+//! (a few hundredths of a millimetre off where F flattens outside the wall) would put grazing
+//! rays' hints outside their window. How far the triangles lie from F = 0 is measured, not assumed:
+//! [`HintMesh::distance`] is the largest distance from F = 0 at the triangles' centroids,
+//! where a flat triangle over a curved wall is farthest from it: the first-order distance
+//! |F| / |grad F| where that is under a quarter cell, else the length of the centroid's
+//! projection onto F = 0 ([`project`]), a point of the wall and so an upper bound.
 //!
 //! What the mesh cannot resolve it cannot hint: a lumen or a wall thinner than the lattice
 //! (a slab of any orientation thinner than sqrt(3) cells can fall between its corners) is
@@ -25,6 +28,7 @@ use rayon::prelude::*;
 
 use super::PackedField;
 use super::accel::{Acceleration, INSIDE, MIXED, OUTSIDE};
+use crate::analysis::mesh::adapt::project;
 use crate::analysis::mesh::SampleGrid;
 use crate::analysis::mesh::surface::{Evaluation, EvaluationReport, refined_surface};
 use crate::field::VesselField;
@@ -40,6 +44,10 @@ pub struct HintMesh {
     pub triangles: Vec<[u32; 3]>,
     /// The largest distance from F = 0 measured at the triangles' centroids, mm.
     pub distance: f64,
+    /// Triangles whose centroid has no point of F = 0 within two lattice cells along
+    /// grad F (left out of `distance`: folded triangles across a vessel thinner than the
+    /// lattice resolves).
+    pub unmeasured: usize,
     /// The lattice's spacing, mm: the acceleration grid's cell.
     pub spacing: f64,
     /// The time the build took, ms.
@@ -101,31 +109,38 @@ pub fn hint_mesh(field: &VesselField, accel: &Acceleration, packed: &PackedField
             recheck: None,
         },
     };
-    // The values match the grid, and the grid has at most MAX_CELLS cells: polygonising it
-    // cannot fail, and an empty mesh (no hints: every ray marched exactly) is a safe answer.
+    // The values match the grid, which has at most MAX_CELLS cells: polygonising it cannot
+    // fail, and an empty mesh (no hints: every ray marched exactly) would be a safe answer.
     let mesh = refined_surface(field, &grid, evaluation, &|_, _| {})
         .map(|surface| surface.mesh)
         .unwrap_or_default();
-    let distance = mesh
+    let h = accel.cell;
+    let distances: Vec<Option<f64>> = mesh
         .triangles
         .par_iter()
-        .map(|t| {
-            let centroid = t
-                .iter()
-                .map(|&i| mesh.vertices[i as usize])
-                .sum::<DVec3>()
-                / 3.0;
-            let (f, g) = field.value_grad(centroid);
-            f.abs() / g.length()
-        })
-        .filter(|d| d.is_finite())
-        .reduce(|| 0.0, f64::max);
+        .with_min_len(1024)
+        .map(|t| centroid_distance(field, t.map(|i| mesh.vertices[i as usize]), h))
+        .collect();
     HintMesh {
+        distance: distances.iter().flatten().copied().fold(0.0, f64::max),
+        unmeasured: distances.iter().filter(|d| d.is_none()).count(),
         positions: mesh.vertices.iter().map(|&p| packed.local(p)).collect(),
         normals: mesh.normals.iter().map(|n| n.as_vec3().to_array()).collect(),
         triangles: mesh.triangles,
-        distance,
         spacing: accel.cell,
         build_ms: started.elapsed().as_secs_f64() * 1e3,
     }
+}
+
+/// The distance from F = 0 of the centroid of the triangle `corners` on a lattice of
+/// spacing `h` (see the module documentation); `None` where no point of F = 0 lies within
+/// `2 h` of it along grad F.
+fn centroid_distance(field: &VesselField, corners: [DVec3; 3], h: f64) -> Option<f64> {
+    let centroid = (corners[0] + corners[1] + corners[2]) / 3.0;
+    let (f, g) = field.value_grad(centroid);
+    let first_order = f.abs() / g.length();
+    if first_order <= 0.25 * h {
+        return Some(first_order);
+    }
+    project(field, centroid, 2.0 * h).map(|q| q.distance(centroid))
 }

@@ -29,19 +29,15 @@ struct HintCamera {
     group: wgpu::BindGroup,
 }
 
-/// The mesh on the GPU and the pipeline that rasterizes it.
-pub(super) struct HintPass {
+/// The pass's pipeline and the layout of its group 0 (the camera): no scene in them, so that
+/// they compile while the mesh is built.
+pub(super) struct HintPipeline {
     pipeline: wgpu::RenderPipeline,
-    vertices: wgpu::Buffer,
-    indices: wgpu::Buffer,
-    index_count: u32,
-    inside: HintCamera,
-    overview: HintCamera,
+    layout: wgpu::BindGroupLayout,
 }
 
-impl HintPass {
-    pub(super) fn new(gpu: &Gpu, mesh: &HintMesh) -> HintPass {
-        let device = &gpu.device;
+impl HintPipeline {
+    pub(super) fn new(device: &wgpu::Device) -> HintPipeline {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("hint.wgsl"),
             source: wgpu::ShaderSource::Wgsl(super::shaders::hint_program().into()),
@@ -99,6 +95,24 @@ impl HintPass {
             multiview_mask: None,
             cache: None,
         });
+        HintPipeline { pipeline, layout }
+    }
+}
+
+/// The mesh on the GPU, the pipeline that rasterizes it and each view kind's camera.
+pub(super) struct HintPass {
+    pipeline: wgpu::RenderPipeline,
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+    inside: HintCamera,
+    overview: HintCamera,
+}
+
+impl HintPass {
+    pub(super) fn new(gpu: &Gpu, pipeline: HintPipeline, mesh: &HintMesh) -> HintPass {
+        let device = &gpu.device;
+        let HintPipeline { pipeline, layout } = pipeline;
         let vertices: Vec<HintVertex> = mesh
             .positions
             .iter()

@@ -88,25 +88,10 @@ pub(crate) struct FieldGroup {
 }
 
 impl FieldGroup {
-    /// `packed`'s buffers, visible to `stages`.
-    pub(crate) fn new(
-        device: &wgpu::Device,
-        packed: &PackedField,
-        stages: wgpu::ShaderStages,
-    ) -> FieldGroup {
-        let storage = |label, bytes: &[u8]| storage_buffer(device, label, bytes);
-        let buffers = [
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("field"),
-                contents: bytemuck::bytes_of(&packed.field),
-                usage: wgpu::BufferUsages::UNIFORM,
-            }),
-            storage("sections", bytemuck::cast_slice(&packed.sections)),
-            storage("vertices", bytemuck::cast_slice(&packed.vertices)),
-            storage("cell_starts", bytemuck::cast_slice(&packed.cell_starts)),
-            storage("cell_ids", bytemuck::cast_slice(&packed.cell_ids)),
-        ];
-        let entries: Vec<_> = (0..buffers.len() as u32)
+    /// The group's layout, visible to `stages`: it depends on no scene, so that pipelines
+    /// can be compiled before the scene is packed.
+    pub(crate) fn layout(device: &wgpu::Device, stages: wgpu::ShaderStages) -> wgpu::BindGroupLayout {
+        let entries: Vec<_> = (0..5)
             .map(|binding| wgpu::BindGroupLayoutEntry {
                 binding,
                 visibility: stages,
@@ -122,10 +107,30 @@ impl FieldGroup {
                 count: None,
             })
             .collect();
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("field"),
             entries: &entries,
-        });
+        })
+    }
+
+    /// `packed`'s buffers in a group of `layout` ([`FieldGroup::layout`]).
+    pub(crate) fn new(
+        device: &wgpu::Device,
+        packed: &PackedField,
+        layout: wgpu::BindGroupLayout,
+    ) -> FieldGroup {
+        let storage = |label, bytes: &[u8]| storage_buffer(device, label, bytes);
+        let buffers = [
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("field"),
+                contents: bytemuck::bytes_of(&packed.field),
+                usage: wgpu::BufferUsages::UNIFORM,
+            }),
+            storage("sections", bytemuck::cast_slice(&packed.sections)),
+            storage("vertices", bytemuck::cast_slice(&packed.vertices)),
+            storage("cell_starts", bytemuck::cast_slice(&packed.cell_starts)),
+            storage("cell_ids", bytemuck::cast_slice(&packed.cell_ids)),
+        ];
         let entries: Vec<_> = (0..)
             .zip(&buffers)
             .map(|(binding, buffer)| wgpu::BindGroupEntry {

@@ -10,13 +10,13 @@ use bytemuck::{Pod, Zeroable};
 use super::accel::{Acceleration, bake};
 use super::camera::GpuCamera;
 use super::hint::{HintMesh, hint_mesh};
-use super::hint_pass::{HINT_DEPTH_FORMAT, HINT_FORMAT, HintPass};
+use super::hint_pass::{HINT_DEPTH_FORMAT, HINT_FORMAT, HintPass, HintPipeline};
 use super::lines::{
     ARROW_SEGMENTS, GpuLineView, Segment, camera_arrow, route_segments, skeleton_segments,
 };
 use super::tint::{AreaTint, WallColour};
 use super::{Camera, FieldGroup, Gpu, GpuError, PackedField, storage_buffer, uniform_buffer};
-use crate::field::VesselField;
+use crate::field::{Kernel, VesselField};
 use crate::scene::Scene;
 
 /// `View` of inside.wgsl: the camera whose rays are marched, and how they are marched and
@@ -418,85 +418,46 @@ impl Renderer {
     /// Packs `field`, bakes its acceleration grid and builds the pipelines; `scene` gives
     /// the skeleton.
     pub fn new(gpu: &Gpu, field: &VesselField, scene: &Scene) -> Result<Renderer, GpuError> {
-        gpu.checked("build the renderer", || Renderer::build(gpu, field, scene))
+        gpu.checked("build the renderer", || Renderer::build(gpu, field, scene))?
     }
 
-    fn build(gpu: &Gpu, field: &VesselField, scene: &Scene) -> Renderer {
+    fn build(gpu: &Gpu, field: &VesselField, scene: &Scene) -> Result<Renderer, GpuError> {
         let device = &gpu.device;
-        let accel = bake(field);
-        let packed = PackedField::new(field).with_index(
-            accel.origin,
-            accel.cell,
-            accel.dims,
-            &accel.cell_starts,
-            &accel.cell_ids,
-        );
-        let march_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("inside.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(super::shaders::inside_program(&packed.kernel).into()),
+        // The pipelines depend on the scene only through its kernel: the driver compiles
+        // them on a thread of their own while this one bakes the grid and builds the hint
+        // mesh (the load's three costs, of which only the compilation is single-threaded).
+        // Error scopes are per thread, so the compilation checks its own.
+        let (pipelines, accel, packed, hint) = std::thread::scope(|s| {
+            let pipelines = s.spawn(|| {
+                gpu.checked("compile the views' pipelines", || {
+                    Pipelines::new(device, field.kernel())
+                })
+            });
+            let accel = bake(field);
+            let packed = PackedField::new(field).with_index(
+                accel.origin,
+                accel.cell,
+                accel.dims,
+                &accel.cell_starts,
+                &accel.cell_ids,
+            );
+            let hint = hint_mesh(field, &accel, &packed);
+            let pipelines = pipelines
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (pipelines, accel, packed, hint)
         });
-        let stages = wgpu::ShaderStages::FRAGMENT;
-        let field_group = FieldGroup::new(device, &packed, stages);
-        let storage = wgpu::BufferBindingType::Storage { read_only: true };
-        let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("march"),
-            entries: &[
-                layout_entry(0, stages, wgpu::BufferBindingType::Uniform),
-                layout_entry(1, stages, storage),
-                layout_entry(2, stages, storage),
-                layout_entry(3, stages, storage),
-            ],
-        });
-        let hints_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("hints"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: stages,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
-        });
-        let march = pipeline(
-            device,
-            "march",
-            &[&field_group.layout, &march_layout, &hints_layout],
-            &march_module,
-            ("full_screen", "march_pixel"),
-            &[
-                colour_target(COLOUR_FORMAT),
-                colour_target(DEPTH_FORMAT),
-                colour_target(EVALUATIONS_FORMAT),
-                colour_target(EVALUATIONS_FORMAT),
-                colour_target(EVALUATIONS_FORMAT),
-                colour_target(EVALUATIONS_FORMAT),
-            ],
-        );
-        let hint = hint_mesh(field, &accel, &packed);
-        let hint_pass = HintPass::new(gpu, &hint);
-        let lines_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("lines.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(super::shaders::lines_program().into()),
-        });
-        let vertex_fragment = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-        let lines_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("lines"),
-            entries: &[
-                layout_entry(0, vertex_fragment, wgpu::BufferBindingType::Uniform),
-                layout_entry(1, vertex_fragment, storage),
-            ],
-        });
-        let lines = pipeline(
-            device,
-            "lines",
-            &[&lines_layout],
-            &lines_module,
-            ("segment_corner", "segment_colour"),
-            &[colour_target(COLOUR_FORMAT)],
-        );
+        let Pipelines {
+            march,
+            field_layout,
+            march_layout,
+            hints_layout,
+            lines,
+            lines_layout,
+            hint: hint_pipeline,
+        } = pipelines?;
+        let field_group = FieldGroup::new(device, &packed, field_layout);
+        let hint_pass = HintPass::new(gpu, hint_pipeline, &hint);
         let cells = storage_buffer(device, "cell_bounds", bytemuck::cast_slice(&accel.cells));
         let tint_sections = storage_buffer(device, "tint_sections", &[]);
         let tint_values = storage_buffer(device, "tint_values", &[]);
@@ -519,7 +480,7 @@ impl Renderer {
         );
         line_buffers.write(gpu, 0, &skeleton);
         let bounds = field.bounds();
-        Renderer {
+        Ok(Renderer {
             march,
             march_layout,
             hints_layout,
@@ -543,7 +504,7 @@ impl Renderer {
             },
             accel,
             packed,
-        }
+        })
     }
 
     /// The route the overview draws from now on (the autopilot's), a polyline through
@@ -838,6 +799,96 @@ impl Renderer {
         let targets = gpu.checked(&what, || Targets::new(gpu, shot.width, shot.height))?;
         gpu.checked(&what, || self.draw(gpu, shot, &targets))??;
         gpu.checked(&what, || self.read(gpu, &targets))?
+    }
+}
+
+/// The views' pipelines and the layouts of their groups.
+struct Pipelines {
+    march: wgpu::RenderPipeline,
+    field_layout: wgpu::BindGroupLayout,
+    march_layout: wgpu::BindGroupLayout,
+    hints_layout: wgpu::BindGroupLayout,
+    lines: wgpu::RenderPipeline,
+    lines_layout: wgpu::BindGroupLayout,
+    hint: HintPipeline,
+}
+
+impl Pipelines {
+    /// The pipelines of the views of a field of smoothness `kernel`.
+    fn new(device: &wgpu::Device, kernel: &Kernel) -> Pipelines {
+        let march_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("inside.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(super::shaders::inside_program(kernel).into()),
+        });
+        let stages = wgpu::ShaderStages::FRAGMENT;
+        let field_layout = FieldGroup::layout(device, stages);
+        let storage = wgpu::BufferBindingType::Storage { read_only: true };
+        let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("march"),
+            entries: &[
+                layout_entry(0, stages, wgpu::BufferBindingType::Uniform),
+                layout_entry(1, stages, storage),
+                layout_entry(2, stages, storage),
+                layout_entry(3, stages, storage),
+            ],
+        });
+        let hints_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("hints"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: stages,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+        let march = pipeline(
+            device,
+            "march",
+            &[&field_layout, &march_layout, &hints_layout],
+            &march_module,
+            ("full_screen", "march_pixel"),
+            &[
+                colour_target(COLOUR_FORMAT),
+                colour_target(DEPTH_FORMAT),
+                colour_target(EVALUATIONS_FORMAT),
+                colour_target(EVALUATIONS_FORMAT),
+                colour_target(EVALUATIONS_FORMAT),
+                colour_target(EVALUATIONS_FORMAT),
+            ],
+        );
+        let lines_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("lines.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(super::shaders::lines_program().into()),
+        });
+        let vertex_fragment = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+        let lines_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("lines"),
+            entries: &[
+                layout_entry(0, vertex_fragment, wgpu::BufferBindingType::Uniform),
+                layout_entry(1, vertex_fragment, storage),
+            ],
+        });
+        let lines = pipeline(
+            device,
+            "lines",
+            &[&lines_layout],
+            &lines_module,
+            ("segment_corner", "segment_colour"),
+            &[colour_target(COLOUR_FORMAT)],
+        );
+        Pipelines {
+            march,
+            field_layout,
+            march_layout,
+            hints_layout,
+            lines,
+            lines_layout,
+            hint: HintPipeline::new(device),
+        }
     }
 }
 
