@@ -1,8 +1,9 @@
 //! `angioscope bench FILE [--size WxH] [--frames N] [--march hinted|exact] [--exact-frames N]
-//! [--naive-frames N] [--record] [--json]`: GPU frame times of the inside view at a fixed set
+//! [--naive-frames N] [--parity N] [--record] [--json]`: GPU frame times of the inside view at a fixed set
 //! of poses, hinted (or exact) against the exact march and, when asked, the unaccelerated one
 //! in the same run, their pixels compared, the hint mesh's build, and the cost of a second set
-//! of poses (the start camera, across every bifurcation); with `--record`, frames of a
+//! of poses (the start camera, across every bifurcation), and with `--parity N` the pixels of
+//! N random poses in the lumen hinted against exact; with `--record`, frames of a
 //! recording (the inside view, the overlay, the read back and the PNG encoding) against the
 //! inside view alone at the same poses, in one run.
 
@@ -20,7 +21,7 @@ use angioscope::record::{
 use angioscope::render::accel::{Acceleration, MIXED, bake};
 use angioscope::render::{
     Camera, FieldEvaluator, Frame, Gpu, Marching, Outcome, PackedField, Renderer, Shot, Targets,
-    UNFINISHED, ViewKind, WallColour, agreement,
+    UNFINISHED, ViewKind, WallColour, agreement, bench_poses, lumen_poses,
 };
 use angioscope::scene::Scene;
 use anyhow::{Result, ensure};
@@ -51,6 +52,10 @@ pub struct Args {
     /// the baseline.
     #[arg(long, default_value_t = 0)]
     naive_frames: usize,
+    /// Also render N random poses in the lumen (seed 1) both hinted and exact at --size, and
+    /// report how their pixels agree.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    parity: usize,
     /// Time recording frames instead: the first --frames frames of the scene's tour at 30 fps,
     /// 1 s apart, recorded with the overlay to PNG, against the inside view alone.
     #[arg(long)]
@@ -58,25 +63,6 @@ pub struct Args {
     /// Print the figures as JSON.
     #[arg(long)]
     json: bool,
-}
-
-/// The fixed poses: on the longest branch's centreline at 15, 35, 55 and 75% of its length,
-/// looking 10 mm ahead along it.
-fn poses(scene: &Scene) -> Result<Vec<Camera>> {
-    let longest = (0..scene.branches.len())
-        .filter_map(|b| branch_centerline(scene, b).ok())
-        .max_by(|a, b| a.length().total_cmp(&b.length()));
-    let Some(line) = longest else {
-        anyhow::bail!("the scene has no branch with a centreline to place cameras on");
-    };
-    Ok([0.15, 0.35, 0.55, 0.75]
-        .iter()
-        .map(|&f| {
-            let s = f * line.length();
-            let p = line.point(s);
-            Camera::new(p, p + line.tangent(s) * 10.0)
-        })
-        .collect())
 }
 
 /// Median, min and max of `ms`.
@@ -397,6 +383,55 @@ fn views(scene: &Scene) -> Vec<(String, Camera)> {
     views
 }
 
+/// `poses` rendered hinted and exact at `size`: how their pixels agree (hits within 1e-3
+/// mm), summed over the poses, with the hinted frames' evaluations and outcomes; null for no
+/// poses.
+fn random_parity(
+    gpu: &Gpu,
+    renderer: &Renderer,
+    poses: &[Camera],
+    (width, height): (u32, u32),
+    progress: &ProgressBar,
+) -> Result<serde_json::Value> {
+    if poses.is_empty() {
+        return Ok(serde_json::Value::Null);
+    }
+    let shot = |camera: Camera, hinted: bool| Shot {
+        kind: ViewKind::Inside,
+        camera,
+        orbit: camera,
+        width,
+        height,
+        marching: Marching {
+            hinted,
+            ..Marching::default()
+        },
+    };
+    let hinted: Vec<Shot> = poses.iter().map(|&c| shot(c, true)).collect();
+    let exact: Vec<Shot> = poses.iter().map(|&c| shot(c, false)).collect();
+    let fast = time_frames(gpu, renderer, &hinted, hinted.len(), progress)?;
+    let slow = time_frames(gpu, renderer, &exact, exact.len(), progress)?;
+    let per_pose: Vec<_> = fast
+        .per_pose
+        .iter()
+        .zip(&slow.per_pose)
+        .map(|(f, e)| agreement(f, e, 1e-3))
+        .collect();
+    let sum = |f: fn(&angioscope::render::Agreement) -> usize| per_pose.iter().map(f).sum::<usize>();
+    let pixels = sum(|a| a.pixels);
+    Ok(serde_json::json!({
+        "poses": poses.len(),
+        "pixels": pixels,
+        "agreeing_fraction": sum(|a| a.agreeing) as f64 / pixels.max(1) as f64,
+        "nearer": sum(|a| a.nearer),
+        "farther": sum(|a| a.farther),
+        "worst_mm": per_pose.iter().map(|a| a.worst_mm).fold(0.0, f64::max),
+        "evals_per_pixel": fast.evaluations,
+        "exact_evals_per_pixel": slow.evaluations,
+        "outcomes": outcome_json(&fast),
+    }))
+}
+
 /// `timing`'s outcome fractions as a JSON object keyed by [`Outcome::name`].
 fn outcome_json(timing: &Timing) -> serde_json::Value {
     timing
@@ -418,7 +453,11 @@ pub fn run(args: Args) -> Result<()> {
     let load_ms = start.elapsed().as_secs_f64() * 1e3;
     let renderer = Renderer::new(&gpu, &field, &scene)?;
     let renderer_ms = start.elapsed().as_secs_f64() * 1e3 - load_ms;
-    let cameras = poses(&scene)?;
+    let cameras = bench_poses(&scene);
+    ensure!(
+        !cameras.is_empty(),
+        "the scene has no branch with a centreline to place cameras on"
+    );
     let (width, height) = args.size;
     let hinted = args.march.hinted();
     let shot = |camera: Camera, hinted: bool, accelerated: bool| Shot {
@@ -437,8 +476,10 @@ pub fn run(args: Args) -> Result<()> {
     let first_frame_ms = start.elapsed().as_secs_f64() * 1e3;
     let second_views = views(&scene);
     let exact_frames = if hinted { args.exact_frames } else { 0 };
+    let random = lumen_poses(&scene, &field, args.parity, 1);
     let progress = ProgressBar::new(
-        (args.frames + exact_frames + args.naive_frames + second_views.len()) as u64,
+        (args.frames + exact_frames + args.naive_frames + second_views.len() + 2 * random.len())
+            as u64,
     );
     let timed: Vec<Shot> = cameras.iter().map(|&c| shot(c, hinted, true)).collect();
     let exact: Vec<Shot> = cameras.iter().map(|&c| shot(c, false, true)).collect();
@@ -467,6 +508,7 @@ pub fn run(args: Args) -> Result<()> {
             "outcomes": outcome_json(&timed),
         }));
     }
+    let random_parity = random_parity(&gpu, &renderer, &random, (width, height), &progress)?;
     progress.finish_and_clear();
     let grad_ratio = gradient_cost_ratio(&gpu, &field)?;
     let value_equivalent = fast.value_equivalent(grad_ratio);
@@ -538,6 +580,7 @@ pub fn run(args: Args) -> Result<()> {
         "exact_evals_per_pixel": exact.as_ref().map(|s| s.evaluations),
         "exact_evals_value_equivalent": exact.as_ref().map(|s| s.value_equivalent(grad_ratio)),
         "parity": parity,
+        "random_parity": random_parity,
         "naive_evals_per_pixel": slow.as_ref().map(|s| s.evaluations),
         "unfinished_fraction": fast.unfinished,
         "naive_unfinished_fraction": slow.as_ref().map(|s| s.unfinished),
@@ -607,6 +650,19 @@ pub fn run(args: Args) -> Result<()> {
             slow.evaluations,
             100.0 * slow.unfinished,
             median(slow_ms) / median(&fast_ms)
+        );
+    }
+    if let Some(random) = random_parity.as_object() {
+        println!(
+            "{} random poses in the lumen: {:.3}% of pixels agree within 1e-3 mm (worst {:.2e} \
+             mm; {} nearer, {} farther); {:.2} evaluations of F per pixel; outcomes {}",
+            random["poses"],
+            100.0 * random["agreeing_fraction"].as_f64().unwrap_or(f64::NAN),
+            random["worst_mm"].as_f64().unwrap_or(f64::NAN),
+            random["nearer"],
+            random["farther"],
+            random["evals_per_pixel"].as_f64().unwrap_or(f64::NAN),
+            random["outcomes"],
         );
     }
     for pose in &second_report {

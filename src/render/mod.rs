@@ -13,6 +13,7 @@ mod hint_pass;
 mod lines;
 mod pack;
 mod parity;
+mod poses;
 pub mod shaders;
 mod tint;
 mod view;
@@ -24,6 +25,7 @@ pub use grid_values::evaluate_grid;
 pub use lines::{ARROW, ROUTE, SKELETON};
 pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField};
 pub use parity::{Agreement, agreement};
+pub use poses::{bench_poses, lumen_poses};
 pub use tint::{
     AreaTint, NO_STENOSIS, TINT_STOPS, TintSection, WallColour, area_tint, tint_colour,
 };

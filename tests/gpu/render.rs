@@ -91,10 +91,10 @@ fn check_parity(name: &str, scene: &Scene, camera: Camera) {
         for (i, (&g, &c)) in frame.depth.iter().zip(&cpu).enumerate() {
             if (g - c).abs() as f64 > 0.01f64.max(1e-3 * c as f64) {
                 eprintln!(
-                    "  pixel ({}, {}): gpu {g} cpu {c} evaluations {}",
+                    "  pixel ({}, {}): gpu {g} cpu {c} evaluations {} {:?}",
                     i as u32 % SIZE,
                     i as u32 / SIZE,
-                    frame.evaluations[i]
+                    frame.evaluations[i], frame.outcomes[i]
                 );
             }
         }
