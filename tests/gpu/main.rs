@@ -6,6 +6,7 @@
 mod common;
 
 mod gpu_parity;
+mod hinted;
 mod record;
 mod reference;
 mod render;

@@ -27,6 +27,14 @@ fn shot(kind: ViewKind, camera: Camera, field: &VesselField) -> Shot {
     }
 }
 
+/// `shot` marched exactly, from the camera: the certified march the reference checks
+/// (the hinted march is checked against it in `hinted.rs`).
+fn exact_shot(kind: ViewKind, camera: Camera, field: &VesselField) -> Shot {
+    let mut s = shot(kind, camera, field);
+    s.marching.hinted = false;
+    s
+}
+
 /// The reference distance of every pixel's ray (`MISS` where F keeps its sign to `far`).
 fn reference(field: &VesselField, camera: &Camera, far: f64) -> Vec<f32> {
     let basis = camera.basis().unwrap();
@@ -83,7 +91,7 @@ fn check_parity(name: &str, scene: &Scene, camera: Camera) {
     let field = VesselField::new(scene).unwrap();
     let gpu = Gpu::headless().unwrap();
     let renderer = Renderer::new(&gpu, &field, scene).unwrap();
-    let s = shot(ViewKind::Inside, camera, &field);
+    let s = exact_shot(ViewKind::Inside, camera, &field);
     let frame = renderer.render(&gpu, &s).unwrap();
     let cpu = reference(&field, &camera, s.marching.far);
     let a = agreement(&frame.depth, &cpu);
@@ -91,10 +99,10 @@ fn check_parity(name: &str, scene: &Scene, camera: Camera) {
         for (i, (&g, &c)) in frame.depth.iter().zip(&cpu).enumerate() {
             if (g - c).abs() as f64 > 0.01f64.max(1e-3 * c as f64) {
                 eprintln!(
-                    "  pixel ({}, {}): gpu {g} cpu {c} evaluations {} {:?}",
+                    "  pixel ({}, {}): gpu {g} cpu {c} evaluations {}",
                     i as u32 % SIZE,
                     i as u32 / SIZE,
-                    frame.evaluations[i], frame.outcomes[i]
+                    frame.evaluations[i]
                 );
             }
         }
@@ -174,7 +182,7 @@ fn overview_parity_on_every_scene() {
         let gpu = Gpu::headless().unwrap();
         let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
         let orbit = Camera::orbit(&field.bounds(), -60.0, 20.0);
-        let s = shot(ViewKind::Overview, orbit, &field);
+        let s = exact_shot(ViewKind::Overview, orbit, &field);
         let frame = renderer.render(&gpu, &s).unwrap();
         let bounds = field.bounds();
         let basis = orbit.basis().unwrap();
@@ -222,7 +230,8 @@ fn overview_parity_on_every_scene() {
 }
 
 /// Two parallel lumens (A and C of `common::crossing`) whose walls are 0.25 mm apart, hard
-/// union: from inside A, looking across at C, every ray must stop at A's wall.
+/// union: from inside A, looking across at C, every ray of the exact march must stop at A's
+/// wall (the hinted march's limit is this wall: `hinted.rs`).
 #[test]
 fn thin_wall_is_never_crossed() {
     let gap = 0.25;
@@ -247,7 +256,7 @@ fn thin_wall_is_never_crossed() {
     let gpu = Gpu::headless().unwrap();
     let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
     let frame = renderer
-        .render(&gpu, &shot(ViewKind::Inside, camera, &field))
+        .render(&gpu, &exact_shot(ViewKind::Inside, camera, &field))
         .unwrap();
     let basis = camera.basis().unwrap();
     for (i, &t) in frame.depth.iter().enumerate() {
