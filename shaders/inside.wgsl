@@ -485,15 +485,32 @@ fn wall_tint(p: vec3<f32>, id: u32, plain: vec3<f32>) -> vec3<f32> {
     if table.count == 0u {
         return plain;
     }
-    let s = table.arc + placement_local(sections[id], p).z;
-    let x = clamp(s / table.step, 0.0, f32(table.count - 1u));
-    let k = min(u32(x), table.count - 1u);
-    let a = tint_values[table.first + k];
-    let b = tint_values[table.first + min(k + 1u, table.count - 1u)];
-    if a == NO_STENOSIS || b == NO_STENOSIS {
+    let stenosis = table_stenosis(table, table.arc + placement_local(sections[id], p).z);
+    if stenosis == NO_STENOSIS {
         return plain;
     }
-    return tint_colour(a + (b - a) * (x - f32(k)));
+    return tint_colour(stenosis);
+}
+
+// tint.rs: table_stenosis, a branch's stenosis table (count > 0) at arc length s.
+fn table_stenosis(table: TintSection, s: f32) -> f32 {
+    let last = table.count - 1u;
+    let x = clamp(s / table.step, 0.0, f32(last));
+    let k = min(u32(x), last);
+    let u = x - f32(k);
+    let v0 = tint_values[table.first + select(k - 1u, 0u, k == 0u)];
+    let v1 = tint_values[table.first + k];
+    let v2 = tint_values[table.first + min(k + 1u, last)];
+    let v3 = tint_values[table.first + min(k + 2u, last)];
+    if v1 == NO_STENOSIS || v2 == NO_STENOSIS {
+        return NO_STENOSIS;
+    }
+    if v0 == NO_STENOSIS || v3 == NO_STENOSIS {
+        return v1 + (v2 - v1) * u;
+    }
+    let a = 2.0 * v0 - 5.0 * v1 + 4.0 * v2 - v3;
+    let b = -v0 + 3.0 * v1 - 3.0 * v2 + v3;
+    return v1 + 0.5 * u * ((v2 - v0) + u * (a + u * b));
 }
 
 // An endoscope's look, with n the wall's normal (grad F at the hit, from march) and `base`

@@ -27,7 +27,8 @@ pub use pack::{EDGES_PER_ITERATION, GpuField, GpuSection, PackedField};
 pub use parity::{Agreement, agreement};
 pub use poses::{bench_poses, lumen_poses};
 pub use tint::{
-    AreaTint, NO_STENOSIS, TINT_STOPS, TintSection, WallColour, area_tint, tint_colour,
+    AreaTint, NO_STENOSIS, TINT_STOPS, TintSection, WallColour, area_tint, table_stenosis,
+    tint_colour,
 };
 pub use view::{Frame, MISS, Marching, Outcome, Renderer, Shot, Targets, UNFINISHED, ViewKind};
 

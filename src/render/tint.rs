@@ -60,6 +60,35 @@ pub struct TintSection {
     pub step: f32,
 }
 
+/// The stenosis of `values[table.first..table.first + table.count]` (a branch's table, with
+/// `count` > 0) at arc length `s`, as `table_stenosis` in inside.wgsl: the uniform
+/// Catmull-Rom spline through the samples (end samples repeated), linear in a piece next to
+/// an unknown sample, and [`NO_STENOSIS`] in a piece with an unknown end. The spline is C1,
+/// so the colour has no crease at a sample: piecewise linear, each sample showed as a faint
+/// band across the wall.
+pub fn table_stenosis(table: &TintSection, values: &[f32], s: f32) -> f32 {
+    let last = table.count.saturating_sub(1);
+    let x = (s / table.step).clamp(0.0, last as f32);
+    let k = (x as u32).min(last);
+    let u = x - k as f32;
+    let value = |i: u32| {
+        values
+            .get((table.first + i.min(last)) as usize)
+            .copied()
+            .unwrap_or(NO_STENOSIS)
+    };
+    let (v0, v1, v2, v3) = (value(k.saturating_sub(1)), value(k), value(k + 1), value(k + 2));
+    if v1 == NO_STENOSIS || v2 == NO_STENOSIS {
+        return NO_STENOSIS;
+    }
+    if v0 == NO_STENOSIS || v3 == NO_STENOSIS {
+        return v1 + (v2 - v1) * u;
+    }
+    let a = 2.0 * v0 - 5.0 * v1 + 4.0 * v2 - v3;
+    let b = -v0 + 3.0 * v1 - 3.0 * v2 + v3;
+    v1 + 0.5 * u * ((v2 - v0) + u * (a + u * b))
+}
+
 /// A table entry where the stenosis is not known (junctions, invalid sections, branches
 /// without a profile): the wall keeps its own colour there.
 pub const NO_STENOSIS: f32 = f32::MAX;

@@ -521,3 +521,39 @@ fn area_tint_tables_follow_the_profile() {
     assert_eq!(tint_colour(-5.0), TINT_STOPS[0].1);
     assert_eq!(tint_colour(5.0), TINT_STOPS[TINT_STOPS.len() - 1].1);
 }
+
+/// The stenosis between a table's samples passes through every sample and has no crease at
+/// one (the faint bands a piecewise linear table drew): its slope just before a sample is
+/// its slope just after, where the profile is known around it.
+#[test]
+fn the_tint_table_is_smooth_through_its_samples() {
+    use angioscope::analysis::BranchProfile;
+    use angioscope::render::{NO_STENOSIS, area_tint, table_stenosis};
+    let scene = common::scene("stenosis");
+    let field = VesselField::new(&scene).unwrap();
+    let profile = BranchProfile::new(&field, &scene, 0).unwrap();
+    let tint = area_tint(&scene, &field, &[Some(profile)]);
+    let table = tint.sections[0];
+    let values = &tint.values;
+    let step = table.step;
+    let mut creases_checked = 0;
+    for k in 2..table.count.saturating_sub(3) {
+        let s = k as f32 * step;
+        let sample = values[(table.first + k) as usize];
+        if (k - 2..=k + 2).any(|i| values[(table.first + i) as usize] == NO_STENOSIS) {
+            continue;
+        }
+        assert!((table_stenosis(&table, values, s) - sample).abs() < 1e-5);
+        let h = 1e-2 * step;
+        let before = (sample - table_stenosis(&table, values, s - h)) / h;
+        let after = (table_stenosis(&table, values, s + h) - sample) / h;
+        let scale = before.abs().max(after.abs()).max(1e-3);
+        assert!(
+            (before - after).abs() <= 0.05 * scale,
+            "a crease at s = {s}: slope {before} before, {after} after"
+        );
+        creases_checked += 1;
+    }
+    assert!(creases_checked > 50, "{creases_checked} samples checked");
+    assert_eq!(table_stenosis(&table, &[], 1.0), NO_STENOSIS);
+}
