@@ -27,7 +27,11 @@ pub struct SectionReadout {
 }
 
 /// Auto render scale: the inside view's resolution as a fraction of the window's, lowered
-/// when frames take longer than the target and raised when there is headroom.
+/// when the inside view takes longer than the target and raised when there is headroom. It
+/// follows the inside view's own time, not the frame's: the panels and the compositor do not
+/// shrink with the scale, and a frame that waits on them would only blur the view. The floor
+/// is a quarter of the window each way (320x180 in a 1280x720 window), sharp enough to see
+/// the wall; a still view is refined to full scale from there ([`crate::app::refine`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderScale {
     pub auto: bool,
@@ -35,9 +39,9 @@ pub struct RenderScale {
     pub scale: f64,
     /// The largest scale, 1 unless the user lowers it.
     pub max: f64,
-    /// Frame time target, ms.
+    /// The inside view's time target, ms.
     pub target_ms: f64,
-    /// Smoothed frame time, ms.
+    /// Smoothed inside view time, ms.
     smoothed_ms: Option<f64>,
 }
 
@@ -54,22 +58,22 @@ impl Default for RenderScale {
 }
 
 impl RenderScale {
-    pub const MIN: f64 = 0.05;
+    pub const MIN: f64 = 0.25;
 
-    /// Takes the last frame's time. The inside view's cost goes with its pixels, the square
+    /// Takes the last live inside view's time. Its cost goes with its pixels, the square
     /// of the scale, so a frame over the target scales by sqrt(target / time) at once (no
     /// lower than half); under 60% of the target the scale climbs by 10% a frame.
-    pub fn update(&mut self, frame_ms: f64) {
-        if !(frame_ms.is_finite() && frame_ms > 0.0) {
+    pub fn update(&mut self, view_ms: f64) {
+        if !(view_ms.is_finite() && view_ms > 0.0) {
             return;
         }
         let smoothed = self
             .smoothed_ms
-            .map_or(frame_ms, |s| 0.7 * s + 0.3 * frame_ms);
+            .map_or(view_ms, |s| 0.7 * s + 0.3 * view_ms);
         self.smoothed_ms = Some(smoothed);
         if self.auto {
-            if frame_ms > self.target_ms {
-                self.scale *= (self.target_ms / frame_ms).sqrt().max(0.5);
+            if view_ms > self.target_ms {
+                self.scale *= (self.target_ms / view_ms).sqrt().max(0.5);
                 self.smoothed_ms = None;
             } else if smoothed < 0.6 * self.target_ms {
                 self.scale *= 1.1;

@@ -24,7 +24,7 @@ use super::window::{Ending, ViewOptions};
 use crate::navigation::Mode;
 use crate::record::PathSample;
 use crate::render::{
-    Camera, Gpu, GpuError, Marching, Renderer, Shot, Targets, ViewKind, area_tint,
+    Camera, Gpu, GpuError, Marching, Renderer, Shot, Targets, UNFINISHED, ViewKind, area_tint,
 };
 
 /// Simulated seconds per frame under a script.
@@ -53,6 +53,9 @@ pub struct Session {
     stats: FrameStats,
     /// Every frame's time since the one before, ms, from the second frame on.
     frame_times: Vec<f64>,
+    /// Each frame's share of inside-view pixels located for its camera (see
+    /// [`Ending::exact_fraction`]).
+    located: Vec<f64>,
     /// The last inside shot drawn at the render scale: the view holds still while it repeats.
     last_live: Option<Shot>,
     /// The still view being refined to full scale.
@@ -116,6 +119,7 @@ impl Session {
                 ..FrameStats::default()
             },
             frame_times: Vec::new(),
+            located: Vec::new(),
             last_live: None,
             refinement: None,
             ms_per_pixel: 0.0,
@@ -143,8 +147,9 @@ impl Session {
         if self.frames > 0 {
             self.stats.frame_ms = wall_ms;
             self.frame_times.push(wall_ms);
+            self.located.extend(self.stats.located);
             if self.live_frame {
-                self.explorer.scale.update(wall_ms);
+                self.explorer.scale.update(self.stats.inside_ms);
             }
         }
         self.frames += 1;
@@ -299,6 +304,11 @@ impl Session {
             }
             self.last_live = Some(live);
             self.stats.inside_ms = started.elapsed().as_secs_f64() * 1e3;
+            if let Some(inside) = compositor.inside() {
+                let depth = self.renderer.read_depth(gpu, inside)?;
+                let located = depth.iter().filter(|&&d| d != UNFINISHED).count();
+                self.stats.located = Some(located as f64 / depth.len().max(1) as f64);
+            }
             self.stats.inside_size = (w, h);
             self.ms_per_pixel = self.stats.inside_ms / f64::from(w * h);
             self.view_ms = self.stats.inside_ms;
@@ -425,6 +435,8 @@ impl Session {
             recordings: Vec::new(),
             median_frame_ms: crate::analysis::median(self.frame_times.clone()),
             inside_size: self.stats.inside_size.into(),
+            exact_fraction: (!self.located.is_empty())
+                .then(|| self.located.iter().sum::<f64>() / self.located.len() as f64),
         }
     }
 }

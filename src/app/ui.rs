@@ -55,6 +55,9 @@ pub struct FrameStats {
     pub inside_size: (u32, u32),
     /// The fraction of the still view refined to full scale, while there is one.
     pub refined: Option<f64>,
+    /// The last live inside view's share of pixels located on F = 0 or finished as a miss
+    /// (all but the rays that ran out of steps).
+    pub located: Option<f64>,
     pub adapter: String,
 }
 
@@ -307,6 +310,12 @@ fn readout_section(
                 "inside view {}x{} at scale {:.2}: {:.1} ms",
                 stats.inside_size.0, stats.inside_size.1, explorer.scale.scale, stats.inside_ms
             ));
+            if let Some(f) = stats.located {
+                ui.label(format!(
+                    "{:.2}% of its pixels on F = 0 or a miss",
+                    100.0 * f
+                ));
+            }
             if let Some(f) = stats.refined {
                 ui.label(format!("still: refined to full scale {:.0}%", 100.0 * f));
             }

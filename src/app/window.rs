@@ -56,6 +56,11 @@ pub struct Ending {
     pub median_frame_ms: Option<f64>,
     /// The inside view's size at the last frame, pixels.
     pub inside_size: [u32; 2],
+    /// The mean over the frames shown of the share of the inside view's pixels located on
+    /// F = 0 (or finished as a miss) for that frame's camera: every pixel but rays that ran
+    /// out of steps. A frame that refines a still view shows the live frame of the same
+    /// camera under its refined rows, and counts as that frame. `None` before a live frame.
+    pub exact_fraction: Option<f64>,
 }
 
 /// Opens the window on `explorer` and runs until it is closed (or `exit_after` frames).

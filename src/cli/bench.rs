@@ -417,7 +417,8 @@ fn random_parity(
         .zip(&slow.per_pose)
         .map(|(f, e)| agreement(f, e, 1e-3))
         .collect();
-    let sum = |f: fn(&angioscope::render::Agreement) -> usize| per_pose.iter().map(f).sum::<usize>();
+    let sum =
+        |f: fn(&angioscope::render::Agreement) -> usize| per_pose.iter().map(f).sum::<usize>();
     let pixels = sum(|a| a.pixels);
     Ok(serde_json::json!({
         "poses": poses.len(),
@@ -430,6 +431,60 @@ fn random_parity(
         "exact_evals_per_pixel": slow.evaluations,
         "outcomes": outcome_json(&fast),
     }))
+}
+
+/// The counted work of one evaluation of F ([`VesselField::work`], the float64 path with its
+/// support-box index) at the walls `frames` met from `cameras` (every 7th pixel with a hit),
+/// and the candidates the GPU's lists offer there (the acceleration grid's cell lists).
+fn work_at_hits(
+    field: &VesselField,
+    accel: &Acceleration,
+    cameras: &[Camera],
+    frames: &[Frame],
+) -> serde_json::Value {
+    let hits: Vec<DVec3> = cameras
+        .iter()
+        .zip(frames)
+        .filter_map(|(camera, frame)| Some((camera, camera.basis()?, frame)))
+        .flat_map(|(camera, basis, frame)| {
+            (0..frame.depth.len())
+                .step_by(7)
+                .filter(|&i| frame.depth[i] >= 0.0)
+                .map(move |i| {
+                    let (x, y) = (i as u32 % frame.width, i as u32 / frame.width);
+                    let d = basis.ray(x, y, frame.width, frame.height, camera.fov_y);
+                    camera.position + d * f64::from(frame.depth[i])
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let n = hits.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&angioscope::field::EvalWork) -> usize| {
+        hits.iter().map(|&p| f(&field.work(p)) as f64).sum::<f64>() / n
+    };
+    let gpu_candidates = hits
+        .iter()
+        .map(|&p| {
+            let c = ((p - accel.origin) / accel.cell).floor().as_ivec3();
+            let inside = c.cmpge(IVec3::ZERO).all() && c.cmplt(accel.dims).all();
+            if !inside {
+                return 0.0;
+            }
+            let k = (c.x + accel.dims.x * (c.y + accel.dims.y * c.z)) as usize;
+            f64::from(accel.cell_starts[k + 1] - accel.cell_starts[k])
+        })
+        .sum::<f64>()
+        / n;
+    serde_json::json!({
+        "points": hits.len(),
+        "candidates": mean(&|w| w.candidates),
+        "gpu_candidates": gpu_candidates,
+        "active_sections": mean(&|w| w.active_sections),
+        "edges": mean(&|w| w.section.edges),
+        "edges_in_window": mean(&|w| w.section.edges_in_window),
+        "quadrature_pieces": mean(&|w| w.section.quadrature_pieces),
+        "flops": mean(&|w| w.flops()),
+    })
 }
 
 /// `timing`'s outcome fractions as a JSON object keyed by [`Outcome::name`].
@@ -526,6 +581,7 @@ pub fn run(args: Args) -> Result<()> {
         "bound_ratio_median": bound_ratio(&field, accel),
         "bake_ms": bake_ms,
     });
+    let work = work_at_hits(&field, accel, &cameras, &fast.per_pose);
     let mesh = renderer.hint_mesh();
     let hint = serde_json::json!({
         "build_ms": mesh.build_ms,
@@ -588,6 +644,7 @@ pub fn run(args: Args) -> Result<()> {
         "sections": field.sections().len(),
         "grid": grid,
         "hint": hint,
+        "work_at_hits": work,
     });
     if args.json {
         println!("{report}");
@@ -625,7 +682,9 @@ pub fn run(args: Args) -> Result<()> {
         .map(|(o, share)| format!("{} {:.3}%", o.name(), 100.0 * share))
         .collect();
     println!("pixels by outcome: {}", shares.join(", "));
-    if let (Some(exact), Some(exact_ms), Some(parity)) = (&exact, &exact_ms, &report["parity"].as_object()) {
+    if let (Some(exact), Some(exact_ms), Some(parity)) =
+        (&exact, &exact_ms, &report["parity"].as_object())
+    {
         println!(
             "exact:       median {:.1} ms (min {:.1}, max {:.1}) over {exact_frames} frames; {:.1} \
              evaluations per pixel; {:.1}x the hinted frame's time; {:.3}% of pixels agree \
@@ -682,6 +741,18 @@ pub fn run(args: Args) -> Result<()> {
          {mixed} mixed; median bound over sampled |grad F| in mixed cells near the wall {:.1}",
         accel.cell,
         at(&grid, "bound_ratio_median")
+    );
+    println!(
+        "one evaluation of F at the walls the poses met (float64, counted): {:.1} candidates \
+         ({:.1} in the GPU's lists), {:.2} active sections, {:.1} edges of which {:.1} in the \
+         kernel's window, {:.2} quadrature pieces, about {:.0} flops",
+        at(&work, "candidates"),
+        at(&work, "gpu_candidates"),
+        at(&work, "active_sections"),
+        at(&work, "edges"),
+        at(&work, "edges_in_window"),
+        at(&work, "quadrature_pieces"),
+        at(&work, "flops")
     );
     println!(
         "hint mesh: {} triangles on the grid's lattice, built in {:.0} ms, within {:.4} mm of \

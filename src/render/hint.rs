@@ -28,8 +28,8 @@ use rayon::prelude::*;
 
 use super::PackedField;
 use super::accel::{Acceleration, INSIDE, MIXED, OUTSIDE};
-use crate::analysis::mesh::adapt::project;
 use crate::analysis::mesh::SampleGrid;
+use crate::analysis::mesh::adapt::project;
 use crate::analysis::mesh::surface::{Evaluation, EvaluationReport, refined_surface};
 use crate::field::VesselField;
 
@@ -96,7 +96,11 @@ pub fn hint_mesh(field: &VesselField, accel: &Acceleration, packed: &PackedField
         .into_par_iter()
         .with_min_len(4096)
         .map(|n| {
-            let corner = IVec3::new((n % nx) as i32, ((n / nx) % ny) as i32, (n / (nx * ny)) as i32);
+            let corner = IVec3::new(
+                (n % nx) as i32,
+                ((n / nx) % ny) as i32,
+                (n / (nx * ny)) as i32,
+            );
             proven_sign(accel, corner).unwrap_or_else(|| field.value(grid.point_at(n)))
         })
         .collect();
@@ -125,7 +129,11 @@ pub fn hint_mesh(field: &VesselField, accel: &Acceleration, packed: &PackedField
         distance: distances.iter().flatten().copied().fold(0.0, f64::max),
         unmeasured: distances.iter().filter(|d| d.is_none()).count(),
         positions: mesh.vertices.iter().map(|&p| packed.local(p)).collect(),
-        normals: mesh.normals.iter().map(|n| n.as_vec3().to_array()).collect(),
+        normals: mesh
+            .normals
+            .iter()
+            .map(|n| n.as_vec3().to_array())
+            .collect(),
         triangles: mesh.triangles,
         spacing: accel.cell,
         build_ms: started.elapsed().as_secs_f64() * 1e3,

@@ -93,7 +93,10 @@ pub(crate) struct FieldGroup {
 impl FieldGroup {
     /// The group's layout, visible to `stages`: it depends on no scene, so that pipelines
     /// can be compiled before the scene is packed.
-    pub(crate) fn layout(device: &wgpu::Device, stages: wgpu::ShaderStages) -> wgpu::BindGroupLayout {
+    pub(crate) fn layout(
+        device: &wgpu::Device,
+        stages: wgpu::ShaderStages,
+    ) -> wgpu::BindGroupLayout {
         let entries: Vec<_> = (0..5)
             .map(|binding| wgpu::BindGroupLayoutEntry {
                 binding,

@@ -77,7 +77,12 @@ pub fn table_stenosis(table: &TintSection, values: &[f32], s: f32) -> f32 {
             .copied()
             .unwrap_or(NO_STENOSIS)
     };
-    let (v0, v1, v2, v3) = (value(k.saturating_sub(1)), value(k), value(k + 1), value(k + 2));
+    let (v0, v1, v2, v3) = (
+        value(k.saturating_sub(1)),
+        value(k),
+        value(k + 1),
+        value(k + 2),
+    );
     if v1 == NO_STENOSIS || v2 == NO_STENOSIS {
         return NO_STENOSIS;
     }

@@ -248,8 +248,7 @@ impl Targets {
         let outcomes = texture("outcomes", EVALUATIONS_FORMAT);
         let gradients = texture("gradients", EVALUATIONS_FORMAT);
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
-        let attachments =
-            [&colour, &depth, &evaluations, &cells, &outcomes, &gradients].map(view);
+        let attachments = [&colour, &depth, &evaluations, &cells, &outcomes, &gradients].map(view);
         Targets {
             width,
             height,
@@ -791,6 +790,14 @@ impl Renderer {
                 })
                 .collect(),
         })
+    }
+
+    /// Waits for the GPU and reads back the hit distances of `targets` ([`Frame::depth`]).
+    pub fn read_depth(&self, gpu: &Gpu, targets: &Targets) -> Result<Vec<f32>, GpuError> {
+        Ok(bytemuck::pod_collect_to_vec(&super::read_texture(
+            gpu,
+            &targets.depth,
+        )?))
     }
 
     /// Renders `shot` and reads it back.

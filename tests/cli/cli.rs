@@ -462,12 +462,27 @@ fn bench_reports_json_with_every_field() {
     ] {
         assert!(!v[key].is_null(), "no {key} in {v}");
     }
-    for key in ["accelerated_ms", "naive_ms"] {
+    for key in ["accelerated_ms", "exact_ms", "naive_ms"] {
         for stat in ["median", "min", "max"] {
             assert!(v[key][stat].as_f64().unwrap() > 0.0, "{key}.{stat} in {v}");
         }
     }
     assert_eq!(v["size"], serde_json::json!([32, 18]));
+    assert_eq!(v["march"], "hinted");
+    // Every pixel has one outcome; the hinted frames are the exact ones, pixel for pixel,
+    // on the tube; the hint mesh was built and measured.
+    let outcomes: f64 = v["outcomes"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|x| x.as_f64().unwrap())
+        .sum();
+    assert!((outcomes - 1.0).abs() < 1e-9, "{v}");
+    assert_eq!(v["parity"]["agreeing_fraction"], 1.0, "{v}");
+    assert!(v["hint"]["triangles"].as_u64().unwrap() > 0, "{v}");
+    assert!(v["hint"]["distance_mm"].as_f64().unwrap() < 0.2, "{v}");
+    assert!(v["work_at_hits"]["flops"].as_f64().unwrap() > 100.0, "{v}");
+    assert!(v["speedup_over_exact"].as_f64().unwrap() > 0.0, "{v}");
     let mean = v["evals_per_pixel"].as_f64().unwrap();
     assert!(mean >= 1.0);
     // The spread is of the same pixels: the poses' mean is the frames' mean (2 frames, the

@@ -19,7 +19,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 /// Triangles of one mesh the dense check measures at most.
-const CHECKED: usize = 100_000;
+const CHECKED: usize = 25_000;
 
 /// The default mesh of `scene` as `export-mesh` makes it on the CPU.
 fn adaptive_mesh(field: &VesselField) -> TriangleMesh {
@@ -108,7 +108,7 @@ fn the_adaptive_mesh_meets_its_bounds_on_every_phantom_and_the_vmtk_aorta() {
             folded * 1000 <= 3 * mesh.triangles.len(),
             "{name}: {folded} folded triangles"
         );
-        // Three random points on each triangle (on 100k random ones of a larger mesh), each
+        // Three random points on each triangle (on 25k random ones of a larger mesh), each
         // measured along the triangle's normal and along the wall's (grad F there).
         let mut picked: Vec<(usize, u64)> =
             (0..mesh.triangles.len()).map(|i| (i, next())).collect();

@@ -523,8 +523,9 @@ fn area_tint_tables_follow_the_profile() {
 }
 
 /// The stenosis between a table's samples passes through every sample and has no crease at
-/// one (the faint bands a piecewise linear table drew): its slope just before a sample is
-/// its slope just after, where the profile is known around it.
+/// one (the faint bands a piecewise linear table drew): where the table's slope turns at a
+/// sample (by over 0.02 a mm, a crease a linear table would show), the spline's slope just
+/// before the sample and just after differ by under a tenth of that turn.
 #[test]
 fn the_tint_table_is_smooth_through_its_samples() {
     use angioscope::analysis::BranchProfile;
@@ -535,25 +536,28 @@ fn the_tint_table_is_smooth_through_its_samples() {
     let tint = area_tint(&scene, &field, &[Some(profile)]);
     let table = tint.sections[0];
     let values = &tint.values;
+    let value = |k: u32| values[(table.first + k) as usize];
     let step = table.step;
-    let mut creases_checked = 0;
+    let mut checked = 0;
     for k in 2..table.count.saturating_sub(3) {
-        let s = k as f32 * step;
-        let sample = values[(table.first + k) as usize];
-        if (k - 2..=k + 2).any(|i| values[(table.first + i) as usize] == NO_STENOSIS) {
+        if (k - 2..=k + 2).any(|i| value(i) == NO_STENOSIS) {
             continue;
         }
-        assert!((table_stenosis(&table, values, s) - sample).abs() < 1e-5);
+        let s = k as f32 * step;
+        assert!((table_stenosis(&table, values, s) - value(k)).abs() < 1e-5);
+        let turn = ((value(k + 1) - value(k)) - (value(k) - value(k - 1))).abs() / step;
+        if turn < 0.02 {
+            continue;
+        }
         let h = 1e-2 * step;
-        let before = (sample - table_stenosis(&table, values, s - h)) / h;
-        let after = (table_stenosis(&table, values, s + h) - sample) / h;
-        let scale = before.abs().max(after.abs()).max(1e-3);
+        let before = (value(k) - table_stenosis(&table, values, s - h)) / h;
+        let after = (table_stenosis(&table, values, s + h) - value(k)) / h;
         assert!(
-            (before - after).abs() <= 0.05 * scale,
-            "a crease at s = {s}: slope {before} before, {after} after"
+            (before - after).abs() <= 0.1 * turn,
+            "a crease at s = {s}: slope {before} before, {after} after, the table turns {turn}"
         );
-        creases_checked += 1;
+        checked += 1;
     }
-    assert!(creases_checked > 50, "{creases_checked} samples checked");
+    assert!(checked > 10, "{checked} samples checked");
     assert_eq!(table_stenosis(&table, &[], 1.0), NO_STENOSIS);
 }

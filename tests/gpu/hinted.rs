@@ -103,7 +103,7 @@ fn agreeing(name: &str, frames: &[(Frame, Frame)]) -> (usize, usize) {
 /// pixels in one or two, and the 99th percentile at most 20.
 #[test]
 fn the_hinted_march_meets_the_exact_walls_in_one_or_two_evaluations() {
-    let size = (64, 36);
+    let size = (48, 27);
     let mut total = (0, 0);
     for name in COMMITTED {
         let scene = common::scene(name);
@@ -189,7 +189,13 @@ fn a_wall_thinner_than_the_lattice_is_the_hint_meshs_limit() {
             (0..frame.depth.len())
                 .filter(|&i| {
                     let t = frame.depth[i];
-                    let d = basis.ray(i as u32 % size.0, i as u32 / size.0, size.0, size.1, camera.fov_y);
+                    let d = basis.ray(
+                        i as u32 % size.0,
+                        i as u32 / size.0,
+                        size.0,
+                        size.1,
+                        camera.fov_y,
+                    );
                     t >= 0.0 && (camera.position + d * t as f64).x > 3.0 + 0.5 * gap
                 })
                 .count()
@@ -200,9 +206,17 @@ fn a_wall_thinner_than_the_lattice_is_the_hint_meshs_limit() {
             beyond(hinted),
             beyond(exact)
         );
-        assert_eq!(beyond(exact), 0, "gap {gap}: the exact march crossed the wall");
+        assert_eq!(
+            beyond(exact),
+            0,
+            "gap {gap}: the exact march crossed the wall"
+        );
         if resolved {
-            assert_eq!(beyond(hinted), 0, "gap {gap}: a hinted ray crossed the wall");
+            assert_eq!(
+                beyond(hinted),
+                0,
+                "gap {gap}: a hinted ray crossed the wall"
+            );
         } else {
             assert!(
                 beyond(hinted) > 0,

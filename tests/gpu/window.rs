@@ -81,10 +81,10 @@ fn scripted_flight_under_xvfb_ends_inside_with_a_screenshot() {
             "scenes/carotid.ron",
             "--size",
             "800x500",
-            // A small inside view from the first frame, and small recordings at a low rate:
-            // lavapipe's time goes with pixels, and what is checked here needs few.
+            // The smallest inside view from the first frame, and small recordings at a low
+            // rate: lavapipe's time goes with pixels, and what is checked here needs few.
             "--render-scale",
-            "0.1",
+            "0.25",
             "--script",
             "tests/data/fly.script",
         ])
@@ -107,10 +107,14 @@ fn scripted_flight_under_xvfb_ends_inside_with_a_screenshot() {
     let median_ms = ending["median_frame_ms"].as_f64().unwrap();
     assert!(median_ms > 0.0, "median frame {median_ms} ms");
     let inside = &ending["inside_size"];
+    // The floor is a quarter of the view's rectangle each way: the 800x500 window less the
+    // panels leaves about 524x312, so 131x78; the old floor of 0.05 gave 26x16.
     assert!(
-        inside[0].as_u64().unwrap() >= 1 && inside[1].as_u64().unwrap() >= 1,
-        "inside view {inside}"
+        inside[0].as_u64().unwrap() >= 120 && inside[1].as_u64().unwrap() >= 70,
+        "inside view {inside}, under the render scale's floor"
     );
+    let exact = ending["exact_fraction"].as_f64().unwrap();
+    assert!(exact >= 0.99, "{exact} of the inside view on F = 0");
     let p = &ending["position"];
     let position = DVec3::new(
         p[0].as_f64().unwrap(),
