@@ -18,7 +18,8 @@
 //!   validation.
 //! - [`phantom`]: scenes with known ground truth, and their images.
 //! - [`import`]: models from other programs' vessel models (SimVascular's paths and contours).
-//! - [`render`]: the field on the GPU, the raymarched inside view and overview.
+//! - [`render`]: the field on the GPU, the hint mesh, the raymarched inside view and
+//!   overview.
 //! - [`navigation`]: the skeleton tree, routes, autopilot, collision, the navigator.
 //! - [`record`]: fly-through recordings, headless, to video or PNG frames.
 //! - [`app`]: the explorer: its state, input, panels and window.

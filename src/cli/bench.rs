@@ -21,7 +21,7 @@ use angioscope::record::{
 use angioscope::render::accel::{Acceleration, MIXED, bake};
 use angioscope::render::{
     Camera, FieldEvaluator, Frame, Gpu, Marching, Outcome, PackedField, Renderer, Shot, Targets,
-    UNFINISHED, ViewKind, WallColour, agreement, bench_poses, lumen_poses,
+    UNFINISHED, WallColour, agreement, bench_poses, lumen_poses,
 };
 use angioscope::scene::Scene;
 use anyhow::{Result, ensure};
@@ -294,16 +294,12 @@ fn bench_recording(args: &Args) -> Result<()> {
     let renderer = Renderer::new(&gpu, &field, &scene)?;
     let shots: Vec<Shot> = samples[1..]
         .iter()
-        .map(|s| Shot {
-            kind: ViewKind::Inside,
-            camera: s.pose.camera(),
-            orbit: s.pose.camera(),
-            width,
-            height,
-            marching: Marching {
+        .map(|s| {
+            let marching = Marching {
                 hinted: args.march.hinted(),
                 ..Marching::default()
-            },
+            };
+            Shot::inside(s.pose.camera(), width, height, marching)
         })
         .collect();
     progress.inc(1);
@@ -396,16 +392,12 @@ fn random_parity(
     if poses.is_empty() {
         return Ok(serde_json::Value::Null);
     }
-    let shot = |camera: Camera, hinted: bool| Shot {
-        kind: ViewKind::Inside,
-        camera,
-        orbit: camera,
-        width,
-        height,
-        marching: Marching {
+    let shot = |camera: Camera, hinted: bool| {
+        let marching = Marching {
             hinted,
             ..Marching::default()
-        },
+        };
+        Shot::inside(camera, width, height, marching)
     };
     let hinted: Vec<Shot> = poses.iter().map(|&c| shot(c, true)).collect();
     let exact: Vec<Shot> = poses.iter().map(|&c| shot(c, false)).collect();
@@ -515,17 +507,13 @@ pub fn run(args: Args) -> Result<()> {
     );
     let (width, height) = args.size;
     let hinted = args.march.hinted();
-    let shot = |camera: Camera, hinted: bool, accelerated: bool| Shot {
-        kind: ViewKind::Inside,
-        camera,
-        orbit: camera,
-        width,
-        height,
-        marching: Marching {
+    let shot = |camera: Camera, hinted: bool, accelerated: bool| {
+        let marching = Marching {
             hinted,
             accelerated,
             ..Marching::default()
-        },
+        };
+        Shot::inside(camera, width, height, marching)
     };
     renderer.render(&gpu, &shot(cameras[0], hinted, true))?;
     let first_frame_ms = start.elapsed().as_secs_f64() * 1e3;

@@ -30,9 +30,7 @@ use rayon::prelude::*;
 use crate::analysis::BranchProfile;
 use crate::field::VesselField;
 use crate::navigation::Skeleton;
-use crate::render::{
-    Gpu, Marching, Renderer, Shot, Targets, ViewKind, WallColour, area_tint, read_texture,
-};
+use crate::render::{Gpu, Marching, Renderer, Shot, Targets, WallColour, area_tint, read_texture};
 use crate::scene::Scene;
 
 /// How frames are rendered.
@@ -105,18 +103,12 @@ pub fn record(
     }
     let total = samples.len() as u64;
     for (done, sample) in samples.iter().enumerate() {
-        let shot = Shot {
-            kind: ViewKind::Inside,
-            camera: sample.pose.camera(),
-            orbit: sample.pose.camera(),
-            width,
-            height,
-            marching: Marching {
-                hinted: options.hinted,
-                wall_colour: options.wall_colour,
-                ..Marching::default()
-            },
+        let marching = Marching {
+            hinted: options.hinted,
+            wall_colour: options.wall_colour,
+            ..Marching::default()
         };
+        let shot = Shot::inside(sample.pose.camera(), width, height, marching);
         renderer.draw(gpu, &shot, &targets)?;
         if let Some(overlay) = &mut overlay {
             let place = sample.place;

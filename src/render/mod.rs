@@ -1,7 +1,8 @@
 //! Rendering and GPU evaluation of the field, with wgpu: the device ([`Gpu`]), the scene
-//! packed for the shaders ([`PackedField`]), the acceleration grid ([`accel`]), the
-//! raymarched views ([`Renderer`]) and the compute evaluation ([`FieldEvaluator`]), all built
-//! on `shaders/field.wgsl`.
+//! packed for the shaders ([`PackedField`]), the acceleration grid ([`accel`]), the hint mesh
+//! whose rasterized depth starts every ray ([`hint`]), the raymarched views ([`Renderer`])
+//! and the compute evaluation ([`FieldEvaluator`]), all built on `shaders/field.wgsl`; the
+//! poses and the pixel agreement that benchmarks and tests compare views with.
 
 pub mod accel;
 mod camera;

@@ -19,17 +19,6 @@ pub struct Agreement {
     pub farther: usize,
 }
 
-impl Agreement {
-    /// The agreeing share of the pixels (1 for an empty frame).
-    pub fn fraction(&self) -> f64 {
-        if self.pixels == 0 {
-            1.0
-        } else {
-            self.agreeing as f64 / self.pixels as f64
-        }
-    }
-}
-
 /// `frame` against `reference` (the same shot, as depths: [`Frame::depth`]), hits agreeing
 /// within `tolerance` mm. Unfinished rays agree with nothing. Frames of different sizes
 /// agree nowhere.

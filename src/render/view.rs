@@ -153,6 +153,21 @@ impl Outcome {
     }
 }
 
+impl Shot {
+    /// The inside view from `camera`, `width` x `height` pixels, marched as `marching` says
+    /// (the orbit, which the inside view ignores, is the camera itself).
+    pub fn inside(camera: Camera, width: u32, height: u32, marching: Marching) -> Shot {
+        Shot {
+            kind: ViewKind::Inside,
+            camera,
+            orbit: camera,
+            width,
+            height,
+            marching,
+        }
+    }
+}
+
 /// A rendered frame: RGBA8 sRGB pixels (row 0 at the top), every pixel's ray's hit distance
 /// (mm; [`MISS`] for a ray that met no wall, [`UNFINISHED`] for one that ran out of steps),
 /// the field evaluations the ray took, the acceleration cells it looked up and how it was

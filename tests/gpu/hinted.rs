@@ -5,13 +5,13 @@
 //! shown where it is.
 
 use crate::common;
+use crate::shared::shared;
 
 use angioscope::field::VesselField;
 use angioscope::render::{
     Camera, Frame, Gpu, Marching, Outcome, Renderer, Shot, ViewKind, agreement, bench_poses,
     lumen_poses,
 };
-use angioscope::scene::Scene;
 use glam::DVec3;
 
 const COMMITTED: [&str; 9] = [
@@ -27,30 +27,32 @@ const COMMITTED: [&str; 9] = [
 ];
 
 fn shot(camera: Camera, hinted: bool, (width, height): (u32, u32)) -> Shot {
-    Shot {
-        kind: ViewKind::Inside,
-        camera,
-        orbit: camera,
-        width,
-        height,
-        marching: Marching {
-            hinted,
-            ..Marching::default()
-        },
-    }
+    let marching = Marching {
+        hinted,
+        ..Marching::default()
+    };
+    Shot::inside(camera, width, height, marching)
+}
+
+/// The hinted and the exact frame of each of `cameras` in the committed scene `name`.
+fn both_in(name: &str, cameras: &[Camera], size: (u32, u32)) -> Vec<(Frame, Frame)> {
+    let s = shared(name);
+    both(&s.gpu, &s.renderer(), cameras, size)
 }
 
 /// The hinted and the exact frame of each of `cameras`.
-fn both(scene: &Scene, cameras: &[Camera], size: (u32, u32)) -> Vec<(Frame, Frame)> {
-    let field = VesselField::new(scene).unwrap();
-    let gpu = Gpu::headless().unwrap();
-    let renderer = Renderer::new(&gpu, &field, scene).unwrap();
+fn both(
+    gpu: &Gpu,
+    renderer: &Renderer,
+    cameras: &[Camera],
+    size: (u32, u32),
+) -> Vec<(Frame, Frame)> {
     cameras
         .iter()
         .map(|&c| {
             (
-                renderer.render(&gpu, &shot(c, true, size)).unwrap(),
-                renderer.render(&gpu, &shot(c, false, size)).unwrap(),
+                renderer.render(gpu, &shot(c, true, size)).unwrap(),
+                renderer.render(gpu, &shot(c, false, size)).unwrap(),
             )
         })
         .collect()
@@ -97,6 +99,14 @@ fn agreeing(name: &str, frames: &[(Frame, Frame)]) -> (usize, usize) {
     total
 }
 
+/// At least 99.9% of the pixels agree, of `(agreeing, pixels)`.
+fn assert_most_agree((agreeing, pixels): (usize, usize)) {
+    assert!(
+        agreeing as f64 >= 0.999 * pixels as f64,
+        "{agreeing} of {pixels} pixels agree"
+    );
+}
+
 /// Every committed scene from its start camera, and carotid's bench poses: at least 99.9% of
 /// the pixels (of all of them together) meet the same wall to 1e-3 mm; at most 3 evaluations
 /// of F per pixel from each start camera; at the bench poses at most 3, at least 90% of the
@@ -106,9 +116,8 @@ fn the_hinted_march_meets_the_exact_walls_in_one_or_two_evaluations() {
     let size = (48, 27);
     let mut total = (0, 0);
     for name in COMMITTED {
-        let scene = common::scene(name);
-        let start = Camera::start(&scene).unwrap();
-        let frames = both(&scene, &[start], size);
+        let start = Camera::start(&shared(name).scene).unwrap();
+        let frames = both_in(name, &[start], size);
         let (a, n) = agreeing(name, &frames);
         total = (total.0 + a, total.1 + n);
         let hinted = &frames[0].0;
@@ -118,8 +127,7 @@ fn the_hinted_march_meets_the_exact_walls_in_one_or_two_evaluations() {
             mean(&hinted.evaluations)
         );
     }
-    let carotid = common::scene("carotid");
-    let frames = both(&carotid, &bench_poses(&carotid), size);
+    let frames = both_in("carotid", &bench_poses(&shared("carotid").scene), size);
     let (a, n) = agreeing("carotid bench poses", &frames);
     total = (total.0 + a, total.1 + n);
     let mut evaluations: Vec<u32> = frames
@@ -137,12 +145,7 @@ fn the_hinted_march_meets_the_exact_walls_in_one_or_two_evaluations() {
     assert!(mean(&evaluations) <= 3.0);
     assert!(within_two >= 0.9 * evaluations.len() as f64);
     assert!(p99 <= 20);
-    assert!(
-        total.0 as f64 >= 0.999 * total.1 as f64,
-        "{} of {} pixels agree",
-        total.0,
-        total.1
-    );
+    assert_most_agree(total);
 }
 
 /// Random poses in the lumen of carotid, tree and the vmtk aorta (seeded): at least 99.9% of
@@ -151,22 +154,16 @@ fn the_hinted_march_meets_the_exact_walls_in_one_or_two_evaluations() {
 fn random_poses_in_the_lumen_agree_with_the_exact_march() {
     let mut total = (0, 0);
     for name in ["carotid", "tree", "vmtk-aorta"] {
-        let scene = common::scene(name);
-        let field = VesselField::new(&scene).unwrap();
-        let poses = lumen_poses(&scene, &field, 6, 7);
+        let s = shared(name);
+        let poses = lumen_poses(&s.scene, &s.field, 6, 7);
         assert_eq!(poses.len(), 6, "{name}: no poses in the lumen");
         for pose in &poses {
-            assert!(field.value(pose.position) > 0.0);
+            assert!(s.field.value(pose.position) > 0.0);
         }
-        let (a, n) = agreeing(name, &both(&scene, &poses, (32, 18)));
+        let (a, n) = agreeing(name, &both_in(name, &poses, (32, 18)));
         total = (total.0 + a, total.1 + n);
     }
-    assert!(
-        total.0 as f64 >= 0.999 * total.1 as f64,
-        "{} of {} pixels agree",
-        total.0,
-        total.1
-    );
+    assert_most_agree(total);
 }
 
 /// The limit of the hint mesh, next to what it does resolve: two parallel lumens (A and C of
@@ -183,7 +180,9 @@ fn a_wall_thinner_than_the_lattice_is_the_hint_meshs_limit() {
         let field = VesselField::new(&scene).unwrap();
         let camera = Camera::new(DVec3::new(1.5, 0.0, -8.0), DVec3::new(10.0, 0.0, -8.0));
         let size = (48, 48);
-        let frames = both(&scene, &[camera], size);
+        let gpu = Gpu::headless().unwrap();
+        let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
+        let frames = both(&gpu, &renderer, &[camera], size);
         let basis = camera.basis().unwrap();
         let beyond = |frame: &Frame| {
             (0..frame.depth.len())
@@ -231,18 +230,16 @@ fn a_wall_thinner_than_the_lattice_is_the_hint_meshs_limit() {
 /// and so is a frame marched a band of rows at a time.
 #[test]
 fn hinted_frames_repeat_exactly() {
-    let scene = common::scene("carotid");
-    let field = VesselField::new(&scene).unwrap();
-    let gpu = Gpu::headless().unwrap();
-    let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
-    let s = shot(bench_poses(&scene)[1], true, (40, 30));
-    let first = renderer.render(&gpu, &s).unwrap();
-    assert_eq!(renderer.render(&gpu, &s).unwrap(), first);
-    let banded = angioscope::render::Targets::new(&gpu, 40, 30);
+    let shared = shared("carotid");
+    let (gpu, renderer) = (&shared.gpu, shared.renderer());
+    let s = shot(bench_poses(&shared.scene)[1], true, (40, 30));
+    let first = renderer.render(gpu, &s).unwrap();
+    assert_eq!(renderer.render(gpu, &s).unwrap(), first);
+    let banded = angioscope::render::Targets::new(gpu, 40, 30);
     for top in (0..30).step_by(8) {
-        renderer.draw_rows(&gpu, &s, &banded, top..top + 8).unwrap();
+        renderer.draw_rows(gpu, &s, &banded, top..top + 8).unwrap();
     }
-    assert_eq!(renderer.read(&gpu, &banded).unwrap(), first);
+    assert_eq!(renderer.read(gpu, &banded).unwrap(), first);
 }
 
 /// The overview from the default orbit, hinted, meets the exact overview's walls: rays from
@@ -250,15 +247,13 @@ fn hinted_frames_repeat_exactly() {
 #[test]
 fn the_hinted_overview_meets_the_exact_walls() {
     for name in ["carotid", "vmtk-aorta"] {
-        let scene = common::scene(name);
-        let field = VesselField::new(&scene).unwrap();
-        let gpu = Gpu::headless().unwrap();
-        let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
-        let orbit = Camera::orbit(&field.bounds(), -60.0, 20.0);
+        let shared = shared(name);
+        let renderer = shared.renderer();
+        let orbit = Camera::orbit(&shared.field.bounds(), -60.0, 20.0);
         let overview = |hinted| {
             let mut s = shot(orbit, hinted, (48, 48));
             s.kind = ViewKind::Overview;
-            renderer.render(&gpu, &s).unwrap()
+            renderer.render(&shared.gpu, &s).unwrap()
         };
         let frames = [(overview(true), overview(false))];
         let walls = frames[0].1.depth.iter().filter(|&&d| d >= 0.0).count();

@@ -10,5 +10,6 @@ mod hinted;
 mod record;
 mod reference;
 mod render;
+mod shared;
 mod tint;
 mod window;

@@ -5,12 +5,12 @@
 
 use crate::common;
 use crate::reference::{REFERENCE_STEP, reference_hit};
+use crate::shared::shared;
 
 use angioscope::field::VesselField;
 use angioscope::render::{
     ARROW, Camera, Frame, Gpu, MISS, Marching, ROUTE, Renderer, Shot, Targets, UNFINISHED, ViewKind,
 };
-use angioscope::scene::Scene;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -87,13 +87,10 @@ fn agreement(gpu: &[f32], cpu: &[f32]) -> Agreement {
     }
 }
 
-fn check_parity(name: &str, scene: &Scene, camera: Camera) {
-    let field = VesselField::new(scene).unwrap();
-    let gpu = Gpu::headless().unwrap();
-    let renderer = Renderer::new(&gpu, &field, scene).unwrap();
-    let s = exact_shot(ViewKind::Inside, camera, &field);
-    let frame = renderer.render(&gpu, &s).unwrap();
-    let cpu = reference(&field, &camera, s.marching.far);
+fn check_parity(name: &str, gpu: &Gpu, renderer: &Renderer, field: &VesselField, camera: Camera) {
+    let s = exact_shot(ViewKind::Inside, camera, field);
+    let frame = renderer.render(gpu, &s).unwrap();
+    let cpu = reference(field, &camera, s.marching.far);
     let a = agreement(&frame.depth, &cpu);
     if std::env::var("PARITY_DETAIL").is_ok() {
         for (i, (&g, &c)) in frame.depth.iter().zip(&cpu).enumerate() {
@@ -153,21 +150,35 @@ fn ray_parity_phantoms() {
             DVec3::new(1.0, 0.0, 20.0),
         ),
     ] {
-        let scene = common::scene(name);
-        check_parity(name, &scene, Camera::new(position, look_at));
+        let s = shared(name);
+        check_parity(
+            name,
+            &s.gpu,
+            &s.renderer(),
+            &s.field,
+            Camera::new(position, look_at),
+        );
     }
 }
 
 #[test]
 fn ray_parity_carotid_and_tree() {
-    let carotid = common::scene("carotid");
-    let start = Camera::start(&carotid).unwrap();
-    check_parity("carotid (start)", &carotid, start);
-    let tree = common::scene("tree");
-    let first = &tree.branches[0].sections[4];
+    let carotid = shared("carotid");
+    let start = Camera::start(&carotid.scene).unwrap();
+    let renderer = carotid.renderer();
+    check_parity(
+        "carotid (start)",
+        &carotid.gpu,
+        &renderer,
+        &carotid.field,
+        start,
+    );
+    let tree = shared("tree");
+    let first = &tree.scene.branches[0].sections[4];
     let c = DVec3::from(first.center);
     let t = DVec3::from(first.tangent);
-    check_parity("tree", &tree, Camera::new(c, c + t * 10.0 + DVec3::X * 3.0));
+    let camera = Camera::new(c, c + t * 10.0 + DVec3::X * 3.0);
+    check_parity("tree", &tree.gpu, &tree.renderer(), &tree.field, camera);
 }
 
 /// The overview from the default orbit against the float64 reference, on every committed
@@ -177,13 +188,11 @@ fn ray_parity_carotid_and_tree() {
 #[test]
 fn overview_parity_on_every_scene() {
     for name in ["tube", "stenosis", "carotid", "tree", "vmtk-aorta"] {
-        let scene = common::scene(name);
-        let field = VesselField::new(&scene).unwrap();
-        let gpu = Gpu::headless().unwrap();
-        let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
+        let shared = shared(name);
+        let (gpu, field, renderer) = (&shared.gpu, &shared.field, shared.renderer());
         let orbit = Camera::orbit(&field.bounds(), -60.0, 20.0);
-        let s = exact_shot(ViewKind::Overview, orbit, &field);
-        let frame = renderer.render(&gpu, &s).unwrap();
+        let s = exact_shot(ViewKind::Overview, orbit, field);
+        let frame = renderer.render(gpu, &s).unwrap();
         let bounds = field.bounds();
         let basis = orbit.basis().unwrap();
         let cpu: Vec<f32> = (0..SIZE * SIZE)
@@ -200,7 +209,7 @@ fn overview_parity_on_every_scene() {
                     return MISS;
                 }
                 let o = orbit.position + d * near;
-                reference_hit(&field, o, d, far - near, REFERENCE_STEP)
+                reference_hit(field, o, d, far - near, REFERENCE_STEP)
                     .map_or(MISS, |t| (t + near) as f32)
             })
             .collect();
@@ -252,9 +261,9 @@ fn thin_wall_is_never_crossed() {
     eprintln!("wall thickness on the line between the axes: {wall:.3} mm");
     assert!(wall > 0.0 && wall < 0.3);
     let camera = Camera::new(DVec3::new(1.5, 0.0, -8.0), DVec3::new(10.0, 0.0, -8.0));
-    check_parity("thin wall", &scene, camera);
     let gpu = Gpu::headless().unwrap();
     let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
+    check_parity("thin wall", &gpu, &renderer, &field, camera);
     let frame = renderer
         .render(&gpu, &exact_shot(ViewKind::Inside, camera, &field))
         .unwrap();
@@ -279,27 +288,25 @@ fn distinct_colours(frame: &Frame) -> usize {
 
 #[test]
 fn images_are_not_blank_and_the_overview_shows_the_camera() {
-    let scene = common::scene("carotid");
-    let field = VesselField::new(&scene).unwrap();
-    let gpu = Gpu::headless().unwrap();
-    let renderer = Renderer::new(&gpu, &field, &scene).unwrap();
-    let camera = Camera::start(&scene).unwrap();
+    let shared = shared("carotid");
+    let (gpu, field, renderer) = (&shared.gpu, &shared.field, shared.renderer());
+    let camera = Camera::start(&shared.scene).unwrap();
     let inside = renderer
-        .render(&gpu, &shot(ViewKind::Inside, camera, &field))
+        .render(gpu, &shot(ViewKind::Inside, camera, field))
         .unwrap();
     let hits = inside.depth.iter().filter(|&&d| d >= 0.0).count();
     assert!(hits as f64 > 0.9 * inside.depth.len() as f64);
     // Marched a band of rows at a time, as the explorer refines a still view, the frame is
     // the same, pixel for pixel.
-    let banded = Targets::new(&gpu, SIZE, SIZE);
-    let still = shot(ViewKind::Inside, camera, &field);
+    let banded = Targets::new(gpu, SIZE, SIZE);
+    let still = shot(ViewKind::Inside, camera, field);
     for top in (0..SIZE).step_by(7) {
         renderer
-            .draw_rows(&gpu, &still, &banded, top..top + 7)
+            .draw_rows(gpu, &still, &banded, top..top + 7)
             .unwrap();
     }
     assert_eq!(
-        renderer.read(&gpu, &banded).unwrap(),
+        renderer.read(gpu, &banded).unwrap(),
         inside,
         "banded frame differs"
     );
@@ -307,8 +314,8 @@ fn images_are_not_blank_and_the_overview_shows_the_camera() {
         distinct_colours(&inside) > 200,
         "the inside view is nearly uniform"
     );
-    let overview_shot = shot(ViewKind::Overview, camera, &field);
-    let overview = renderer.render(&gpu, &overview_shot).unwrap();
+    let overview_shot = shot(ViewKind::Overview, camera, field);
+    let overview = renderer.render(gpu, &overview_shot).unwrap();
     assert!(
         distinct_colours(&overview) > 50,
         "the overview is nearly uniform"
@@ -352,24 +359,24 @@ fn images_are_not_blank_and_the_overview_shows_the_camera() {
 
     // The explorer's inset: the march drawn once, the lines redrawn over a copy of it, is
     // the same image as drawing both at once; and a camera that moved moves the arrow.
-    let base = Targets::new(&gpu, SIZE, SIZE);
-    let shown = Targets::new(&gpu, SIZE, SIZE);
-    renderer.draw_march(&gpu, &overview_shot, &base).unwrap();
+    let base = Targets::new(gpu, SIZE, SIZE);
+    let shown = Targets::new(gpu, SIZE, SIZE);
+    renderer.draw_march(gpu, &overview_shot, &base).unwrap();
     renderer
-        .redraw_lines(&gpu, &overview_shot, &base, &shown)
+        .redraw_lines(gpu, &overview_shot, &base, &shown)
         .unwrap();
-    assert_eq!(renderer.read(&gpu, &shown).unwrap().rgba, overview.rgba);
+    assert_eq!(renderer.read(gpu, &shown).unwrap().rgba, overview.rgba);
     let mut moved = overview_shot;
     moved.camera.position += DVec3::new(0.0, 0.0, 20.0);
     moved.camera.look_at += DVec3::new(0.0, 0.0, 20.0);
-    renderer.redraw_lines(&gpu, &moved, &base, &shown).unwrap();
+    renderer.redraw_lines(gpu, &moved, &base, &shown).unwrap();
     assert_eq!(
-        renderer.read(&gpu, &shown).unwrap().rgba,
-        renderer.render(&gpu, &moved).unwrap().rgba
+        renderer.read(gpu, &shown).unwrap().rgba,
+        renderer.render(gpu, &moved).unwrap().rgba
     );
-    assert_ne!(renderer.read(&gpu, &shown).unwrap().rgba, overview.rgba);
-    let small = Targets::new(&gpu, SIZE / 2, SIZE);
-    assert!(renderer.redraw_lines(&gpu, &moved, &base, &small).is_err());
+    assert_ne!(renderer.read(gpu, &shown).unwrap().rgba, overview.rgba);
+    let small = Targets::new(gpu, SIZE / 2, SIZE);
+    assert!(renderer.redraw_lines(gpu, &moved, &base, &small).is_err());
 }
 
 /// The route over the overview, in its colour where it is set; its buffer grows for a long
