@@ -218,6 +218,9 @@ pub struct Targets {
     /// The hint pass's output, which the march reads, and its depth buffer.
     hints: wgpu::TextureView,
     hint_depth: wgpu::TextureView,
+    /// Whose hints `hints` holds: the renderer's id and the camera's bytes. A frame marched a
+    /// band at a time rasterizes the mesh for its first band only.
+    hinted_for: std::cell::RefCell<Option<(u64, Vec<u8>)>>,
 }
 
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -269,6 +272,7 @@ impl Targets {
             height,
             hints: view(&texture("hints", HINT_FORMAT)),
             hint_depth: view(&texture("hint depth", HINT_DEPTH_FORMAT)),
+            hinted_for: Default::default(),
             colour,
             depth,
             evaluations,
@@ -347,6 +351,8 @@ pub struct Renderer {
     hints_layout: wgpu::BindGroupLayout,
     hint: HintMesh,
     hint_pass: HintPass,
+    /// This renderer among all built in the process: whose hints a target holds.
+    id: u64,
     lines: wgpu::RenderPipeline,
     lines_layout: wgpu::BindGroupLayout,
     field: FieldGroup,
@@ -494,7 +500,9 @@ impl Renderer {
         );
         line_buffers.write(gpu, 0, &skeleton);
         let bounds = field.bounds();
+        static BUILT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Ok(Renderer {
+            id: BUILT.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             march,
             march_layout,
             hints_layout,
@@ -664,7 +672,9 @@ impl Renderer {
         };
         gpu.queue
             .write_buffer(&march_view.uniforms, 0, bytemuck::bytes_of(&view));
-        if shot.marching.hinted {
+        let key = (self.id, bytemuck::bytes_of(&view.camera).to_vec());
+        if shot.marching.hinted && targets.hinted_for.borrow().as_ref() != Some(&key) {
+            targets.hinted_for.replace(Some(key));
             self.hint_pass.encode(
                 gpu,
                 &view.camera,
