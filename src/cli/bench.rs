@@ -576,6 +576,7 @@ pub fn run(args: Args) -> Result<()> {
         "triangles": mesh.triangles.len(),
         "vertices": mesh.positions.len(),
         "distance_mm": mesh.distance,
+        "unmeasured_triangles": mesh.unmeasured,
         "spacing_mm": mesh.spacing,
     });
     // The hinted frames against the exact ones at the same poses, hits within 1e-3 mm.
@@ -744,10 +745,11 @@ pub fn run(args: Args) -> Result<()> {
     );
     println!(
         "hint mesh: {} triangles on the grid's lattice, built in {:.0} ms, within {:.4} mm of \
-         F = 0 at the centroids",
+         F = 0 at the centroids ({} with no wall within two cells)",
         mesh.triangles.len(),
         mesh.build_ms,
-        mesh.distance
+        mesh.distance,
+        mesh.unmeasured
     );
     println!(
         "load to first frame {first_frame_ms:.0} ms (reading and the field {load_ms:.0} ms, \
